@@ -1,0 +1,60 @@
+# The rig of the method (SPEC §1, §3). Units may be written; plain numbers are SI.
+rate: 1 kHz
+
+stages:
+  motorized:          # carries Tip I, closed loop
+    travel: [25 mm, 25 mm, 25 mm]
+    resolution: 50 nm
+    closed_loop: true
+    max_step: 20 um
+  manual:             # carries Tip II's piezotube, set by hand
+    travel: [5 mm, 5 mm, 5 mm]
+    resolution: 0.5 um
+    closed_loop: false
+    max_step: 5 mm
+  piezotube:          # moves Tip II, open loop
+    travel: [10 um, 10 um, 10 um]
+    resolution: 0.1 nm
+    closed_loop: false
+    max_step: 50 nm
+  nanostage:          # moves the sample holder, closed loop
+    travel: [50 um, 50 um, 10 um]
+    resolution: 0.1 nm
+    closed_loop: true
+    max_step: 50 nm
+
+cantilevers:
+  I: {beta: 1e-6 m/V, k_n: 2.8 N/m, S_n: 8e-7 m/V}
+  II: {beta: 1e-6 m/V, k_n: 2.8 N/m, S_n: 8e-7 m/V}
+
+haptic:
+  workspace: [80 mm, 80 mm, 55 mm]   # Omega.3 class: ∅160 × 110 mm
+  force_limit: 3 N
+  alpha_d: 5e-4                      # 1 mm of handle = 0.5 µm at the actuator
+
+couplings:
+  alpha_a: 3e6 N/m
+  k_x: 10e6 N/m
+  A_CP: 0.1 um
+  k_y: 10e6 N/m
+  alpha_f_feel: 2.0e6
+  alpha_f_assist: 2.5e6
+  k_z: 1e6 N/m
+
+guide:
+  points: 12
+  spacing: 0.3 um
+  window: [0.15, 0.70]
+  estimator: known_radius
+
+alignment:
+  h0: 550 nm
+  approach_speed: 2 um/s
+  detect_drop: 40 nm
+  settle_time: 20 ms
+
+safety:
+  force_limit: 3 N
+  stale_after: 20 ms
+  fault_ramp: 50 ms
+  max_overruns: 5

@@ -1,0 +1,49 @@
+# The simulated rig (SPEC §4). Every value can be overridden from a protocol's `sim:` block.
+tapping:
+  free_amplitude: 0.4 um
+  residual: 20 nm
+  noise: 2 nm
+  tap_nudge: 3 um/s        # a few nm per ms of touching contact
+
+force_noise: 1 nN
+
+adhesion:
+  model: dmt               # pull-off 2πRW
+  work: 0.07 J/m^2
+  spread: 0.5              # ±50 % per sphere
+  rolling_resistance: 0.01 # of the pull-off force
+  contact_stiffness: 200 N/m
+  snap_range: 30 nm
+
+grip:
+  slide: 0.2 um
+  residual_fraction: 0.25
+  friction: 0.6
+  lateral_stiffness: 40 N/m
+  tip_adhesion: 0.3
+
+nanostage:
+  readback_noise: 0.1 nm
+  settle_time: 5 ms
+
+piezotube:
+  hysteresis: 0.10
+  hysteresis_span: 1 um
+  drift: 2 nm/s
+
+sample_drift: 1 nm/s
+microscope:
+  sigma: 0.5 um
+
+handle:
+  mass: 0.2 kg
+  damping: 2 N*s/m
+
+operator:
+  stiffness: 300 N/m
+  damping: 8 N*s/m
+  reaction_time: 0.3 s
+  speed: 20 mm/s
+
+coarse_height: 2.5 um
+coarse_clearance: 2 um

@@ -1,0 +1,14 @@
+"""Built-in feedback laws, one module each, registered like any third-party plugin."""
+
+from __future__ import annotations
+
+from supervisor.hookspecs import hookimpl
+
+__all__ = ["dualtip_couplings"]
+
+
+@hookimpl
+def dualtip_couplings():
+    from .null import Null
+
+    return {"null": Null}

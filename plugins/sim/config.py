@@ -1,0 +1,96 @@
+"""Parameters of the simulated rig (`config/sim.yaml`), SPEC §4 defaults."""
+
+from __future__ import annotations
+
+from pydantic import Field
+
+from supervisor.config import Model
+from supervisor.units import (
+    Damping,
+    Dimensionless,
+    Force,
+    Length,
+    LengthRate,
+    Mass,
+    Stiffness,
+    SurfaceEnergy,
+    Time,
+)
+
+__all__ = ["SimConfig"]
+
+
+class Tapping(Model):
+    """Tapping-mode amplitude versus tip–surface gap."""
+
+    free_amplitude: Length = Field(gt=0, description="A0 far from any surface, m")
+    residual: Length = Field(ge=0, description="amplitude left at touch, m")
+    noise: Length = Field(ge=0, description="rms amplitude noise per sample, m")
+    tap_nudge: LengthRate = Field(ge=0, description="sphere push rate while the tip touches, m/s")
+
+
+class Adhesion(Model):
+    """Contact mechanics of sphere–substrate and sphere–tip contacts."""
+
+    model: str = Field(pattern="^(dmt|jkr)$", description="pull-off model")
+    work: SurfaceEnergy = Field(gt=0, description="work of adhesion W, J/m²")
+    spread: Dimensionless = Field(ge=0, lt=1, description="per-sphere ± fraction of W")
+    rolling_resistance: Dimensionless = Field(ge=0, description="fraction of the pull-off force")
+    contact_stiffness: Stiffness = Field(gt=0, description="sphere–substrate stiffness, N/m")
+    snap_range: Length = Field(ge=0, description="gap at which a surface snaps into contact, m")
+
+
+class Grip(Model):
+    """The sphere held between the tips."""
+
+    slide: Length = Field(ge=0, description="slide of the sphere in the gripper at pull-off, m")
+    residual_fraction: Dimensionless = Field(ge=0, le=1, description="bend kept at pull-off")
+    friction: Dimensionless = Field(gt=0, description="tip–sphere friction coefficient")
+    lateral_stiffness: Stiffness = Field(gt=0, description="cantilever stiffness along x, N/m")
+    tip_adhesion: Dimensionless = Field(ge=0, description="tip–sphere pull-off, fraction of W")
+
+
+class Nanostage(Model):
+    readback_noise: Length = Field(ge=0, description="rms readback noise, m")
+    settle_time: Time = Field(gt=0, description="time to settle on a step (≈ 4 τ), s")
+
+
+class Piezotube(Model):
+    hysteresis: Dimensionless = Field(ge=0, lt=1, description="loop width, fraction of span")
+    hysteresis_span: Length = Field(gt=0, description="excursion over which the loop is full, m")
+    drift: LengthRate = Field(ge=0, description="creep speed in a random direction, m/s")
+
+
+class Microscope(Model):
+    sigma: Length = Field(ge=0, description="per-axis error of the optical estimate, m")
+
+
+class HandleDynamics(Model):
+    mass: Mass = Field(gt=0, description="moving mass of the handle, kg")
+    damping: Damping = Field(ge=0, description="viscous damping of the device, N·s/m")
+
+
+class Operator(Model):
+    """Impedance of the simulated operator's hand and their habits."""
+
+    stiffness: Stiffness = Field(gt=0, description="hand stiffness towards the intent, N/m")
+    damping: Damping = Field(ge=0, description="hand damping, N·s/m")
+    reaction_time: Time = Field(ge=0, description="delay before reacting to a prompt, s")
+    speed: LengthRate = Field(gt=0, description="typical hand speed, m/s")
+
+
+class SimConfig(Model):
+    """Everything the simulated rig needs beyond the rig configuration."""
+
+    tapping: Tapping
+    force_noise: Force = Field(ge=0, description="rms deflection-force noise per sample, N")
+    adhesion: Adhesion
+    grip: Grip
+    nanostage: Nanostage
+    piezotube: Piezotube
+    sample_drift: LengthRate = Field(ge=0, description="random-walk drift of the sample, m/√s")
+    microscope: Microscope
+    handle: HandleDynamics
+    operator: Operator
+    coarse_height: Length = Field(gt=0, description="tip height the operator sets by eye, m")
+    coarse_clearance: Length = Field(gt=0, description="gap the operator leaves to the sphere, m")

@@ -1,0 +1,133 @@
+"""Operator core: the hand's impedance, the console, and behaviour dispatch."""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+__all__ = ["BEHAVIOURS", "Behaviour", "SimOperator", "behaviour"]
+
+
+class Behaviour:
+    """What the operator does during one phase.
+
+    ``step`` sets ``op.intent`` (where the hand wants the handle, m, device frame) and may
+    ``op.press`` a console command. ``start`` runs once, after the reaction time.
+    """
+
+    def start(self, op: SimOperator) -> None:
+        op.intent = list(op.hand)
+
+    def step(self, op: SimOperator, dt: float) -> None:
+        """Default: keep the hand where it is."""
+
+
+BEHAVIOURS: dict[str, type[Behaviour]] = {}
+
+
+def behaviour(*phases: str):
+    """Register a ``Behaviour`` class for phases named like ``coarse.place``."""
+
+    def decorate(cls: type[Behaviour]) -> type[Behaviour]:
+        for phase in phases:
+            BEHAVIOURS[phase] = cls
+        return cls
+
+    return decorate
+
+
+class SimOperator:
+    """Implements ``supervisor.rig.Console`` and moves the simulated handle.
+
+    ``tasks`` and ``scene`` are the protocol as the researcher wrote it (their plan and their
+    map of the sample); ``microscope`` and ``controls`` are the rig's optics and knobs;
+    ``habits`` the operator configuration (hand stiffness N/m, damping N·s/m, reaction s).
+    """
+
+    def __init__(self, *, handle, microscope, controls, tasks: list[Mapping[str, Any]],
+                 scene: Mapping[str, Mapping[str, Any]], habits, alpha_d: float,
+                 rng: np.random.Generator):
+        self.handle, self.microscope, self.controls = handle, microscope, controls
+        self.tasks, self.scene, self.habits = tasks, scene, habits
+        self.alpha_d = alpha_d
+        self.rng = rng
+        self.intent = [0.0, 0.0, 0.0]
+        self.state = ""
+        self.phase = ""
+        self.prompt = ""
+        self.display = None
+        self.task_index = 0
+        self.elapsed = 0.0
+        self.memory: dict[str, Any] = {}
+        self._commands: deque[str] = deque()
+        self._behaviour: Behaviour = Behaviour()
+        self._started = True
+
+    # -- perception -----------------------------------------------------------------------
+
+    @property
+    def hand(self) -> tuple[float, float, float]:
+        """Where the operator's hand (the handle) is, m."""
+        return self.handle.position()
+
+    @property
+    def felt(self) -> tuple[float, float, float]:
+        """The force the operator feels on the handle, N."""
+        f = self.handle.force
+        return f[0], f[1], f[2]
+
+    @property
+    def task(self) -> Mapping[str, Any]:
+        return self.tasks[self.task_index]
+
+    # -- console ----------------------------------------------------------------------------
+
+    def show(self, state: str, prompt: str, display=None) -> None:
+        """The supervisor's screen changed: a new phase and what it asks for."""
+        self.state, self.prompt, self.display = state, prompt, display
+        head, _, rest = state.partition(".")
+        if head.startswith("task") and head[4:].isdigit():
+            self.task_index = int(head[4:]) - 1
+            self.phase = rest
+        else:
+            self.phase = state
+        self._behaviour = BEHAVIOURS.get(self.phase, Behaviour)()
+        self.elapsed = 0.0
+        self._started = False
+
+    def press(self, command: str) -> None:
+        self._commands.append(command)
+
+    def poll(self) -> str | None:
+        return self._commands.popleft() if self._commands else None
+
+    # -- the hand ---------------------------------------------------------------------------
+
+    def step(self, dt: float) -> None:
+        """Advance the operator by ``dt`` s: react, act, push the handle."""
+        self.elapsed += dt
+        if not self._started and self.elapsed >= self.habits.reaction_time:
+            self._started = True
+            self._behaviour.start(self)
+        if self._started:
+            self._behaviour.step(self, dt)
+        p, v = self.handle.p, self.handle.v
+        k, b = self.habits.stiffness, self.habits.damping
+        hand = [k * (self.intent[i] - p[i]) - b * v[i] for i in range(3)]
+        self.handle.step(dt, hand)
+
+    def move_towards(self, target, dt: float, speed: float | None = None) -> bool:
+        """Slide the intent towards ``target`` at the hand's speed; True once there."""
+        speed = self.habits.speed if speed is None else speed
+        delta = [target[i] - self.intent[i] for i in range(3)]
+        distance = math.sqrt(sum(d * d for d in delta))
+        step = speed * dt
+        if distance <= step:
+            self.intent = list(target)
+            return True
+        self.intent = [self.intent[i] + delta[i] * step / distance for i in range(3)]
+        return False

@@ -1,0 +1,114 @@
+"""Motions the supervisor performs itself, without the operator's hand.
+
+An automation is built when its leaf is entered and called every tick with explicit
+``dt`` (s); it writes the set-point of its leaf's actuator into the command and may return
+an event name.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+from .context import Command, RunContext
+from .plan import LeafSpec
+from .rig import Reading
+from .signals import Signals
+
+__all__ = ["AUTOMATIONS", "Lower", "Retract", "automation"]
+
+AUTOMATIONS: dict[str, Callable[..., object]] = {}
+
+
+def automation(name: str):
+    def register(cls):
+        AUTOMATIONS[name] = cls
+        return cls
+
+    return register
+
+
+def _start(run: RunContext, actuator: str, reading: Reading) -> list[float]:
+    """Where an automation starts: the stage readback if it has one, else its last set-point."""
+    if actuator == "motorized":
+        return list(reading.motorized)
+    if actuator == "nanostage":
+        return list(reading.nanostage)
+    return list(run.setpoints[actuator])
+
+
+@automation("lower")
+class Lower:
+    """Measure the free amplitude A0, then lower the tip at the approach speed.
+
+    The first ``sample_time`` (s) averages the tip's amplitude far from any surface; that
+    mean is the tip's ``A0`` for the task. The ``surface`` detector ends the descent.
+    """
+
+    sample_time = 0.02
+
+    def __init__(self, spec: LeafSpec, run: RunContext, reading: Reading):
+        self.tip, self.actuator = spec.tip, spec.actuator
+        self.run = run
+        self.setpoint = _start(run, spec.actuator, reading)
+        self.speed = run.config.alignment.approach_speed
+        self.elapsed = 0.0
+        self.total = 0.0
+        self.samples = 0
+
+    def __call__(self, reading: Reading, sig: Signals, cmd: Command, dt: float) -> str | None:
+        self.elapsed += dt
+        if self.elapsed <= self.sample_time:
+            self.total += sig.amplitude
+            self.samples += 1
+        else:
+            if self.samples:
+                self.run.task.free_amplitude[self.tip] = self.total / self.samples
+                self.samples = 0
+            self.setpoint[2] -= self.speed * dt
+        cmd.setpoint[:] = self.setpoint
+        return None
+
+
+@automation("retract")
+class Retract:
+    """Settle, read the gap (≈ the amplitude near a surface), retract to ``h0`` above it.
+
+    Tapping amplitude falls linearly with the gap below ``A0``, so the mean amplitude while
+    stopped is the tip's height above the substrate. The tip then rises by ``h0 − gap`` at
+    the approach speed and waits ``settle_time`` before reporting ``settled``.
+    """
+
+    settle = 0.05
+    average = 0.02
+
+    def __init__(self, spec: LeafSpec, run: RunContext, reading: Reading):
+        self.tip, self.actuator = spec.tip, spec.actuator
+        self.run = run
+        self.alignment = run.config.alignment
+        self.setpoint = list(run.setpoints[spec.actuator])
+        self.elapsed = 0.0
+        self.total = 0.0
+        self.samples = 0
+        self.target = math.nan
+        self.arrived = math.inf
+
+    def __call__(self, reading: Reading, sig: Signals, cmd: Command, dt: float) -> str | None:
+        self.elapsed += dt
+        if self.elapsed > self.settle and math.isnan(self.target):
+            self.total += sig.amplitude
+            self.samples += 1
+            if self.elapsed >= self.settle + self.average:
+                gap = self.total / self.samples
+                self.target = self.setpoint[2] + self.alignment.h0 - gap
+                self.run.task.notes[f"substrate_gap_{self.tip}"] = gap
+        elif not math.isnan(self.target):
+            step = self.alignment.approach_speed * dt
+            z = self.setpoint[2]
+            self.setpoint[2] = min(self.target, z + step)
+            if self.setpoint[2] >= self.target and math.isinf(self.arrived):
+                self.arrived = self.elapsed
+        cmd.setpoint[:] = self.setpoint
+        if self.elapsed - self.arrived >= self.alignment.settle_time:
+            return "settled"
+        return None

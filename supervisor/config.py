@@ -1,0 +1,184 @@
+"""The rig configuration: the published constants of the rig, validated at the edge.
+
+`config/rig.yaml` holds the values of the method (SPEC §1, §3). Everything is SI floats
+once loaded; YAML may write units ("0.3 um", "2.8 N/m").
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Literal, TypeVar
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from .units import (
+    Dimensionless,
+    Force,
+    Frequency,
+    Length,
+    LengthPerVolt,
+    LengthRate,
+    Stiffness,
+    Time,
+)
+from .yamlio import InputError, LineMap, load_yaml, locate
+
+__all__ = [
+    "ActuatorName",
+    "Cantilever",
+    "Couplings",
+    "Guide",
+    "Haptic",
+    "Model",
+    "RigConfig",
+    "Safety",
+    "Stage",
+    "load_model",
+    "validate_model",
+]
+
+ActuatorName = Literal["motorized", "manual", "piezotube", "nanostage"]
+Vec3 = tuple[Length, Length, Length]
+PositiveLength = tuple[float, float, float]
+
+
+class Model(BaseModel):
+    """Base of every configuration model: unknown keys are errors, values are frozen."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Stage(Model):
+    """One positioning stage; positions run over ``±travel/2`` about its centre (m)."""
+
+    travel: Vec3 = Field(description="full travel per axis, m")
+    resolution: Length = Field(gt=0, description="smallest step, m")
+    closed_loop: bool = Field(description="True when the stage reports its position")
+    max_step: Length = Field(gt=0, description="largest set-point change per tick, m")
+
+    @model_validator(mode="after")
+    def _positive_travel(self) -> Stage:
+        if min(self.travel) <= 0:
+            raise ValueError("travel must be positive on every axis")
+        return self
+
+
+class Stages(Model):
+    """The four stages of SPEC §1."""
+
+    motorized: Stage
+    manual: Stage
+    piezotube: Stage
+    nanostage: Stage
+
+
+class Cantilever(Model):
+    """Optical-lever constants of one cantilever (Eq. 1 and Eq. 2)."""
+
+    beta: LengthPerVolt = Field(gt=0, description="amplitude per photodiode volt, m/V (Eq. 1)")
+    k_n: Stiffness = Field(gt=0, description="normal stiffness, N/m (Eq. 2)")
+    S_n: LengthPerVolt = Field(gt=0, description="static sensitivity, m/V (Eq. 2)")
+
+
+class Cantilevers(Model):
+    I: Cantilever  # noqa: E741 - the method's name for Tip I
+    II: Cantilever
+
+
+class Haptic(Model):
+    """The 3-DoF haptic device and the displacement scaling."""
+
+    workspace: Vec3 = Field(description="half-range of the handle per axis, m")
+    force_limit: Force = Field(gt=0, le=3.0, description="per-axis force limit, N (never > 3)")
+    alpha_d: Dimensionless = Field(gt=0, description="actuator metres per handle metre")
+
+
+class Guide(Model):
+    """Exploration and virtual-guide parameters (Eq. 5–7)."""
+
+    points: int = Field(ge=4, description="contact points n before the fit")
+    spacing: Length = Field(gt=0, description="minimum spacing d between kept points, m")
+    window: tuple[float, float] = Field(description="kept amplitude window, fractions of A0")
+    estimator: str = Field(description="name of the guide estimator")
+
+
+class Couplings(Model):
+    """Coefficients of the feedback laws (SPEC §3)."""
+
+    alpha_a: Stiffness = Field(gt=0, description="Eq. 3 amplitude scaling, N/m")
+    k_x: Stiffness = Field(ge=0, description="Eq. 3 contact spring, N/m")
+    A_CP: Length = Field(gt=0, description="Eq. 3 full-contact amplitude, m")
+    k_y: Stiffness = Field(ge=0, description="Eq. 4 grasp-line spring, N/m")
+    alpha_f_feel: Dimensionless = Field(gt=0, description="Eq. 9 force scaling, N/N")
+    alpha_f_assist: Dimensionless = Field(gt=0, description="Eq. 10 force scaling, N/N")
+    k_z: Stiffness = Field(ge=0, description="Eq. 10 transport spring, N/m")
+
+
+class Alignment(Model):
+    """Automatic substrate detection (SPEC §2 step 1)."""
+
+    h0: Length = Field(gt=0, description="tip height above the substrate during alignment, m")
+    approach_speed: LengthRate = Field(gt=0, description="lowering speed while searching, m/s")
+    detect_drop: Length = Field(gt=0, description="amplitude drop below A0 that means surface, m")
+    settle_time: Time = Field(ge=0, description="wait after the retract before alignment, s")
+
+
+class Safety(Model):
+    """Limits the supervisor enforces after every coupling."""
+
+    force_limit: Force = Field(gt=0, le=3.0, description="per-axis haptic force limit, N")
+    stale_after: Time = Field(gt=0, description="a measurement older than this is stale, s")
+    fault_ramp: Time = Field(gt=0, description="time to ramp the haptic force to zero, s")
+    max_overruns: int = Field(ge=1, description="consecutive overruns that raise a fault")
+
+
+class RigConfig(Model):
+    """Everything the supervisor knows about the rig (`config/rig.yaml`)."""
+
+    stages: Stages
+    cantilevers: Cantilevers
+    haptic: Haptic
+    couplings: Couplings
+    guide: Guide
+    alignment: Alignment
+    safety: Safety
+    rate: Frequency = Field(gt=0, le=10_000, description="tick rate of the loop, Hz")
+
+
+M = TypeVar("M", bound=BaseModel)
+
+
+def _deep_merge(base: Any, override: Any) -> Any:
+    if isinstance(base, dict) and isinstance(override, dict):
+        merged = dict(base)
+        for key, value in override.items():
+            merged[key] = _deep_merge(base.get(key), value) if key in base else value
+        return merged
+    return override
+
+
+def validate_model(model: type[M], data: Any, path: str | Path, lines: LineMap) -> M:
+    """Validate ``data`` as ``model``; the first error becomes an ``InputError`` with its line."""
+    try:
+        return model.model_validate(data)
+    except ValidationError as exc:
+        error = exc.errors(include_url=False)[0]
+        where = locate(error["loc"], lines)
+        message = error["msg"]
+        if error["type"] == "missing":
+            message = "required key is missing"
+        elif error["type"] == "extra_forbidden":
+            message = "unknown key"
+        raise InputError(path, where.line, where.key, message) from None
+
+
+def load_model(model: type[M], path: str | Path, overrides: dict | None = None) -> M:
+    """Load a YAML file as ``model``, with optional inline overrides merged on top."""
+    data, lines = load_yaml(path)
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise InputError(path, 1, "", "expected a mapping at the top level")
+    if overrides:
+        data = _deep_merge(data, overrides)
+    return validate_model(model, data, path, lines)

@@ -1,0 +1,65 @@
+"""The one contract for dualtip plugins: every hook a plugin may implement.
+
+Plugins are found through the entry-point group ``dualtip`` (built-ins register the same
+way) or loaded with ``--plugin MODULE``. Providing hooks return a mapping of *names* to
+factories; all plugins' mappings are merged and a name given twice is an error. Observer
+hooks are called at phase boundaries, never per tick.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import pluggy
+
+__all__ = ["PROJECT", "hookimpl", "hookspec"]
+
+PROJECT = "dualtip"
+hookspec = pluggy.HookspecMarker(PROJECT)
+hookimpl = pluggy.HookimplMarker(PROJECT)
+
+
+# -- providing: called once when the registry is built; all results are merged ----------
+
+
+@hookspec
+def dualtip_couplings() -> Mapping[str, Callable[..., Any]]:
+    """Feedback laws by name.
+
+    Each factory is called as ``factory(params, axis)`` with the rig's coupling parameters
+    (``supervisor.config.Couplings``, possibly overridden per task) and returns a coupling:
+    a callable ``coupling(signals, dt) -> float`` (force on ``axis``, N) with ``reset()``.
+    """
+
+
+@hookspec
+def dualtip_rig_adapters() -> Mapping[str, Callable[..., Any]]:
+    """Rig adapters by name (``--rig NAME[:ARG]``).
+
+    Each factory is called as ``factory(rig_config, request)`` with a
+    ``supervisor.registry.SetupRequest`` and returns a ``supervisor.rig.Setup``.
+    """
+
+
+@hookspec
+def dualtip_estimators() -> Mapping[str, Callable[..., Any]]:
+    """Guide estimators by name: ``fit(points, amplitudes, **known) -> GuideFit``."""
+
+
+# -- observing: called at phase boundaries; results are ignored --------------------------
+
+
+@hookspec
+def dualtip_run_started(protocol: Any, config: Any) -> None:
+    """A run is about to tick for the first time."""
+
+
+@hookspec
+def dualtip_state_entered(state: str, event: str, t: float) -> None:
+    """The machine entered leaf ``state`` on ``event`` at time ``t`` (s)."""
+
+
+@hookspec
+def dualtip_run_finished(summary: Mapping[str, Any]) -> None:
+    """The run ended; ``summary`` is what ``dualtip run --json`` prints."""

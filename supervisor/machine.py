@@ -1,0 +1,173 @@
+"""Builds the hierarchical state machine from a validated protocol, and is its model.
+
+States are ``task<i>.<group>.<leaf>`` (separator ``.``), plus ``done``, ``failed`` and
+``fault``. The machine is triggered only when a detector, an automation or the operator
+names an event; on entering a leaf, the leaf's plan (``Phase``) is built and cached, and
+the loop runs that cache until the next event.
+
+Callback order (transitions): the transition's ``after_state_change`` runs ``_entered``,
+which builds the new phase, shows it on the console and notifies observers.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from transitions.extensions.nesting import HierarchicalMachine, NestedState
+
+from .context import RunContext, TaskContext
+from .phase import Phase
+from .plan import GROUPS, NEXT, TASK_GROUPS, LeafSpec
+from .rig import Console, Reading
+from .signals import Signals
+
+__all__ = ["TERMINAL", "Supervisor", "build_states"]
+
+TERMINAL = ("done", "failed", "fault")
+IDLE = LeafSpec("idle", "")
+ALWAYS_IMMEDIATE = frozenset({"fault", "abort", "lost", "confirm", "again", "pause", "resume"})
+
+
+class _State(NestedState):
+    separator = "."
+
+
+class _Machine(HierarchicalMachine):
+    state_cls = _State
+
+
+def _groups(task) -> tuple[str, ...]:
+    return TASK_GROUPS[task.kind]
+
+
+def build_states(tasks) -> tuple[list[dict], list[dict]]:
+    """States and transitions of the whole protocol, as plain data for transitions."""
+    states: list[Any] = []
+    transitions: list[dict] = []
+    for index, task in enumerate(tasks, start=1):
+        prefix = f"task{index}"
+        names = _groups(task)
+        children = []
+        for position, name in enumerate(names):
+            spec = GROUPS[name]
+            children.append({
+                "name": name,
+                "children": [leaf.name for leaf in spec.leaves],
+                "initial": spec.leaves[0].name,
+            })
+            after = (f"{prefix}.{names[position + 1]}" if position + 1 < len(names)
+                     else f"task{index + 1}" if index < len(tasks) else "done")
+            for event, source, dest in spec.transitions:
+                if dest == NEXT:
+                    target = after
+                elif dest in names:
+                    target = f"{prefix}.{dest}"
+                else:
+                    target = f"{prefix}.{name}.{dest}"
+                transitions.append({"trigger": event, "source": f"{prefix}.{name}.{source}",
+                                    "dest": target})
+        states.append({"name": prefix, "children": children, "initial": names[0]})
+        transitions.append({"trigger": "abort", "source": prefix, "dest": "failed"})
+    states.extend(TERMINAL)
+    transitions.append({"trigger": "fault", "source": "*", "dest": "fault"})
+    return states, transitions
+
+
+class Supervisor:
+    """The machine's model: routes events, builds the phase of each leaf it enters.
+
+    ``notify`` is called as ``notify(t, event, source, dest)`` after each change (the plugin
+    hook and the recorder hang off it).
+    """
+
+    def __init__(self, run: RunContext, console: Console, signals: Signals,
+                 notify: Callable[[float, str, str, str], None] | None = None):
+        self.run, self.console, self.signals = run, console, signals
+        self.notify = notify
+        self.reading: Reading | None = None
+        self.handle: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        self.phase: Phase | None = None
+        self.pending: str | None = None
+        self.fault_reason: str | None = None
+        self.state = ""
+        states, transitions = build_states([t.task for t in run.tasks])
+        self.machine = _Machine(
+            model=self, states=states, transitions=transitions, initial=states[0]["name"],
+            auto_transitions=False, ignore_invalid_triggers=True, send_event=True,
+            after_state_change=self._entered, model_attribute="state",
+        )
+
+    # -- events -----------------------------------------------------------------------------
+
+    @property
+    def finished(self) -> bool:
+        return self.state in TERMINAL
+
+    def start(self, reading: Reading, handle) -> None:
+        """Build the initial leaf's phase (the machine is already in it)."""
+        self.reading, self.handle = reading, handle
+        self._enter_leaf(self.state, "start")
+
+    def fire(self, event: str, reading: Reading | None = None, handle=None) -> bool:
+        """Trigger ``event``; in confirm mode an automatic event waits for ``confirm``."""
+        if reading is not None:
+            self.reading, self.handle = reading, handle
+        if event == "confirm" and self.pending is not None:
+            event, self.pending = self.pending, None
+        elif event not in ALWAYS_IMMEDIATE and self._waits_for_operator():
+            if self.pending is None:
+                self.pending = event
+                self.console.show(self.state, f"{event}: confirm to continue", self.signals)
+            return False
+        return self.trigger(event)
+
+    def fail(self, reason: str) -> None:
+        """Go to ``fault`` for ``reason`` (kept for the summary)."""
+        if self.fault_reason is None:
+            self.fault_reason = reason
+        self.trigger("fault")
+
+    def _waits_for_operator(self) -> bool:
+        if self.finished:
+            return False
+        return bool(getattr(self.run.task.task, "confirm", False))
+
+    def _entered(self, event_data) -> None:
+        transition = event_data.transition
+        source = transition.source if transition else ""
+        self.pending = None
+        self._enter_leaf(self.state, event_data.event.name)
+        if self.notify is not None:
+            t = self.reading.t if self.reading is not None else 0.0
+            self.notify(t, event_data.event.name, source, self.state)
+
+    def _enter_leaf(self, state: str, event: str) -> None:
+        run = self.run
+        head, _, rest = state.partition(".")
+        if head.startswith("task"):
+            index = int(head[4:]) - 1
+            run.current = index
+            group, _, leaf = rest.partition(".")
+            spec = GROUPS[group].leaf(leaf)
+        else:
+            spec = IDLE
+        self.phase = Phase(state, spec, run, self.reading, self.handle)
+        self.phase.latch(run, self.signals)
+        prompt = spec.prompt.format(**self._prompt_fields()) if spec.prompt else state
+        self.console.show(state, prompt, self.signals)
+
+    def _prompt_fields(self) -> dict[str, Any]:
+        task = self.run.task.task
+        return {"sphere": task.sphere, "target": task.target}
+
+
+def new_task_contexts(tasks, couplings) -> list[TaskContext]:
+    """One context per task, with the task's coupling parameters (``k_z`` override)."""
+    contexts = []
+    for index, task in enumerate(tasks):
+        params = couplings
+        if getattr(task, "k_z", None) is not None:
+            params = couplings.model_copy(update={"k_z": task.k_z})
+        contexts.append(TaskContext(index=index, task=task, couplings=params))
+    return contexts

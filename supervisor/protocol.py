@@ -1,0 +1,112 @@
+"""Assembly protocols: YAML documents validated into pydantic models.
+
+A protocol names the rig and simulation configuration (paths relative to the protocol
+file, with inline overrides), the scene the simulated rig starts from, the plugins to load,
+and the tasks to perform in order.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import Field, field_validator
+
+from .config import Model, RigConfig, load_model
+from .units import Length, Stiffness
+from .yamlio import InputError, load_yaml
+
+__all__ = ["Loaded", "PickPlace", "Protocol", "Push", "Scene", "SphereSpec", "load_protocol"]
+
+XY = tuple[Length, Length]
+
+
+class SphereSpec(Model):
+    """A sphere of the scene: centre (x, y[, z]) in the sample frame, radius (m)."""
+
+    id: str = Field(min_length=1)
+    position: tuple[Length, Length] | tuple[Length, Length, Length]
+    radius: Length = Field(gt=0)
+
+
+class Scene(Model):
+    spheres: list[SphereSpec] = Field(min_length=1)
+
+    @field_validator("spheres")
+    @classmethod
+    def _unique_ids(cls, spheres: list[SphereSpec]) -> list[SphereSpec]:
+        seen: set[str] = set()
+        for sphere in spheres:
+            if sphere.id in seen:
+                raise ValueError(f"sphere id {sphere.id!r} is used twice")
+            seen.add(sphere.id)
+        return spheres
+
+    def radius(self, sphere_id: str) -> float:
+        return next(s.radius for s in self.spheres if s.id == sphere_id)
+
+
+class TaskBase(Model):
+    sphere: str = Field(min_length=1)
+    target: XY
+    confirm: bool = Field(False, description="wait for the operator at each phase boundary")
+
+
+class PickPlace(TaskBase):
+    """Align both tips, grasp, lift, transport, place, release."""
+
+    kind: Literal["pick_place"]
+    feedback: Literal["feel", "assist"] = "assist"
+    k_z: Stiffness | None = Field(None, gt=0, description="transport spring, overrides the rig's")
+    place_on: Literal["substrate", "spheres"] = "substrate"
+
+
+class Push(TaskBase):
+    """Align Tip I and push the sphere along the substrate to its target."""
+
+    kind: Literal["push"]
+
+
+Task = Annotated[PickPlace | Push, Field(discriminator="kind")]
+
+
+class Protocol(Model):
+    name: str = Field(min_length=1)
+    rig: str = Field("../config/rig.yaml", description="rig configuration, relative path")
+    sim: str = Field("../config/sim.yaml", description="simulation configuration, relative path")
+    rig_overrides: dict[str, Any] = Field(default_factory=dict)
+    sim_overrides: dict[str, Any] = Field(default_factory=dict)
+    seed: int = 0
+    plugins: list[str] = Field(default_factory=list)
+    scene: Scene
+    tasks: list[Task] = Field(min_length=1)
+
+
+class Loaded(Model):
+    """A protocol with its rig configuration loaded and its paths resolved."""
+
+    model_config = Model.model_config | {"arbitrary_types_allowed": True}
+    path: Path
+    protocol: Protocol
+    rig: RigConfig
+    rig_path: Path
+    sim_path: Path
+    lines: dict
+
+
+def load_protocol(path: str | Path, *, rig_path: str | Path | None = None,
+                  sim_path: str | Path | None = None) -> Loaded:
+    """Read, validate and resolve a protocol; ``rig_path``/``sim_path`` replace its own."""
+    from .config import validate_model
+
+    path = Path(path)
+    data, lines = load_yaml(path)
+    if not isinstance(data, dict):
+        raise InputError(path, 1, "", "a protocol is a mapping with name, scene and tasks")
+    protocol = validate_model(Protocol, data, path, lines)
+    base = path.parent
+    rig_file = Path(rig_path) if rig_path else base / protocol.rig
+    sim_file = Path(sim_path) if sim_path else base / protocol.sim
+    rig = load_model(RigConfig, rig_file, protocol.rig_overrides or None)
+    return Loaded(path=path, protocol=protocol, rig=rig, rig_path=rig_file, sim_path=sim_file,
+                  lines=lines)

@@ -1,0 +1,134 @@
+"""Assembling a run: protocol → registry → rig adapter → machine → loop → summary."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .config import RigConfig
+from .context import RunContext
+from .loop import Loop
+from .machine import Supervisor, new_task_contexts
+from .protocol import Loaded, load_protocol
+from .registry import PluginError, Registry, SetupRequest, build_registry
+from .rig import Clock, Console, Haptic, Rig, Setup
+from .signals import Signals
+
+__all__ = ["Run", "RunOptions", "prepare", "summarise"]
+
+
+@dataclass(slots=True)
+class RunOptions:
+    """What ``dualtip run`` was asked for."""
+
+    protocol: Path
+    config: Path | None = None
+    sim: Path | None = None
+    seed: int | None = None
+    rig: str = "sim"
+    plugins: tuple[str, ...] = ()
+    feedback: str | None = None
+    max_time: float = 900.0
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(slots=True)
+class Run:
+    """A prepared run: everything wired, nothing ticked yet."""
+
+    loaded: Loaded
+    registry: Registry
+    setup: Setup
+    supervisor: Supervisor
+    loop: Loop
+    seed: int
+    events: list[tuple[float, str, str, str]]
+    started: float = field(default_factory=time.time)
+
+
+def _check_setup(setup: Setup, name: str) -> None:
+    for part, protocol in (("rig", Rig), ("haptic", Haptic), ("console", Console),
+                           ("clock", Clock)):
+        if not isinstance(getattr(setup, part), protocol):
+            raise PluginError(
+                f"rig adapter {name!r} gave a {part} that is not a {protocol.__name__}")
+
+
+def prepare(options: RunOptions, *, observers: tuple[Callable, ...] = ()) -> Run:
+    """Load and validate everything (raising ``InputError``/``PluginError``), wire the run."""
+    loaded = load_protocol(options.protocol, rig_path=options.config, sim_path=options.sim)
+    protocol = loaded.protocol
+    if options.feedback:
+        tasks = [t.model_copy(update={"feedback": options.feedback})
+                 if t.kind == "pick_place" else t for t in protocol.tasks]
+        protocol = protocol.model_copy(update={"tasks": tasks})
+        loaded = loaded.model_copy(update={"protocol": protocol})
+    registry = build_registry((*protocol.plugins, *options.plugins))
+    seed = protocol.seed if options.seed is None else options.seed
+    adapter, _, argument = options.rig.partition(":")
+    request = SetupRequest(
+        sim_path=loaded.sim_path, scene=protocol.scene, seed=seed, argument=argument or None,
+        options={"sim_overrides": protocol.sim_overrides, "tasks": protocol.tasks,
+                 **options.extra},
+    )
+    setup = registry.get("rig_adapters", adapter)(loaded.rig, request)
+    _check_setup(setup, adapter)
+    rig: RigConfig = loaded.rig
+    contexts = new_task_contexts(protocol.tasks, rig.couplings)
+    run = RunContext(
+        config=rig, registry=registry, tasks=contexts, scene=protocol.scene,
+        setpoints={"nanostage": [0.0] * 3, "piezotube": [0.0] * 3, "motorized": [0.0] * 3},
+    )
+    events: list[tuple[float, str, str, str]] = []
+    hook = registry.manager.hook
+
+    def notify(t: float, event: str, source: str, dest: str) -> None:
+        events.append((t, event, source, dest))
+        hook.dualtip_state_entered(state=dest, event=event, t=t)
+
+    supervisor = Supervisor(run, setup.console, Signals(), notify)
+    loop = Loop(setup, supervisor, rate=rig.rate, observers=observers,
+                max_time=options.max_time, max_overruns=rig.safety.max_overruns)
+    return Run(loaded, registry, setup, supervisor, loop, seed, events)
+
+
+def summarise(run: Run) -> dict[str, Any]:
+    """The run summary ``dualtip run --json`` prints (see README)."""
+    sup, stats = run.supervisor, run.loop.stats
+    final = sup.state
+    tasks = []
+    truth = run.setup.truth
+    for context in sup.run.tasks:
+        entry: dict[str, Any] = {
+            "sphere": context.task.sphere,
+            "kind": context.task.kind,
+            "outcome": context.outcome or "failed",
+            "target_m": list(context.task.target),
+        }
+        if hasattr(context.task, "feedback"):
+            entry["feedback"] = context.task.feedback
+        if truth is not None and hasattr(truth, "report"):
+            entry.update(truth.report(context))
+        tasks.append(entry)
+    summary: dict[str, Any] = {
+        "ok": final == "done",
+        "final_state": final,
+        "protocol": run.loaded.protocol.name,
+        "seed": run.seed,
+        "sim_time_s": round(stats.sim_time_s, 6),
+        "wall_time_s": round(stats.wall_time_s, 6),
+        "ticks": stats.ticks,
+        "overruns": stats.overruns,
+        "tasks": tasks,
+        "clamps": dict(run.loop.safety.reports),
+    }
+    if final == "fault":
+        summary["fault"] = sup.fault_reason or "fault"
+    elif final != "done" and not math.isnan(stats.sim_time_s):
+        summary["reason"] = ("time limit reached" if final not in ("failed",)
+                             else "aborted by the operator")
+    return summary
