@@ -1,0 +1,549 @@
+"""The virtual guide on y: contact points and the sphere fits that give the grasp line (Eq. 5–7).
+
+While the operator explores the facing hemisphere of a sphere in tapping mode,
+`ContactPointCollector` keeps contact points ``(x, y, z = A/2)`` whose amplitude ``A`` lies in
+the intermittent-contact window and which are at least ``spacing`` apart. An estimator from
+`ESTIMATORS` then fits the sphere and returns a `GuideFit`; only its grasp line ``y0`` (the
+centre's y) is used, because every point lies on one side of the sphere and ``x0`` is poorly
+conditioned. All lengths are in metres.
+
+What each estimator does with z. The z of a point is half its amplitude, counted from the tip
+plane ``h0``: every point lies in a slab about 0.1 µm thick, so the centre's z is always poorly
+conditioned. That is not a reason to refuse; the estimators refuse only when ``y0`` itself is
+poorly determined (its own standard error, computed per parameter).
+
+- ``algebraic`` (Eq. 7) and ``geometric`` (its orthogonal-distance refinement) leave the
+  centre's z free. On the rig the horizontal distance from tip to centre grows with ``A``; a
+  sphere with a free centre z absorbs that growth (the band of a sphere widens towards its
+  equator), which fixing z would turn into misfit. Their centre z and radius are therefore
+  apparent ones, not the object's (on the rig several µm larger than ``R``); the radius check
+  applies to this fitted radius.
+- ``known_radius`` uses the amplitude model itself (nominal radius ``R``, tip height ``h0``);
+  it ignores the points' z and reports the physical centre, at ``R − h0`` above the tip plane.
+"""
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from enum import StrEnum
+
+import numpy as np
+from scipy.optimize import OptimizeResult, least_squares
+
+__all__ = [
+    "ESTIMATORS",
+    "MAX_RADIUS",
+    "MAX_Y0_STD",
+    "MIN_RADIUS",
+    "NOISE_FLOOR",
+    "ContactPointCollector",
+    "Estimator",
+    "FitRefused",
+    "GuideFit",
+    "Refusal",
+    "algebraic",
+    "crlb_y0",
+    "crlb_y0_unknown_radius",
+    "geometric",
+    "known_radius",
+]
+
+MIN_RADIUS = 0.5e-6
+"""Smallest plausible fitted sphere radius (m)."""
+MAX_RADIUS = 10e-6
+"""Largest plausible fitted sphere radius (m)."""
+MAX_Y0_STD = 0.1e-6
+"""Largest acceptable standard error of y0 (m): beyond it the guide would mislead the operator."""
+NOISE_FLOOR = 2e-9
+"""Residual rms (m) assumed at least when judging whether y0 is determined (the rig's amplitude
+noise): a perfect fit of a few nearly degenerate points does not prove y0 is known."""
+
+_MIN_XY_ASPECT = 1e-3
+"""Minor over major rms axis of the points' x–y cloud below which they count as collinear."""
+_NULL_RTOL = 1e-10
+"""Singular values of a column-equilibrated Jacobian below this fraction of the largest one
+span its null space."""
+_NULL_COMPONENT = 1e-5
+"""A parameter whose unit direction has a larger component along the null space is undetermined."""
+
+
+class ContactPointCollector:
+    """Keeps the contact points of an exploration (Eq. 5–6), ``n`` of them before a fit.
+
+    A point ``(x, y, z = A/2)`` is kept when ``low·A0 ≤ A ≤ high·A0`` (intermittent contact,
+    neither free oscillation nor pressing) and its 3-D distance to every kept point is at least
+    ``spacing`` (m). `offer` runs on every 1 kHz tick, so it rejects with plain float
+    comparisons (the amplitude window, then the last kept point) before any NumPy work, and
+    stores into preallocated arrays; storage doubles if the exploration goes on past ``n``
+    (e.g. after a refused fit).
+    """
+
+    __slots__ = (
+        "_amplitudes",
+        "_count",
+        "_high",
+        "_last",
+        "_low",
+        "_points",
+        "_spacing_sq",
+        "n",
+    )
+
+    def __init__(
+        self, free_amplitude: float, n: int, spacing: float, low: float = 0.15, high: float = 0.70
+    ) -> None:
+        if free_amplitude <= 0 or n < 1 or spacing < 0 or not 0 <= low < high:
+            raise ValueError(
+                "need free_amplitude > 0, n >= 1, spacing >= 0 and 0 <= low < high; got "
+                f"{free_amplitude=}, {n=}, {spacing=}, {low=}, {high=}"
+            )
+        self.n = n
+        self._low = low * free_amplitude
+        self._high = high * free_amplitude
+        self._spacing_sq = spacing * spacing
+        self._points = np.empty((n, 3))
+        self._amplitudes = np.empty(n)
+        self._last = (0.0, 0.0, 0.0)
+        self._count = 0
+
+    def offer(self, x: float, y: float, amplitude: float) -> bool:
+        """Keep the tip position ``(x, y)`` (m) at ``amplitude`` (m) as a contact point if it
+        qualifies; return whether it was kept."""
+        if not self._low <= amplitude <= self._high:
+            return False
+        if not (math.isfinite(x) and math.isfinite(y)):
+            return False
+        z = 0.5 * amplitude
+        count = self._count
+        if count and (self._near_last(x, y, z) or self._nearest_sq(x, y, z) < self._spacing_sq):
+            return False
+        if count == len(self._amplitudes):
+            self._grow()
+        self._points[count] = (x, y, z)
+        self._amplitudes[count] = amplitude
+        self._last = (x, y, z)
+        self._count = count + 1
+        return True
+
+    def _near_last(self, x: float, y: float, z: float) -> bool:
+        """Whether ``(x, y, z)`` is closer than ``spacing`` to the last kept point: the tip
+        moves continuously, so this float-only test settles most rejections."""
+        last_x, last_y, last_z = self._last
+        dx, dy, dz = x - last_x, y - last_y, z - last_z
+        return dx * dx + dy * dy + dz * dz < self._spacing_sq
+
+    def _nearest_sq(self, x: float, y: float, z: float) -> float:
+        """Squared 3-D distance (m²) from ``(x, y, z)`` to the nearest kept point."""
+        gaps = self._points[: self._count] - (x, y, z)
+        return float(np.einsum("ij,ij->i", gaps, gaps).min())
+
+    def _grow(self) -> None:
+        self._points = np.concatenate([self._points, np.empty_like(self._points)])
+        self._amplitudes = np.concatenate([self._amplitudes, np.empty_like(self._amplitudes)])
+
+    @property
+    def ready(self) -> bool:
+        """Whether ``n`` points have been kept."""
+        return self._count >= self.n
+
+    @property
+    def points(self) -> np.ndarray:
+        """The kept points, shape (k, 3), m (a copy)."""
+        return self._points[: self._count].copy()
+
+    @property
+    def amplitudes(self) -> np.ndarray:
+        """The amplitudes of the kept points, shape (k,), m (a copy)."""
+        return self._amplitudes[: self._count].copy()
+
+    def reset(self) -> None:
+        """Forget every kept point (a new exploration)."""
+        self._count = 0
+
+
+@dataclass(frozen=True, slots=True)
+class GuideFit:
+    """A fitted sphere and the grasp line it gives; lengths in m.
+
+    ``centre`` is in the points' frame (z counted from the tip plane); ``y0`` is the centre's y;
+    ``residual_rms`` is the rms of the estimator's residuals (distances, m); ``y0_std`` is the
+    estimator's own standard error of ``y0`` (residual variance × (JᵀJ)⁻¹ at the solution).
+    """
+
+    centre: tuple[float, float, float]
+    radius: float
+    y0: float
+    residual_rms: float
+    y0_std: float
+    estimator: str
+    n_points: int
+
+
+class Refusal(StrEnum):
+    """Why an estimator gave no grasp line."""
+
+    TOO_FEW_POINTS = "too few points"
+    Y0_ILL_DETERMINED = "y0 ill-determined"
+    RADIUS_IMPLAUSIBLE = "radius implausible"
+    MISSING_PRIOR = "nominal radius or tip height missing"
+    NOT_CONVERGED = "fit did not converge"
+
+
+class FitRefused(Exception):
+    """An estimator declined to give a grasp line; ``reason`` says why, ``detail`` the numbers."""
+
+    def __init__(self, reason: Refusal, detail: str = "") -> None:
+        super().__init__(f"{reason}: {detail}" if detail else str(reason))
+        self.reason = reason
+        self.detail = detail
+
+
+@dataclass(frozen=True, slots=True)
+class _Solution:
+    """An estimator's raw result before the plausibility checks (lengths in m)."""
+
+    centre: tuple[float, float, float]
+    radius: float
+    residual_rms: float
+    y0_std: float
+    y0_std_floor: float
+    """y0's standard error had the residual rms been at least `NOISE_FLOOR`."""
+
+
+Estimator = Callable[..., GuideFit]
+"""A guide estimator: ``fit(points, amplitudes, **known) -> GuideFit``."""
+
+
+def algebraic(
+    points: np.ndarray,
+    amplitudes: np.ndarray,
+    *,
+    nominal_radius: float | None = None,
+    tip_height: float | None = None,
+    min_radius: float = MIN_RADIUS,
+    max_radius: float = MAX_RADIUS,
+    max_y0_std: float = MAX_Y0_STD,
+    noise_floor: float = NOISE_FLOOR,
+) -> GuideFit:
+    """Eq. 7: fit ``x²+y²+z² − Ca x − Cb y − Cc z + Cd = 0`` to the points by linear least
+    squares; centre ``(Ca, Cb, Cc)/2``, ``y0 = Cb/2``.
+
+    The data are centred and scaled before `numpy.linalg.lstsq` (no normal equations are
+    inverted). If the points' z are all equal the minimum-norm solution puts the centre in
+    their plane. ``residual_rms`` is the orthogonal distance ``|p − c| − r``; ``y0_std`` comes
+    from the algebraic residual and the design matrix. Needs at least 5 points (4 coefficients
+    and one degree of freedom for the residual). ``nominal_radius``, ``tip_height`` and
+    ``amplitudes`` are not used (the points' z already is ``A/2``).
+    """
+    xyz = _checked_points(points, amplitudes, n_params=4)
+    solution = _algebraic_solution(xyz, noise_floor)
+    return _accepted(solution, "algebraic", len(xyz), min_radius, max_radius, max_y0_std)
+
+
+def geometric(
+    points: np.ndarray,
+    amplitudes: np.ndarray,
+    *,
+    nominal_radius: float | None = None,
+    tip_height: float | None = None,
+    min_radius: float = MIN_RADIUS,
+    max_radius: float = MAX_RADIUS,
+    max_y0_std: float = MAX_Y0_STD,
+    noise_floor: float = NOISE_FLOOR,
+) -> GuideFit:
+    """Orthogonal-distance sphere fit: minimise ``Σ (|p_i − c| − r)²`` over ``(c, r)`` with
+    `scipy.optimize.least_squares`, started from the algebraic solution.
+
+    The centre's z stays free (see the module docstring): it absorbs how the tip–centre
+    distance grows with the amplitude, and its poor conditioning does not leak into ``y0``,
+    which is judged by its own standard error. Needs at least 5 points. ``nominal_radius``,
+    ``tip_height`` and ``amplitudes`` are not used.
+    """
+    xyz = _checked_points(points, amplitudes, n_params=4)
+    start = _algebraic_solution(xyz, noise_floor)
+    solution = _geometric_solution(xyz, start, noise_floor)
+    return _accepted(solution, "geometric", len(xyz), min_radius, max_radius, max_y0_std)
+
+
+def known_radius(
+    points: np.ndarray,
+    amplitudes: np.ndarray,
+    *,
+    nominal_radius: float | None = None,
+    tip_height: float | None = None,
+    min_radius: float = MIN_RADIUS,
+    max_radius: float = MAX_RADIUS,
+    max_y0_std: float = MAX_Y0_STD,
+    noise_floor: float = NOISE_FLOOR,
+) -> GuideFit:
+    """Fit the centre ``(cx, cy)`` of a sphere of known radius ``R`` resting on the substrate,
+    treating each amplitude as the gap from the tip point ``(x_i, y_i, h0)`` to its surface.
+
+    The residual is the amplitude one, ``sqrt((x_i−cx)² + (y_i−cy)² + (R−h0)²) − R − A_i`` (m):
+    the maximum-likelihood fit under Gaussian amplitude noise, the model of `crlb_y0`; its zero
+    set is the horizontal distance ``rho_i = sqrt((R + A_i)² − (R − h0)²)``. It starts from the
+    linear solution of ``(x_i−cx)² + (y_i−cy)² = rho_i²``. The points' z are ignored; the
+    centre is reported at ``R − h0`` above the tip plane and the radius is ``R``. Needs
+    ``nominal_radius`` and ``tip_height`` and at least 4 points.
+    """
+    if nominal_radius is None or tip_height is None:
+        raise FitRefused(Refusal.MISSING_PRIOR, f"{nominal_radius=}, {tip_height=}")
+    if not 0 < tip_height < 2 * nominal_radius:
+        raise ValueError(f"tip height {tip_height} m is not between substrate and sphere top")
+    xyz = _checked_points(points, amplitudes, n_params=2)
+    _check_radius(nominal_radius, min_radius, max_radius)
+    solution = _known_radius_solution(
+        xyz[:, :2], np.asarray(amplitudes, dtype=float), nominal_radius, tip_height, noise_floor
+    )
+    return _accepted(solution, "known_radius", len(xyz), min_radius, max_radius, max_y0_std)
+
+
+ESTIMATORS: dict[str, Estimator] = {
+    "algebraic": algebraic,
+    "geometric": geometric,
+    "known_radius": known_radius,
+}
+"""The guide estimators by name, all ``fit(points, amplitudes, **known) -> GuideFit``."""
+
+
+def crlb_y0(
+    points_xy: np.ndarray,
+    centre_xy: tuple[float, float],
+    radius: float,
+    tip_height: float,
+    sigma_amplitude: float,
+) -> float:
+    """Cramér–Rao lower bound (standard deviation, m) on ``y0`` from these tip positions.
+
+    Model: ``A_i = sqrt((x_i−cx)² + (y_i−cy)² + (R−h0)²) − R + e_i`` with ``e_i`` Gaussian of
+    rms ``sigma_amplitude`` (m), unknowns ``(cx, cy)``, ``R = radius`` and ``h0 = tip_height``
+    known. Fisher information ``J = Σ g_i g_iᵀ / σ²`` with ``g_i = ∂A_i/∂(cx, cy)`` at the true
+    centre ``centre_xy``; the bound is ``sqrt((J⁻¹)[1, 1])`` (inf if J is singular). Position
+    noise, drift and hysteresis are excluded by definition: a ratio of an estimator's rms error
+    to this bound above 1 measures what the estimator and the rig add. ``points_xy`` is
+    (k, 2) (further columns are ignored).
+    """
+    gradients = _amplitude_gradients(points_xy, centre_xy, radius, tip_height)
+    return sigma_amplitude * _std_gain(gradients[:, :2], index=1)
+
+
+def crlb_y0_unknown_radius(
+    points_xy: np.ndarray,
+    centre_xy: tuple[float, float],
+    radius: float,
+    tip_height: float,
+    sigma_amplitude: float,
+) -> float:
+    """As `crlb_y0`, with the radius unknown too: unknowns ``(cx, cy, R)``, ``h0`` known.
+
+    Never below `crlb_y0` for the same points; the gap is what knowing ``R`` is worth.
+    """
+    gradients = _amplitude_gradients(points_xy, centre_xy, radius, tip_height)
+    return sigma_amplitude * _std_gain(gradients, index=1)
+
+
+def _amplitude_gradients(
+    points_xy: np.ndarray, centre_xy: tuple[float, float], radius: float, tip_height: float
+) -> np.ndarray:
+    """``∂A_i/∂(cx, cy, R)`` of the amplitude model of `crlb_y0`, shape (k, 3)."""
+    offsets = np.asarray(points_xy, dtype=float)[:, :2] - np.asarray(centre_xy, dtype=float)
+    drop = radius - tip_height
+    reach = np.sqrt(np.einsum("ij,ij->i", offsets, offsets) + drop * drop)
+    return np.column_stack([-offsets / reach[:, None], drop / reach - 1.0])
+
+
+def _checked_points(points: np.ndarray, amplitudes: np.ndarray, n_params: int) -> np.ndarray:
+    """The points as a float (k, 3) array, refused if too few for ``n_params`` unknowns
+    (at least ``n_params + 1`` so the residual variance exists, and never fewer than 4) or
+    collinear/coincident in x–y (then the centre's mirror image through their line fits as
+    well, so y0 is undetermined)."""
+    xyz = np.asarray(points, dtype=float)
+    amps = np.asarray(amplitudes, dtype=float)
+    if xyz.ndim != 2 or xyz.shape[1] != 3 or amps.shape != (len(xyz),):
+        raise ValueError(f"need points (k, 3) and amplitudes (k,); got {xyz.shape}, {amps.shape}")
+    if not (np.isfinite(xyz).all() and np.isfinite(amps).all()):
+        raise ValueError("points and amplitudes must be finite")
+    needed = max(4, n_params + 1)
+    if len(xyz) < needed:
+        raise FitRefused(Refusal.TOO_FEW_POINTS, f"{len(xyz)} points, need {needed}")
+    axes = np.linalg.svd(xyz[:, :2] - xyz[:, :2].mean(axis=0), compute_uv=False)
+    if axes[0] == 0 or axes[1] < _MIN_XY_ASPECT * axes[0]:
+        raise FitRefused(Refusal.Y0_ILL_DETERMINED, "points collinear or coincident in x-y")
+    return xyz
+
+
+def _std_gain(jacobian: np.ndarray, index: int) -> float:
+    """``sqrt(((JᵀJ)⁻¹)[index, index])``: the standard error of parameter ``index`` per unit
+    residual rms, from the SVD of the column-equilibrated Jacobian (no normal equations).
+
+    Directions of J's null space that do not involve the parameter are ignored (a free,
+    undetermined z does not make y0 undetermined); inf if the parameter involves one.
+    """
+    rows, cols = jacobian.shape
+    norms = np.linalg.norm(jacobian, axis=0)
+    if rows < cols or norms[index] == 0:
+        return math.inf
+    _, singular, vt = np.linalg.svd(jacobian / np.where(norms > 0, norms, 1.0))
+    null = singular <= _NULL_RTOL * singular[0]
+    if np.any(np.abs(vt[null, index]) > _NULL_COMPONENT):
+        return math.inf
+    weights = vt[~null, index] / singular[~null]
+    return math.sqrt(weights @ weights) / norms[index]
+
+
+def _residual_std(residuals: np.ndarray, n_params: int) -> float:
+    """Unbiased residual rms ``sqrt(Σ r² / (k − p))``, in the residuals' units."""
+    return math.sqrt(residuals @ residuals / (len(residuals) - n_params))
+
+
+def _normalised(xyz: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
+    """``(mean, scale, (xyz − mean)/scale)`` with ``scale`` the rms distance to the mean (m)."""
+    mean = xyz.mean(axis=0)
+    centred = xyz - mean
+    scale = math.sqrt(np.einsum("ij,ij->", centred, centred) / len(xyz))
+    return mean, scale, centred / scale
+
+
+def _algebraic_solution(xyz: np.ndarray, noise_floor: float) -> _Solution:
+    """Eq. 7 solved by `lstsq` in normalised coordinates ``u``: ``|u|² = a·u + e`` gives
+    centre ``a/2`` and radius² ``|a/2|² + e``."""
+    mean, scale, unit = _normalised(xyz)
+    design = np.column_stack([unit, np.ones(len(unit))])
+    target = np.einsum("ij,ij->i", unit, unit)
+    coeffs, *_ = np.linalg.lstsq(design, target, rcond=None)
+    centre_unit = coeffs[:3] / 2
+    radius_sq = centre_unit @ centre_unit + coeffs[3]
+    if radius_sq <= 0:
+        raise FitRefused(Refusal.RADIUS_IMPLAUSIBLE, "algebraic fit gave no real sphere")
+    radius_unit = math.sqrt(radius_sq)
+    distances = np.linalg.norm(unit - centre_unit, axis=1) - radius_unit
+    residual_std = _residual_std(target - design @ coeffs, n_params=4)
+    # An algebraic residual is about 2 r times the distance residual.
+    floor_std = 2 * radius_unit * noise_floor / scale
+    y0_gain = scale * _std_gain(design, index=1) / 2
+    return _Solution(
+        centre=tuple(mean + scale * centre_unit),
+        radius=scale * radius_unit,
+        residual_rms=scale * math.sqrt(np.mean(distances**2)),
+        y0_std=y0_gain * residual_std,
+        y0_std_floor=y0_gain * max(residual_std, floor_std),
+    )
+
+
+def _geometric_solution(xyz: np.ndarray, start: _Solution, noise_floor: float) -> _Solution:
+    """Orthogonal-distance refinement of ``start`` over ``(cx, cy, cz, r)``, in normalised
+    coordinates (Levenberg–Marquardt)."""
+    mean, scale, unit = _normalised(xyz)
+    initial = np.append((np.asarray(start.centre) - mean) / scale, start.radius / scale)
+
+    def residuals(params: np.ndarray) -> np.ndarray:
+        return np.linalg.norm(unit - params[:3], axis=1) - params[3]
+
+    def jacobian(params: np.ndarray) -> np.ndarray:
+        offsets = unit - params[:3]
+        distances = np.linalg.norm(offsets, axis=1)
+        return np.column_stack([-offsets / distances[:, None], -np.ones(len(unit))])
+
+    fit = least_squares(residuals, initial, jac=jacobian, method="lm")
+    if not fit.success:
+        raise FitRefused(Refusal.NOT_CONVERGED, fit.message)
+    return _nonlinear_solution(
+        centre_unit=fit.x[:3],
+        radius=scale * fit.x[3],
+        mean=mean,
+        scale=scale,
+        fit=fit,
+        noise_floor=noise_floor,
+    )
+
+
+def _known_radius_solution(
+    xy: np.ndarray, amplitudes: np.ndarray, radius: float, tip_height: float, noise_floor: float
+) -> _Solution:
+    """The amplitude-residual fit of `known_radius` over ``(cx, cy)``, in normalised
+    coordinates, started from the linear solution of the horizontal-distance equations."""
+    mean, scale, unit = _normalised(xy)
+    drop = (radius - tip_height) / scale
+    reach = (radius + amplitudes) / scale
+    rho_sq = reach**2 - drop**2
+    # (x−cx)² + (y−cy)² = rho² is linear in (cx, cy, cx² + cy²).
+    design = np.column_stack([2 * unit, -np.ones(len(unit))])
+    target = np.einsum("ij,ij->i", unit, unit) - rho_sq
+    initial = np.linalg.lstsq(design, target, rcond=None)[0][:2]
+
+    def residuals(centre: np.ndarray) -> np.ndarray:
+        offsets = unit - centre
+        return np.sqrt(np.einsum("ij,ij->i", offsets, offsets) + drop**2) - reach
+
+    def jacobian(centre: np.ndarray) -> np.ndarray:
+        offsets = unit - centre
+        return -offsets / (residuals(centre) + reach)[:, None]
+
+    fit = least_squares(residuals, initial, jac=jacobian, method="lm")
+    if not fit.success:
+        raise FitRefused(Refusal.NOT_CONVERGED, fit.message)
+    return _nonlinear_solution(
+        centre_unit=np.append(fit.x, drop),
+        radius=radius,
+        mean=np.append(mean, 0.0),
+        scale=scale,
+        fit=fit,
+        noise_floor=noise_floor,
+    )
+
+
+def _nonlinear_solution(
+    *,
+    centre_unit: np.ndarray,
+    radius: float,
+    mean: np.ndarray,
+    scale: float,
+    fit: OptimizeResult,
+    noise_floor: float,
+) -> _Solution:
+    """A `_Solution` from a `least_squares` result whose residuals and parameters are lengths
+    divided by ``scale``; ``y0``'s index in the parameters is 1."""
+    residual_std = _residual_std(fit.fun, n_params=len(fit.x))
+    y0_gain = scale * _std_gain(fit.jac, index=1)
+    return _Solution(
+        centre=tuple(mean + scale * centre_unit),
+        radius=radius,
+        residual_rms=scale * math.sqrt(np.mean(fit.fun**2)),
+        y0_std=y0_gain * residual_std,
+        y0_std_floor=y0_gain * max(residual_std, noise_floor / scale),
+    )
+
+
+def _check_radius(radius: float, min_radius: float, max_radius: float) -> None:
+    if not min_radius <= radius <= max_radius:
+        raise FitRefused(
+            Refusal.RADIUS_IMPLAUSIBLE, f"{radius:.3e} m outside [{min_radius}, {max_radius}] m"
+        )
+
+
+def _accepted(
+    solution: _Solution,
+    estimator: str,
+    n_points: int,
+    min_radius: float,
+    max_radius: float,
+    max_y0_std: float,
+) -> GuideFit:
+    """The `GuideFit` of ``solution``, refused if y0's standard error (with the residual rms
+    floored at the noise floor) exceeds ``max_y0_std`` or the radius is implausible. y0 is
+    judged first: an ill-determined fit has an arbitrary radius too."""
+    if not solution.y0_std_floor <= max_y0_std:
+        raise FitRefused(
+            Refusal.Y0_ILL_DETERMINED,
+            f"y0 standard error {solution.y0_std_floor:.3e} m above {max_y0_std:.3e} m",
+        )
+    _check_radius(solution.radius, min_radius, max_radius)
+    return GuideFit(
+        centre=tuple(float(c) for c in solution.centre),
+        radius=float(solution.radius),
+        y0=float(solution.centre[1]),
+        residual_rms=float(solution.residual_rms),
+        y0_std=float(solution.y0_std),
+        estimator=estimator,
+        n_points=n_points,
+    )
