@@ -168,27 +168,31 @@ class World:
             return
         self.force[name] = 0.0
         if gap < tapping.residual and not sphere.held:
-            push = max(0.0, -gap) + tapping.tap_nudge * dt
-            self._push(sphere, name, push)
+            self._push(sphere, name, -gap, tapping.tap_nudge * dt)
 
     def rig_stiffness(self, name: str) -> float:
         return self.rig.cantilevers.I.k_n if name == "I" else self.rig.cantilevers.II.k_n
 
-    def _push(self, sphere: Sphere, name: str, distance: float) -> None:
-        """Roll a free sphere away from a tip along the horizontal contact normal.
+    def _push(self, sphere: Sphere, name: str, overlap: float, nudge: float) -> None:
+        """Roll a free sphere away from a touching tip along the horizontal contact normal.
 
-        The sphere moves only if the contact force (lateral stiffness × overlap) beats the
-        rolling resistance (a fraction of the pull-off force).
+        A tapping tip nudges it by ``nudge`` (m) per step; an ``overlap`` (m) is cleared by
+        rolling the sphere until the tip is on its surface, if the contact force (lateral
+        stiffness × overlap, plus the tap) beats rolling resistance (a fraction of the
+        pull-off force).
         """
         resistance = self.sim.adhesion.rolling_resistance * sphere.pull_off_force()
-        if distance <= 0.0 or self.sim.grip.lateral_stiffness * distance < resistance:
+        push = self.sim.grip.lateral_stiffness * (max(overlap, 0.0) + nudge)
+        if push < resistance:
             return
-        x, y, _ = self.tip_in_sample(name)
+        x, y, z = self.tip_in_sample(name)
         c = sphere.centre
-        dx, dy = c[0] - x, c[1] - y
-        norm = math.hypot(dx, dy)
-        if norm == 0.0:
+        dx, dy, dz = c[0] - x, c[1] - y, c[2] - z
+        rho = math.hypot(dx, dy)
+        if rho == 0.0 or abs(dz) >= sphere.radius:
             return
-        c[0] += distance * dx / norm
-        c[1] += distance * dy / norm
+        clear = math.sqrt(sphere.radius**2 - dz * dz) - rho
+        move = max(clear, 0.0) + nudge
+        c[0] += move * dx / rho
+        c[1] += move * dy / rho
         sphere.resting_on = ()

@@ -1,0 +1,44 @@
+"""Shared fixtures: the shipped configuration and a simulated world built from it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from plugins.sim.config import SimConfig
+from plugins.sim.world import Sphere, World
+from supervisor.config import RigConfig, load_model
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="session")
+def rig_config() -> RigConfig:
+    return load_model(RigConfig, ROOT / "config" / "rig.yaml")
+
+
+@pytest.fixture(scope="session")
+def sim_config() -> SimConfig:
+    return load_model(SimConfig, ROOT / "config" / "sim.yaml")
+
+
+@pytest.fixture
+def quiet_sim(sim_config) -> SimConfig:
+    """The simulator without noise or drift, for exact geometric checks."""
+    return sim_config.model_copy(update={
+        "tapping": sim_config.tapping.model_copy(update={"noise": 0.0}),
+        "sample_drift": 0.0,
+        "piezotube": sim_config.piezotube.model_copy(update={"drift": 0.0}),
+    })
+
+
+def _world(rig_config, sim_config, spheres=(("s1", (0.0, 0.0), 2.5e-6),), seed=0) -> World:
+    return World(rig_config, sim_config,
+                 [Sphere(i, [x, y, r], r, 0.07) for i, (x, y), r in spheres], seed=seed)
+
+
+@pytest.fixture
+def make_world():
+    """Factory: a world with spheres ``(id, (x, y), radius)`` resting on the substrate."""
+    return _world

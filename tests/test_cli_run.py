@@ -1,0 +1,41 @@
+"""`dualtip run`: the JSON summary and the exit statuses, through the real console script."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+PROTOCOL = ROOT / "protocols" / "pick_place.yaml"
+
+
+def dualtip(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "supervisor.cli", *args], cwd=ROOT,
+                          capture_output=True, text=True, timeout=300)
+
+
+def test_run_json_prints_the_summary_last():
+    done = dualtip("run", str(PROTOCOL), "--json", "--seed", "3")
+    summary = json.loads(done.stdout.strip().splitlines()[-1])
+    for key in ("ok", "final_state", "sim_time_s", "wall_time_s", "ticks", "tasks"):
+        assert key in summary
+    assert done.returncode == (0 if summary["ok"] else 1)
+    assert summary["seed"] == 3
+    assert summary["ticks"] > 0 and summary["sim_time_s"] > 0
+
+
+def test_run_that_cannot_finish_exits_1():
+    done = dualtip("run", str(PROTOCOL), "--json", "--max-time", "0.5")
+    summary = json.loads(done.stdout.strip().splitlines()[-1])
+    assert done.returncode == 1
+    assert summary["ok"] is False
+    assert summary["final_state"].startswith("task1.")
+
+
+def test_missing_protocol_exits_2():
+    done = dualtip("run", "no/such/protocol.yaml")
+    assert done.returncode == 2
+    assert "no/such/protocol.yaml: cannot read file" in done.stderr
+    assert "Traceback" not in done.stderr

@@ -1,0 +1,82 @@
+"""The simulated rig's tapping physics (SPEC §4): amplitude against tip position."""
+
+from __future__ import annotations
+
+import itertools
+
+import pytest
+
+R = 2.5e-6
+H0 = 0.55e-6
+
+
+def place_tip_I(world, x, y, z):
+    """Put Tip I's apex at a sample-frame position (the nanostage stays at its origin)."""
+    world.motorized.position = [x, y, z]
+    world.motorized.setpoint = [x, y, z]
+    world.step(1e-3)
+
+
+def amplitude_at(world, x, y):
+    place_tip_I(world, x, y, H0)
+    return world.amplitude["I"]
+
+
+def test_amplitude_is_free_far_from_everything(rig_config, quiet_sim, make_world):
+    world = make_world(rig_config, quiet_sim)
+    assert amplitude_at(world, -10e-6, 0.0) == pytest.approx(quiet_sim.tapping.free_amplitude)
+
+
+def test_amplitude_falls_as_tip_i_approaches_along_x(rig_config, quiet_sim, make_world):
+    world = make_world(rig_config, quiet_sim)
+    section = (R**2 - (R - H0) ** 2) ** 0.5
+    xs = [-section - gap for gap in (0.6e-6, 0.35e-6, 0.25e-6, 0.15e-6, 0.05e-6)]
+    amplitudes = [amplitude_at(world, x, 0.0) for x in xs]
+    assert amplitudes[0] == pytest.approx(quiet_sim.tapping.free_amplitude)
+    assert all(a > b for a, b in itertools.pairwise(amplitudes[1:]))
+    assert amplitudes[-1] < 0.2 * quiet_sim.tapping.free_amplitude
+
+
+def test_amplitude_reaches_the_residual_at_touch(rig_config, quiet_sim, make_world):
+    world = make_world(rig_config, quiet_sim)
+    section = (R**2 - (R - H0) ** 2) ** 0.5
+    assert amplitude_at(world, -section + 1e-9, 0.0) == pytest.approx(quiet_sim.tapping.residual)
+
+
+@pytest.mark.parametrize("centre_y", [0.0, 0.8e-6, -1.3e-6], ids=["on-axis", "plus", "minus"])
+def test_amplitude_along_y_is_least_on_the_grasp_line(rig_config, quiet_sim, centre_y, make_world):
+    world = make_world(rig_config, quiet_sim, spheres=(("s1", (0.0, centre_y), R),))
+    x = -(R**2 - (R - H0) ** 2) ** 0.5 - 0.2e-6
+    ys = [centre_y + dy * 1e-6 for dy in (-0.6, -0.3, -0.1, 0.0, 0.1, 0.3, 0.6)]
+    amplitudes = [amplitude_at(world, x, y) for y in ys]
+    assert min(range(len(ys)), key=amplitudes.__getitem__) == ys.index(centre_y)
+
+
+def test_moving_the_nanostage_moves_the_sphere_under_the_tip(rig_config, quiet_sim, make_world):
+    world = make_world(rig_config, quiet_sim)
+    x = -(R**2 - (R - H0) ** 2) ** 0.5 - 0.2e-6
+    before = amplitude_at(world, x, 0.0)
+    world.nanostage.command(-0.1e-6, 0.0, 0.0)
+    for _ in range(50):
+        world.step(1e-3)
+    expected = ((x + 0.1e-6) ** 2 + (H0 - R) ** 2) ** 0.5 - R
+    assert world.amplitude["I"] < before
+    assert world.amplitude["I"] == pytest.approx(expected, abs=1e-9)
+
+
+def test_pressing_too_hard_pushes_the_sphere(rig_config, quiet_sim, make_world):
+    world = make_world(rig_config, quiet_sim)
+    section = (R**2 - (R - H0) ** 2) ** 0.5
+    place_tip_I(world, -section + 50e-9, 0.0, H0)
+    assert world.sphere("s1").centre[0] > 50e-9
+    gap, _ = world.nearest_surface("I")
+    assert gap >= 0.0
+
+
+def test_piezotube_has_no_readback_and_lags_its_command(rig_config, sim_config, make_world):
+    world = make_world(rig_config, sim_config)
+    world.piezotube.command(1e-6, 0.0, 0.0)
+    world.step(1e-3)
+    lag = 1e-6 - world.piezotube.position[0]
+    half = sim_config.piezotube.hysteresis * sim_config.piezotube.hysteresis_span / 2
+    assert lag == pytest.approx(half, rel=0.05)
