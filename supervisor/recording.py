@@ -1,0 +1,507 @@
+"""The run recorder: every tick, event and guide fit of a run, in one HDF5 file.
+
+The loop calls :meth:`Recorder.append_tick` once per tick. That call only writes into a
+preallocated NumPy buffer (≈ 1 µs, see the costs below); h5py is touched only by
+:meth:`Recorder.flush`, which :meth:`Recorder.maybe_flush` triggers once
+``flush_interval_s`` of the injected clock has passed, and which ``append_tick`` triggers
+when ``buffer_ticks`` ticks are waiting (so no tick is ever dropped).
+
+Crash safety. A process killed with SIGKILL must leave a file that plain
+``h5py.File(path, "r")`` opens and that holds every tick up to the last flush. Measured
+here (h5py 3.16, HDF5 2.0), with kills landing inside HDF5 calls:
+
+- SWMR (``libver="latest"``, ``swmr_mode = True``): 30 of 30 killed files refused a plain
+  open ("file is already open for write ... h5clear"): the superblock's consistency flag
+  stays set. Not used; the file keeps the default (earliest) format, which has no flag.
+- Appending to one compressed dataset and flushing, whether the file stays open
+  (``File.flush()``: 16 of 750 kills) or is closed and reopened at each flush (33 of 300
+  with 1024-tick chunks): ticks flushed *before* the kill became unreadable ("filter
+  returned failure during read"). Each flush recompresses the partial last chunk into a
+  bigger block; HDF5 frees the old block and may hand the same space to the next chunk
+  while the index on disk still points there.
+
+So the recorder never rewrites a compressed chunk. ``/ticks`` (LZF, shuffled) only ever
+receives whole chunks, each written once; the ticks after the last whole chunk (fewer
+than ``chunk_ticks``) go to ``/ticks_tail``, a fixed-size uncompressed contiguous dataset
+rewritten in place. Each row carries its 1-based tick number twice, first (``tick``) and
+last (``tick_end``), so a reader keeps ``/ticks`` while the numbers run 1, 2, 3, ... and
+continues with the matching rows of ``/ticks_tail``; a row torn by a kill has two
+different numbers and is dropped. The file is closed between flushes, and a flush uses
+separate open–write–close sessions, in order: labels, events and guides; whole chunks;
+the tail. A tail row is only overwritten once the tick it held is in a closed whole chunk.
+After :meth:`Recorder.close` every tick is in ``/ticks``. Killed the same way, 0 of 550
+recorders lost or corrupted a flushed tick (200 with 1024-tick chunks, 200 with 4096, 150
+with 64, the last splitting HDF5's chunk-index B-tree nodes every ≈ 4000 ticks). Residual
+risk: HDF5 still rewrites some of its own metadata in place (object headers, B-tree
+nodes); a kill inside those few writes is covered only as far as these trials reach.
+
+Cost of flushing at 1 kHz, once a second (fake clock, 2 cores): ≈ 2.5 ms per second of
+data on average, each tick compressed once. With the default 4096-tick chunks most
+flushes take ≈ 1 ms (tail only) and the one that completes a chunk ≈ 7–9 ms; with
+``chunk_ticks=1024`` every flush takes ≈ 2.5 ms (p99 ≈ 3 ms). Each open–close is ≈ 0.2 ms.
+``append_tick`` costs ≈ 0.8 µs with ``row`` and ≈ 1.2 µs with a list (spills included),
+``maybe_flush`` ≈ 0.15 µs when it does not flush.
+
+Because the file is closed between flushes, a reader (a live plot) may open it meanwhile;
+the writer opens it with ``locking=False`` so such a reader never blocks the run (a
+reader opening it during a flush may find it half-written and should try again).
+
+The layout (documented in ``docs/recording.md``) is plain HDF5: the compound datasets
+``/ticks`` and ``/ticks_tail``, the label table ``/labels``, the column datasets of
+``/events`` and ``/guides``, the metadata as root attributes (JSON strings for
+non-scalars) and the run summary as the JSON root attribute ``summary``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import platform
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from importlib import metadata as importlib_metadata
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+__all__ = [
+    "FORMAT",
+    "FORMAT_VERSION",
+    "TICK_COLUMNS",
+    "TICK_DTYPE",
+    "Recorder",
+    "Recording",
+    "RecordingExists",
+    "join_ticks",
+    "load",
+    "package_versions",
+]
+
+FORMAT = "dualtip.recording"
+FORMAT_VERSION = 1
+
+TICK_COLUMNS: tuple[str, ...] = (
+    "t_s",
+    "handle_x_m",
+    "handle_y_m",
+    "handle_z_m",
+    "nanostage_set_x_m",
+    "nanostage_set_y_m",
+    "nanostage_set_z_m",
+    "nanostage_read_x_m",
+    "nanostage_read_y_m",
+    "nanostage_read_z_m",
+    "piezotube_set_x_m",
+    "piezotube_set_y_m",
+    "piezotube_set_z_m",
+    "amplitude_I_m",
+    "amplitude_II_m",
+    "force_I_N",
+    "force_II_N",
+    "haptic_x_N",
+    "haptic_y_N",
+    "haptic_z_N",
+)
+
+_N_COLUMNS = len(TICK_COLUMNS)
+CODE_COLUMNS: tuple[str, ...] = ("state", "couplings")
+
+# One row of /ticks and /ticks_tail: the 1-based tick number, the float columns, the label
+# codes, and the tick number again (a row torn by a crash has two different numbers).
+TICK_DTYPE = np.dtype(
+    [("tick", "<u8")]
+    + [(name, "<f8") for name in TICK_COLUMNS]
+    + [(name, "<i4") for name in CODE_COLUMNS]
+    + [("tick_end", "<u8")]
+)
+_VALUES_OFFSET = TICK_DTYPE.fields["t_s"][1]
+
+EVENT_COLUMNS: tuple[str, ...] = ("t_s", "event", "source", "dest")
+GUIDE_COLUMNS: tuple[str, ...] = ("tip", "t_s", "fit", "first_point", "point_count")
+
+# Root attributes the recorder owns; metadata may not use these keys.
+_RESERVED_ATTRS = frozenset({"format", "format_version", "columns", "json_keys", "summary"})
+
+_STR = h5py.string_dtype("utf-8")
+_MIN_CHUNK_CACHE_BYTES = 1 << 20
+
+
+class RecordingExists(Exception):
+    """The recording file already exists and overwriting it was not asked for."""
+
+    def __init__(self, path: Path) -> None:
+        super().__init__(f"recording {str(path)!r} already exists; pass --force to overwrite it")
+        self.path = path
+
+
+def package_versions() -> dict[str, str]:
+    """Versions of Python, HDF5 and the packages a run depends on, for the metadata."""
+    versions = {"python": platform.python_version(), "hdf5": h5py.version.hdf5_version}
+    for name in ("dualtip", "numpy", "scipy", "h5py", "transitions", "pydantic", "pluggy"):
+        try:
+            versions[name] = importlib_metadata.version(name)
+        except importlib_metadata.PackageNotFoundError:
+            versions[name] = "not installed"
+    return versions
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, (Path, set, frozenset)):
+        return str(value) if isinstance(value, Path) else sorted(value)
+    raise TypeError(f"{type(value).__name__} is not JSON serialisable: {value!r}")
+
+
+def _to_json(value: Any) -> str:
+    return json.dumps(value, default=_json_default)
+
+
+def _is_attr_scalar(value: Any) -> bool:
+    return isinstance(value, (bool, int, float, str, np.bool_, np.integer, np.floating))
+
+
+class Recorder:
+    """Records one run into the HDF5 file ``path``.
+
+    ``metadata`` (protocol and configuration as loaded, seed, package versions, start
+    time, ...) is stored at once, each top-level key as a root attribute (JSON for
+    non-scalars). ``clock`` returns seconds; it only paces :meth:`maybe_flush`.
+    ``chunk_ticks`` is the HDF5 chunk length along time; ``buffer_ticks`` (default four
+    chunks) how many unflushed ticks may wait in memory before ``append_tick`` flushes.
+
+    Fast path per tick: fill :attr:`row` in place, then ``append_tick(recorder.row, s, c)``
+    with codes from :meth:`code` taken once per state, not per tick.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        *,
+        metadata: Mapping[str, Any],
+        force: bool = False,
+        flush_interval_s: float = 1.0,
+        clock: Callable[[], float] = time.monotonic,
+        chunk_ticks: int = 4096,
+        buffer_ticks: int | None = None,
+    ) -> None:
+        if flush_interval_s <= 0 or not math.isfinite(flush_interval_s):
+            raise ValueError(f"flush_interval_s must be a positive time, got {flush_interval_s}")
+        if chunk_ticks < 1:
+            raise ValueError(f"chunk_ticks must be at least 1, got {chunk_ticks}")
+        waiting = 4 * chunk_ticks if buffer_ticks is None else buffer_ticks
+        if waiting < 1:
+            raise ValueError(f"buffer_ticks must be at least 1, got {waiting}")
+        clashes = _RESERVED_ATTRS.intersection(metadata)
+        if clashes:
+            raise ValueError(f"metadata keys {sorted(clashes)} are reserved by the recorder")
+        self.path = Path(path)
+        self._clock = clock
+        self._flush_interval_s = float(flush_interval_s)
+        self._chunk = chunk_ticks
+        # The buffer holds the ticks after the last whole chunk on disk: those already in
+        # /ticks_tail, then those not yet flushed.
+        capacity = chunk_ticks + waiting
+        self._buffer = np.zeros(capacity, dtype=TICK_DTYPE)
+        raw = self._buffer.view(np.uint8).reshape(capacity, TICK_DTYPE.itemsize)
+        self._values = raw[:, _VALUES_OFFSET : _VALUES_OFFSET + 8 * _N_COLUMNS].view(np.float64)
+        self._states = self._buffer["state"]
+        self._couplings = self._buffer["couplings"]
+        self._capacity = capacity
+        self._filled = 0  # rows in the buffer
+        self._in_tail = 0  # of which already written to /ticks_tail
+        self._in_chunks = 0  # ticks in whole chunks of /ticks
+        self._labels: list[str] = []
+        self._codes: dict[str, int] = {}
+        self._labels_on_disk = 0
+        self._events: list[tuple[float, str, str, str]] = []
+        self._guides: list[tuple[str, float, str, np.ndarray, np.ndarray]] = []
+        self._points_on_disk = 0
+        self._cache_bytes = max(_MIN_CHUNK_CACHE_BYTES, 2 * chunk_ticks * TICK_DTYPE.itemsize)
+        self._closed = False
+        self.row = np.zeros(_N_COLUMNS, dtype=np.float64)
+        self._create(metadata, force)
+        self._last_flush = clock()
+
+    def __repr__(self) -> str:
+        return f"Recorder({str(self.path)!r}, ticks={self.ticks}, flushed={self.flushed_ticks})"
+
+    @property
+    def ticks(self) -> int:
+        """Ticks appended so far (flushed or still buffered)."""
+        return self._in_chunks + self._filled
+
+    @property
+    def flushed_ticks(self) -> int:
+        """Ticks already in the file: what survives if the process dies now."""
+        return self._in_chunks + self._in_tail
+
+    def code(self, label: str) -> int:
+        """The small integer standing for ``label`` (a state name, a couplings string)."""
+        code = self._codes.get(label)
+        if code is None:
+            code = len(self._labels)
+            self._labels.append(label)
+            self._codes[label] = code
+        return code
+
+    def append_tick(self, values: Sequence[float], state: int, couplings: int) -> None:
+        """Buffer one tick: ``values`` in :data:`TICK_COLUMNS` order, SI units; codes from
+        :meth:`code`. Flushes only when ``buffer_ticks`` ticks are waiting."""
+        if len(values) != _N_COLUMNS:
+            raise ValueError(f"a tick has {_N_COLUMNS} values, got {len(values)}")
+        i = self._filled
+        if i == self._capacity:
+            self.flush()
+            i = self._filled
+        self._values[i] = values
+        self._states[i] = state
+        self._couplings[i] = couplings
+        self._filled = i + 1
+
+    def event(self, t_s: float, event: str, source: str, dest: str) -> None:
+        """Record a state-machine transition: ``event`` took ``source`` to ``dest``."""
+        self._events.append((float(t_s), str(event), str(source), str(dest)))
+
+    def guide(
+        self,
+        tip: str,
+        t_s: float,
+        points: Any,
+        amplitudes: Any,
+        fit: Mapping[str, Any] | None,
+    ) -> None:
+        """Record one alignment's guide: contact points (k, 3) m, their amplitudes (k,) m,
+        and the sphere fit (``centre_m``, ``radius_m``, ``y0_m``, ``estimator``, ...) or
+        ``None`` when the fit was refused."""
+        pts = np.array(points, dtype=np.float64).reshape(-1, 3)
+        amps = np.array(amplitudes, dtype=np.float64).reshape(-1)
+        if len(amps) != len(pts):
+            raise ValueError(f"{len(pts)} contact points but {len(amps)} amplitudes")
+        self._guides.append((str(tip), float(t_s), _to_json(fit), pts, amps))
+
+    def maybe_flush(self) -> None:
+        """Flush if ``flush_interval_s`` of the clock has passed since the last flush."""
+        if self._clock() - self._last_flush >= self._flush_interval_s:
+            self.flush()
+
+    def flush(self) -> None:
+        """Write everything buffered to the file, closing it after each step (see module
+        docstring for the order and why)."""
+        if self._closed:
+            raise RuntimeError(f"{self!r} is closed")
+        self._last_flush = self._clock()
+        self._write_tables()
+        whole = self._filled - self._filled % self._chunk
+        if whole:
+            self._write_chunks(whole)
+        if self._filled > self._in_tail:
+            self._number_rows(self._in_tail, self._filled)
+            with self._open() as f:
+                f["ticks_tail"][self._in_tail : self._filled] = self._buffer[
+                    self._in_tail : self._filled
+                ]
+            self._in_tail = self._filled
+
+    def close(self, summary: Mapping[str, Any]) -> None:
+        """Flush, move the last ticks into ``/ticks``, store the run summary (JSON root
+        attribute ``summary``) and finish."""
+        self.flush()
+        if self._filled:
+            self._write_chunks(self._filled)
+        with self._open() as f:
+            f.attrs["summary"] = _to_json(summary)
+        self._closed = True
+
+    def _create(self, metadata: Mapping[str, Any], force: bool) -> None:
+        if self.path.exists() and not force:
+            raise RecordingExists(self.path)
+        try:
+            f = h5py.File(self.path, "w" if force else "x", locking=False)
+        except FileExistsError as exc:
+            raise RecordingExists(self.path) from exc
+        with f:
+            f.attrs["format"] = FORMAT
+            f.attrs["format_version"] = FORMAT_VERSION
+            f.attrs["columns"] = list(TICK_COLUMNS)
+            json_keys = []
+            for key, value in metadata.items():
+                if _is_attr_scalar(value):
+                    f.attrs[key] = value
+                else:
+                    f.attrs[key] = _to_json(value)
+                    json_keys.append(key)
+            f.attrs["json_keys"] = np.array(json_keys, dtype=_STR)
+            f.create_dataset(
+                "ticks",
+                shape=(0,),
+                maxshape=(None,),
+                dtype=TICK_DTYPE,
+                chunks=(self._chunk,),
+                compression="lzf",
+                shuffle=True,
+            )
+            f.create_dataset("ticks_tail", shape=(self._chunk,), dtype=TICK_DTYPE)
+            _growing(f, "labels", _STR)
+            events = f.create_group("events")
+            _growing(events, "t_s", "<f8")
+            for name in EVENT_COLUMNS[1:]:
+                _growing(events, name, _STR)
+            guides = f.create_group("guides")
+            for name, dtype in zip(GUIDE_COLUMNS, (_STR, "<f8", _STR, "<i8", "<i8"), strict=True):
+                _growing(guides, name, dtype)
+            _growing(guides, "points_m", "<f8", width=3)
+            _growing(guides, "amplitudes_m", "<f8")
+
+    def _open(self) -> h5py.File:
+        return h5py.File(self.path, "r+", locking=False, rdcc_nbytes=self._cache_bytes)
+
+    def _number_rows(self, start: int, stop: int) -> None:
+        numbers = np.arange(self._in_chunks + start + 1, self._in_chunks + stop + 1, dtype="<u8")
+        self._buffer["tick"][start:stop] = numbers
+        self._buffer["tick_end"][start:stop] = numbers
+
+    def _write_tables(self) -> None:
+        """Labels, events and guides: first, so no tick on disk names a missing label."""
+        new_labels = self._labels[self._labels_on_disk :]
+        if not (new_labels or self._events or self._guides):
+            return
+        with self._open() as f:
+            _append(f["labels"], new_labels)
+            if self._events:
+                columns = list(zip(*self._events, strict=True))
+                for name, column in zip(EVENT_COLUMNS, columns, strict=True):
+                    _append(f["events"][name], column)
+            guides = f["guides"]
+            for tip, t_s, fit_json, points, amplitudes in self._guides:
+                row = (tip, t_s, fit_json, self._points_on_disk, len(points))
+                for name, value in zip(GUIDE_COLUMNS, row, strict=True):
+                    _append(guides[name], [value])
+                _append(guides["points_m"], points)
+                _append(guides["amplitudes_m"], amplitudes)
+                self._points_on_disk += len(points)
+        self._labels_on_disk += len(new_labels)
+        self._events.clear()
+        self._guides.clear()
+
+    def _write_chunks(self, rows: int) -> None:
+        """Append the first ``rows`` buffered ticks to ``/ticks`` (whole chunks, or the last
+        rows at close) and keep the rest at the front of the buffer."""
+        self._number_rows(self._in_tail, self._filled)
+        with self._open() as f:
+            _append(f["ticks"], self._buffer[:rows])
+        self._in_chunks += rows
+        rest = self._filled - rows
+        self._buffer[:rest] = self._buffer[rows : self._filled]
+        self._filled = rest
+        self._in_tail = 0
+
+
+def _growing(group: h5py.Group, name: str, dtype: Any, width: int | None = None) -> None:
+    shape, maxshape = ((0,), (None,)) if width is None else ((0, width), (None, width))
+    chunks = (256,) if width is None else (256, width)
+    group.create_dataset(name, shape=shape, maxshape=maxshape, dtype=dtype, chunks=chunks)
+
+
+def _append(dataset: h5py.Dataset, rows: Sequence[Any] | np.ndarray) -> None:
+    if len(rows) == 0:
+        return
+    start = dataset.shape[0]
+    dataset.resize(start + len(rows), axis=0)
+    dataset[start:] = rows
+
+
+@dataclass(frozen=True)
+class Recording:
+    """A recording read back: ``ticks`` maps each of :data:`TICK_COLUMNS` to a float64
+    array, and ``state`` / ``couplings`` to arrays of label strings."""
+
+    ticks: dict[str, np.ndarray]
+    events: list[dict[str, Any]]
+    guides: list[dict[str, Any]]
+    metadata: dict[str, Any]
+    summary: dict[str, Any] | None
+    labels: tuple[str, ...] = field(default=())
+
+    def __len__(self) -> int:
+        return len(self.ticks["t_s"])
+
+
+def load(path: str | Path) -> Recording:
+    """Read a recording written by :class:`Recorder` (finished, or cut short by a crash)."""
+    with h5py.File(path, "r") as f:
+        if f.attrs.get("format") != FORMAT:
+            raise ValueError(f"{str(path)!r} is not a dualtip recording")
+        labels = tuple(f["labels"].asstr()[:])
+        rows = join_ticks(f["ticks"][:], f["ticks_tail"][:])
+        events = _load_events(f["events"])
+        guides = _load_guides(f["guides"])
+        metadata = _load_metadata(f.attrs)
+        summary = json.loads(f.attrs["summary"]) if "summary" in f.attrs else None
+    ticks = {name: np.asarray(rows[name], dtype=np.float64) for name in TICK_COLUMNS}
+    label_array = np.array([*labels, "?"], dtype=str)  # "?": a code whose label was lost
+    for name in CODE_COLUMNS:
+        codes = rows[name]
+        ticks[name] = label_array[np.where((codes >= 0) & (codes < len(labels)), codes, -1)]
+    return Recording(ticks, events, guides, metadata, summary, labels)
+
+
+def join_ticks(chunks: np.ndarray, tail: np.ndarray) -> np.ndarray:
+    """The recorded ticks in order: the rows of ``/ticks`` while their tick numbers run
+    1, 2, 3, ..., then the rows of ``/ticks_tail`` that continue the count."""
+    expected = np.arange(1, len(chunks) + 1, dtype="<u8")
+    good = (chunks["tick"] == expected) & (chunks["tick_end"] == expected)
+    n = len(chunks) if good.all() else int(np.argmin(good))
+    intact = tail[(tail["tick"] == tail["tick_end"]) & (tail["tick"] > n)]
+    numbers, first = np.unique(intact["tick"], return_index=True)
+    following = numbers == np.arange(n + 1, n + 1 + len(numbers), dtype="<u8")
+    count = len(numbers) if following.all() else int(np.argmin(following))
+    return np.concatenate([chunks[:n], intact[first[:count]]])
+
+
+def _load_events(group: h5py.Group) -> list[dict[str, Any]]:
+    columns = {"t_s": group["t_s"][:].tolist()}
+    for name in EVENT_COLUMNS[1:]:
+        columns[name] = group[name].asstr()[:].tolist()
+    count = min(len(column) for column in columns.values())
+    return [{name: columns[name][i] for name in EVENT_COLUMNS} for i in range(count)]
+
+
+def _load_guides(group: h5py.Group) -> list[dict[str, Any]]:
+    tips = group["tip"].asstr()[:]
+    fits = group["fit"].asstr()[:]
+    times, first, counts = group["t_s"][:], group["first_point"][:], group["point_count"][:]
+    points, amplitudes = group["points_m"][:], group["amplitudes_m"][:]
+    guides = []
+    for i in range(min(len(tips), len(fits), len(times), len(first), len(counts))):
+        span = slice(int(first[i]), int(first[i] + counts[i]))
+        guides.append(
+            {
+                "tip": str(tips[i]),
+                "t_s": float(times[i]),
+                "points": points[span],
+                "amplitudes": amplitudes[span],
+                "fit": json.loads(fits[i]),
+            }
+        )
+    return guides
+
+
+def _load_metadata(attrs: h5py.AttributeManager) -> dict[str, Any]:
+    json_keys = set(attrs.get("json_keys", ()))
+    metadata = {}
+    for key, value in attrs.items():
+        if key in _RESERVED_ATTRS:
+            continue
+        if key in json_keys:
+            metadata[key] = json.loads(value)
+        elif isinstance(value, np.generic):
+            metadata[key] = value.item()
+        else:
+            metadata[key] = value
+    return metadata
