@@ -44,6 +44,10 @@ def _run_options(parser: argparse.ArgumentParser) -> None:
                         help="simulated-time limit, s (default 900)")
     parser.add_argument("--json", action="store_true",
                         help="print the summary as one JSON object on the last line")
+    parser.add_argument("--record", type=Path, metavar="PATH.h5",
+                        help="record every tick and event to an HDF5 file")
+    parser.add_argument("--force", action="store_true",
+                        help="overwrite an existing recording")
 
 
 @command("run", "run a protocol (on the simulated rig by default)", _run_options)
@@ -54,10 +58,56 @@ def run_command(args: argparse.Namespace) -> int:
                          seed=args.seed, rig=args.rig, plugins=tuple(args.plugin),
                          feedback=args.feedback, max_time=args.max_time)
     run = prepare(options)
-    run.loop.run()
-    summary = summarise(run)
+    recorder = _recorder(run, args)
+    try:
+        run.loop.run()
+    finally:
+        summary = summarise(run)
+        if recorder is not None:
+            recorder.close(summary)
     _print_summary(summary, as_json=args.json)
     return EXIT_OK if summary["ok"] else EXIT_FAILED
+
+
+def _recorder(run, args: argparse.Namespace):
+    """The run's recorder when ``--record`` was given; an existing file is bad input."""
+    if args.record is None:
+        return None
+    from .record_run import RunRecorder
+    from .recording import RecordingExists
+
+    try:
+        return RunRecorder(run, args.record, force=args.force)
+    except RecordingExists:
+        raise InputError(args.record, None, "--record",
+                         "the recording already exists; pass --force to overwrite it") from None
+    except OSError as exc:
+        raise InputError(args.record, None, "", f"cannot write recording ({exc})") from None
+
+
+def _plot_options(parser: argparse.ArgumentParser) -> None:
+    from .plot import FIGURES
+
+    parser.add_argument("recording", type=Path, help="a recording made with --record")
+    parser.add_argument("--figure", required=True, choices=sorted(FIGURES),
+                        help="which figure to draw")
+    parser.add_argument("-o", "--output", type=Path, help="PNG to write (default: next to "
+                        "the recording, named after the figure)")
+
+
+@command("plot", "draw a standard figure from a recording", _plot_options)
+def plot_command(args: argparse.Namespace) -> int:
+    from .plot import render
+
+    if not args.recording.is_file():
+        raise InputError(args.recording, None, "", "no such recording")
+    out = args.output or args.recording.with_name(f"{args.recording.stem}-{args.figure}.png")
+    try:
+        path = render(args.recording, args.figure, out)
+    except (ValueError, OSError) as exc:
+        raise InputError(args.recording, None, args.figure, str(exc)) from None
+    print(path)
+    return EXIT_OK
 
 
 def _print_summary(summary: dict, *, as_json: bool) -> None:

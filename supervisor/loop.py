@@ -70,7 +70,7 @@ class Loop:
         self.signals = supervisor.signals
         self.safety = Safety(run.config)
         self.command = Command()
-        self.observers = observers
+        self.observers = list(observers)
         self.max_time = max_time
         self.max_overruns = max_overruns
         self.stats = LoopStats()

@@ -105,9 +105,11 @@ class Supervisor:
         return self.state in TERMINAL
 
     def start(self, reading: Reading, handle) -> None:
-        """Build the initial leaf's phase (the machine is already in it)."""
+        """Build the initial leaf's phase (the machine is already in it) and announce it."""
         self.reading, self.handle = reading, handle
         self._enter_leaf(self.state, "start")
+        if self.notify is not None:
+            self.notify(reading.t, "start", "", self.state)
 
     def fire(self, event: str, reading: Reading | None = None, handle=None) -> bool:
         """Trigger ``event``; in confirm mode an automatic event waits for ``confirm``."""

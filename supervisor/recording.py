@@ -104,6 +104,9 @@ TICK_COLUMNS: tuple[str, ...] = (
     "haptic_x_N",
     "haptic_y_N",
     "haptic_z_N",
+    "motorized_read_x_m",
+    "motorized_read_y_m",
+    "motorized_read_z_m",
 )
 
 _N_COLUMNS = len(TICK_COLUMNS)

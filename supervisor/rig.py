@@ -105,7 +105,8 @@ class Setup:
     """What a rig adapter hands the supervisor: the devices and the clock.
 
     ``truth`` is for the run summary and benchmarks only (a simulator's ground truth of
-    sphere positions); the loop and the couplings never read it.
+    sphere positions); the loop and the couplings never read it. ``duration`` (s) bounds
+    a run whose data ends (a replay).
     """
 
     rig: Rig
@@ -113,3 +114,4 @@ class Setup:
     console: Console
     clock: Clock
     truth: object | None = None
+    duration: float | None = None

@@ -46,7 +46,9 @@ class Run:
     supervisor: Supervisor
     loop: Loop
     seed: int
+    adapter: str
     events: list[tuple[float, str, str, str]]
+    event_observers: list[Callable[[float, str, str, str], None]] = field(default_factory=list)
     started: float = field(default_factory=time.time)
 
 
@@ -84,16 +86,22 @@ def prepare(options: RunOptions, *, observers: tuple[Callable, ...] = ()) -> Run
         setpoints={"nanostage": [0.0] * 3, "piezotube": [0.0] * 3, "motorized": [0.0] * 3},
     )
     events: list[tuple[float, str, str, str]] = []
+    event_observers: list[Callable[[float, str, str, str], None]] = []
     hook = registry.manager.hook
 
     def notify(t: float, event: str, source: str, dest: str) -> None:
         events.append((t, event, source, dest))
+        for observe in event_observers:
+            observe(t, event, source, dest)
         hook.dualtip_state_entered(state=dest, event=event, t=t)
 
     supervisor = Supervisor(run, setup.console, Signals(), notify)
-    loop = Loop(setup, supervisor, rate=rig.rate, observers=observers,
-                max_time=options.max_time, max_overruns=rig.safety.max_overruns)
-    return Run(loaded, registry, setup, supervisor, loop, seed, events)
+    max_time = options.max_time if setup.duration is None else min(options.max_time,
+                                                                  setup.duration)
+    loop = Loop(setup, supervisor, rate=rig.rate, observers=observers, max_time=max_time,
+                max_overruns=rig.safety.max_overruns)
+    return Run(loaded, registry, setup, supervisor, loop, seed, adapter, events,
+               event_observers)
 
 
 def summarise(run: Run) -> dict[str, Any]:

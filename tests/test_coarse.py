@@ -31,7 +31,7 @@ def run_until_aligning(seed: int):
 def test_substrate_detection_leaves_both_tips_at_h0(seed):
     run = run_until_aligning(seed)
     world, h0 = run.setup.truth, run.loaded.rig.alignment.h0
-    entered = ["task1.coarse.place"] + [dest for _, _, _, dest in run.events]
+    entered = [dest for _, _, _, dest in run.events]
     assert entered[:5] == COARSE
     for tip in ("I", "II"):
         height = world.tip_in_sample(tip)[2]

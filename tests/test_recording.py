@@ -211,7 +211,7 @@ def test_row_is_the_in_place_fast_path(tmp_path, clock):
 @pytest.mark.parametrize("length", [1, len(TICK_COLUMNS) + 1], ids=["one-value", "one-too-many"])
 def test_a_tick_of_the_wrong_length_is_refused(tmp_path, clock, length):
     rec = Recorder(tmp_path / "run.h5", metadata={}, clock=clock)
-    with pytest.raises(ValueError, match="20 values"):
+    with pytest.raises(ValueError, match=f"{len(TICK_COLUMNS)} values"):
         rec.append_tick([0.0] * length, 0, 0)
 
 

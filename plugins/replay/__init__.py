@@ -1,0 +1,14 @@
+"""The ``replay`` rig adapter: a recording's measurements fed back through the supervisor."""
+
+from __future__ import annotations
+
+from supervisor.hookspecs import hookimpl
+
+__all__ = ["dualtip_rig_adapters"]
+
+
+@hookimpl
+def dualtip_rig_adapters():
+    from .adapter import make_setup
+
+    return {"replay": make_setup}
