@@ -46,6 +46,7 @@ guide:
   spacing: 0.3 um
   window: [0.15, 0.70]
   estimator: known_radius
+  on_line: 30 nm            # contact counts only this close to the grasp line
 
 alignment:
   h0: 550 nm

@@ -76,7 +76,11 @@ class Retract:
 
     Tapping amplitude falls linearly with the gap below ``A0``, so the mean amplitude while
     stopped is the tip's height above the substrate. The tip then rises by ``h0 − gap`` at
-    the approach speed and waits ``settle_time`` before reporting ``settled``.
+    the approach speed and waits ``settle_time`` (at least ``settle + average``) before
+    reporting ``settled``. The height actually reached is noted as ``tip_height_<tip>`` (m):
+    the gap plus the rise of the driven point (the motorized readback averaged while
+    stopped, before and after; the piezotube's command, having no readback), since a stage's
+    resolution (50 nm for the motorized one) keeps it from landing exactly on ``h0``.
     """
 
     settle = 0.05
@@ -92,14 +96,19 @@ class Retract:
         self.samples = 0
         self.target = math.nan
         self.arrived = math.inf
+        self.z_low = 0.0
+        self.z_high = 0.0
+        self.high_samples = 0
 
     def __call__(self, reading: Reading, sig: Signals, cmd: Command, dt: float) -> str | None:
         self.elapsed += dt
         if self.elapsed > self.settle and math.isnan(self.target):
             self.total += sig.amplitude
+            self.z_low += self._driven_z(reading)
             self.samples += 1
             if self.elapsed >= self.settle + self.average:
                 gap = self.total / self.samples
+                self.z_low /= self.samples
                 self.target = self.setpoint[2] + self.alignment.h0 - gap
                 self.run.task.notes[f"substrate_gap_{self.tip}"] = gap
         elif not math.isnan(self.target):
@@ -108,7 +117,22 @@ class Retract:
             self.setpoint[2] = min(self.target, z + step)
             if self.setpoint[2] >= self.target and math.isinf(self.arrived):
                 self.arrived = self.elapsed
+            elif self.elapsed - self.arrived > self.settle:
+                self.z_high += self._driven_z(reading)
+                self.high_samples += 1
         cmd.setpoint[:] = self.setpoint
-        if self.elapsed - self.arrived >= self.alignment.settle_time:
+        waited = self.elapsed - self.arrived
+        if waited >= self.alignment.settle_time and waited >= self.settle + self.average:
+            self._note_height()
             return "settled"
         return None
+
+    def _driven_z(self, reading: Reading) -> float:
+        """Height of the driven point (m): the motorized readback, else the command."""
+        return reading.motorized[2] if self.actuator == "motorized" else self.setpoint[2]
+
+    def _note_height(self) -> None:
+        notes = self.run.task.notes
+        gap = notes[f"substrate_gap_{self.tip}"]
+        if self.high_samples:
+            notes[f"tip_height_{self.tip}"] = gap + self.z_high / self.high_samples - self.z_low

@@ -100,6 +100,8 @@ class Guide(Model):
     spacing: Length = Field(gt=0, description="minimum spacing d between kept points, m")
     window: tuple[float, float] = Field(description="kept amplitude window, fractions of A0")
     estimator: str = Field(description="name of the guide estimator")
+    on_line: Length = Field(30e-9, gt=0,
+                            description="|y − y0| within which the tip is on the grasp line, m")
 
 
 class Couplings(Model):

@@ -6,18 +6,17 @@ path and only does float arithmetic and direct calls.
 
 from __future__ import annotations
 
+from . import guidance  # noqa: F401 - registers the alignment detectors
 from .automation import AUTOMATIONS
 from .context import Command, RunContext
 from .detectors import DETECTORS
 from .plan import LeafSpec
 from .rig import Reading
-from .signals import NAN, Signals
+from .signals import APPROACH, NAN, Signals
 
 __all__ = ["AXES", "Phase"]
 
 AXES = {"x": 0, "y": 1, "z": 2}
-APPROACH = {"I": 1.0, "II": -1.0}
-"""Tip I approaches objects towards +x, Tip II towards −x (SPEC §1)."""
 
 
 class Phase:
@@ -107,15 +106,20 @@ class Phase:
         return event
 
     def _tip(self, reading: Reading, sig: Signals, cmd: Command) -> None:
-        """The driven point in the sample frame (m), from what the rig can tell.
+        """The driven point in the sample frame (m), the point the couplings render against.
 
-        The nanostage reports its position (the tip moves by minus the stage's motion,
-        relative to ``pickup`` once a sphere is grasped); the open-loop piezotube does not,
-        so its point is the command being sent.
+        For the nanostage it is minus the stage's set-point (the tip moves by minus the
+        stage's motion, relative to ``pickup`` once a sphere is grasped): the closed-loop
+        stage follows its set-point within ≈ 1 ms, but a spring rendered on the readback
+        would carry that lag plus a tick, and at ``k_y·α_d`` = 5000 N/m on the handle the
+        delay's negative damping (``k·T`` ≈ 14 N·s/m) exceeds the device's and the hand's
+        (≈ 10 N·s/m): Eq. 4 and Eq. 3's contact spring would oscillate. Measurements that
+        need the true position (the guide's contact points) read the readback themselves.
+        The open-loop piezotube has no readback: its point is the command being sent.
         """
         source = self._tip_from
         if source == "nanostage":
-            n, o = reading.nanostage, self._origin
+            n, o = cmd.setpoint, self._origin
             sig.tip_x, sig.tip_y, sig.tip_z = o[0] - n[0], o[1] - n[1], o[2] - n[2]
         elif source == "piezotube":
             sp = cmd.setpoint

@@ -50,6 +50,8 @@ class TaskBase(Model):
     sphere: str = Field(min_length=1)
     target: XY
     confirm: bool = Field(False, description="wait for the operator at each phase boundary")
+    estimator: str | None = Field(None, min_length=1,
+                                  description="guide estimator, overrides the rig's default")
 
 
 class PickPlace(TaskBase):

@@ -13,9 +13,11 @@ from dataclasses import dataclass
 from .config import Cantilevers
 from .rig import Reading
 
-__all__ = ["NAN", "Sensing", "Signals"]
+__all__ = ["APPROACH", "NAN", "Sensing", "Signals"]
 
 NAN = math.nan
+APPROACH = {"I": 1.0, "II": -1.0}
+"""Tip I approaches objects towards +x, Tip II towards −x (SPEC §1)."""
 
 
 @dataclass(slots=True)

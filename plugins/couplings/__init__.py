@@ -9,6 +9,8 @@ __all__ = ["dualtip_couplings"]
 
 @hookimpl
 def dualtip_couplings():
+    from .amplitude_x import AmplitudeX
+    from .grasp_line_y import GraspLineY
     from .null import Null
 
-    return {"null": Null}
+    return {"null": Null, "amplitude_x": AmplitudeX, "grasp_line_y": GraspLineY}

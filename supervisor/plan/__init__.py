@@ -56,8 +56,8 @@ class GroupSpec:
 GROUPS: dict[str, GroupSpec] = {}
 
 TASK_GROUPS: dict[str, tuple[str, ...]] = {
-    "pick_place": ("coarse",),
-    "push": ("coarse",),
+    "pick_place": ("coarse", "alignI", "alignII"),
+    "push": ("coarse", "alignI"),
 }
 
 
@@ -68,7 +68,7 @@ def group(spec: GroupSpec) -> GroupSpec:
 
 
 def _load_builtin() -> None:
-    from . import coarse  # noqa: F401
+    from . import align, coarse  # noqa: F401
 
 
 _load_builtin()
