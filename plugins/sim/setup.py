@@ -45,5 +45,6 @@ def make_setup(rig: RigConfig, request: SetupRequest) -> Setup:
         controls=Controls(world), tasks=tasks, scene=scene, habits=sim.operator,
         alpha_d=rig.haptic.alpha_d, rng=seeded(seed, 3),
     )
+    operator.witness = world.witness
     clock = VirtualClock(world, operator, 1.0 / rig.rate)
     return Setup(rig=SimRig(world), haptic=handle, console=operator, clock=clock, truth=world)

@@ -77,6 +77,8 @@ class World:
         self.force = {"I": 0.0, "II": 0.0}
         self.grip = None
         self.faults: list = []
+        self.alignment: dict[tuple[int, str], float] = {}
+        """|y_tip − y_centre| (m) when the operator confirmed contact, by (task, tip)."""
 
     # -- geometry -----------------------------------------------------------------------
 
@@ -130,11 +132,37 @@ class World:
         sphere = self.sphere(context.task.sphere)
         tx, ty = context.task.target[0], context.task.target[1]
         x, y, z = sphere.centre
-        return {
+        report = {
             "final_m": [x, y, z],
             "radius_m": sphere.radius,
             "error_nm": math.hypot(x - tx, y - ty) * 1e9,
         }
+        alignment = {}
+        for tip in TIPS:
+            fit = context.fits.get(tip)
+            error = self.alignment.get((context.index, tip))
+            if fit is not None or error is not None:
+                alignment[tip] = {
+                    "error_nm": None if error is None else error * 1e9,
+                    "estimator": None if fit is None else fit.estimator,
+                }
+        if alignment:
+            report["alignment"] = alignment
+        return report
+
+    def witness(self, task_index: int, sphere_id: str, phase: str, command: str) -> None:
+        """The console received ``command`` during ``phase`` (e.g. ``alignI.contact``).
+
+        A confirmed alignment contact is scored at that instant: ``alignment`` gets the
+        y distance (m) between the tip apex and the sphere's centre. Truth stays here; the
+        operator only reports what it pressed, and the loop never sees this.
+        """
+        group, _, leaf = phase.partition(".")
+        if command != "confirm" or leaf != "contact" or group not in ("alignI", "alignII"):
+            return
+        tip = group[len("align"):]
+        _, y, _ = self.tip_in_sample(tip)
+        self.alignment[(task_index, tip)] = abs(y - self.sphere(sphere_id).centre[1])
 
     # -- dynamics -----------------------------------------------------------------------
 

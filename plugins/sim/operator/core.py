@@ -64,6 +64,9 @@ class SimOperator:
         self.elapsed = 0.0
         self.memory: dict[str, Any] = {}
         self._commands: deque[str] = deque()
+        self.witness = None
+        """Called as ``witness(task_index, sphere_id, phase, command)`` on each command
+        pressed (the simulator's scoring; the operator learns nothing from it)."""
         self._behaviour: Behaviour = Behaviour()
         self._started = True
 
@@ -101,6 +104,8 @@ class SimOperator:
 
     def press(self, command: str) -> None:
         self._commands.append(command)
+        if self.witness is not None:
+            self.witness(self.task_index, self.task["sphere"], self.phase, command)
 
     def poll(self) -> str | None:
         return self._commands.popleft() if self._commands else None
