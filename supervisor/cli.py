@@ -77,6 +77,8 @@ def _print_summary(summary: dict, *, as_json: bool) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from . import bench  # noqa: F401 - registers the ``bench`` command
+
     parser = argparse.ArgumentParser(prog="dualtip", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, (help, configure, _) in COMMANDS.items():

@@ -1,0 +1,234 @@
+"""``dualtip bench guide``: Monte Carlo localisation of the grasp line on the simulated rig.
+
+Each trial runs the real supervisor (``dualtip run``'s wiring) on a seeded simulated rig
+with one sphere of random radius (2–3 µm) at a random position, the default noise, drift and
+piezotube hysteresis, and the simulated operator; the run stops once every requested tip
+has its guide. The bench, unlike the loop, reads the simulator's truth to score:
+
+- ``error``: the fitted ``y0`` mapped to the sample frame at the moment of localisation,
+  minus the sphere centre's y. The map is the offset between the tip apex's true y and the
+  coordinate its points are recorded in (Tip I: minus the nanostage readback; Tip II: the
+  piezotube command, which has no readback, so the hysteresis and creep accumulated while
+  exploring are part of the error).
+- ``crlb``: the Cramér–Rao bound on ``y0`` (`supervisor.guide.crlb_y0`) from the trial's own
+  kept points, placed at the tip's true positions, for the true centre, radius and tip
+  height and the amplitude noise alone (``tapping.noise``); aggregated as the rms of the
+  per-trial bounds; ``crlb_ratio`` = ``rms_nm / crlb_nm``.
+- ``time_to_localise_s``: simulated time from entering the tip's ``explore`` to the
+  accepted fit (median over the trials that localised); ``failures``: trials with no guide
+  within ``max_time`` or ending otherwise.
+
+Every estimator explores with the same seeds (common random numbers): trajectories are
+identical until an estimator refuses where another accepts.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from ..guide import ESTIMATORS, crlb_y0
+from ..run import RunOptions, prepare
+from ..units import parse_quantity
+from . import benchmark
+
+__all__ = ["Trial", "guide_bench", "run_trial", "summarise_trials"]
+
+ROOT = Path(__file__).resolve().parents[2]
+GRID_N = (12, 20, 25, 30, 40)
+GRID_D = (0.05e-6, 0.1e-6, 0.2e-6, 0.3e-6, 0.4e-6)
+TIPS = ("I", "II")
+
+
+@dataclass(slots=True)
+class Trial:
+    """One tip's outcome in one trial (lengths in m, times in s; nan when not localised)."""
+
+    tip: str
+    estimator: str
+    error: float = math.nan
+    crlb: float = math.nan
+    time_to_localise: float = math.nan
+    refusals: int = 0
+
+
+@dataclass(slots=True)
+class _Watch:
+    """Tick observer: scores each tip's fit on the tick it is accepted."""
+
+    tips: tuple[str, ...]
+    run: object = None
+    scored: dict = field(default_factory=dict)
+
+    def __call__(self, reading, sig, handle, cmd) -> None:
+        task = self.run.supervisor.run.task
+        for tip in self.tips:
+            if tip in task.fits and tip not in self.scored:
+                self.scored[tip] = self._score(tip, task, reading, sig)
+
+    def _score(self, tip, task, reading, sig) -> tuple[float, float, float]:
+        world = self.run.setup.truth
+        sphere = world.sphere(task.task.sphere)
+        tx, ty, tz = world.tip_in_sample(tip)
+        if tip == "I":
+            fx, fy = -reading.nanostage[0], -reading.nanostage[1]
+        else:
+            fx, fy = sig.tip_x, sig.tip_y
+        fit = task.fits[tip]
+        error = fit.y0 + (ty - fy) - sphere.centre[1]
+        points, _ = task.contact_points[tip]
+        sample_xy = points[:, :2] + (tx - fx, ty - fy)
+        bound = crlb_y0(sample_xy, tuple(sphere.centre[:2]), sphere.radius, tz,
+                        world.sim.tapping.noise)
+        return error, bound, sig.t
+
+
+def _protocol(path: Path, seed: int, rng: np.random.Generator, n: int, d: float,
+              estimator: str) -> None:
+    """A one-sphere protocol: radius uniform in 2–3 µm, centre uniform in ±2 µm."""
+    radius = float(rng.uniform(2e-6, 3e-6))
+    x, y = (float(v) for v in rng.uniform(-2e-6, 2e-6, 2))
+    overrides: dict = {"guide": {"points": n, "spacing": d, "estimator": estimator}}
+    document = {
+        "name": f"guide bench trial {seed}",
+        "rig": str(ROOT / "config" / "rig.yaml"),
+        "sim": str(ROOT / "config" / "sim.yaml"),
+        "seed": seed,
+        "rig_overrides": overrides,
+        "scene": {"spheres": [{"id": "s1", "position": [x, y], "radius": radius}]},
+        "tasks": [{"kind": "pick_place", "sphere": "s1", "target": [x + 12e-6, y]}],
+    }
+    path.write_text(yaml.safe_dump(document))
+
+
+def run_trial(seed: int, tips: tuple[str, ...], n: int, d: float, estimator: str,
+              workdir: Path, max_time: float = 120.0) -> list[Trial]:
+    """Run one seeded trial; one `Trial` per requested tip."""
+    rng = np.random.default_rng([seed, 7])
+    path = workdir / f"trial{seed}.yaml"
+    _protocol(path, seed, rng, n, d, estimator)
+    watch = _Watch(tips)
+    run = prepare(RunOptions(protocol=path, max_time=max_time), observers=(watch,))
+    watch.run = run
+    loop, clock = run.loop, run.setup.clock
+    loop.start()
+    deadline = clock.now()
+    while (len(watch.scored) < len(tips) and not run.supervisor.finished
+           and deadline < max_time):
+        loop.tick()
+        deadline += loop.dt
+        clock.wait_until(deadline)
+    trials = []
+    task = run.supervisor.run.task
+    for tip in tips:
+        trial = Trial(tip, estimator, refusals=task.notes.get(f"refusals_{tip}", 0))
+        if tip in watch.scored:
+            trial.error, trial.crlb, t_fit = watch.scored[tip]
+            entered = next(t for t, _, _, dest in run.events
+                           if dest == f"task1.align{tip}.explore")
+            trial.time_to_localise = t_fit - entered
+        trials.append(trial)
+    return trials
+
+
+def summarise_trials(trials: list[Trial]) -> dict:
+    """The figures of one (tip, estimator) over its trials (nm, s)."""
+    ok = [t for t in trials if math.isfinite(t.error)]
+    errors = np.array([t.error for t in ok]) * 1e9
+    bounds = np.array([t.crlb for t in ok]) * 1e9
+    entry = {"tip": trials[0].tip, "name": trials[0].estimator, "trials": len(trials),
+             "failures": len(trials) - len(ok)}
+    if not ok:
+        return entry | dict.fromkeys(("rms_nm", "median_abs_nm", "p95_nm", "bias_nm", "crlb_nm",
+                                      "crlb_ratio", "time_to_localise_s"))
+    rms = float(np.sqrt(np.mean(errors**2)))
+    crlb = float(np.sqrt(np.mean(bounds**2)))
+    return entry | {
+        "rms_nm": rms,
+        "median_abs_nm": float(np.median(np.abs(errors))),
+        "p95_nm": float(np.percentile(np.abs(errors), 95)),
+        "bias_nm": float(np.mean(errors)),
+        "crlb_nm": crlb,
+        "crlb_ratio": rms / crlb if crlb > 0 else None,
+        "time_to_localise_s": float(np.median([t.time_to_localise for t in ok])),
+        "refusals_mean": float(np.mean([t.refusals for t in trials])),
+    }
+
+
+def guide_bench(*, tips: tuple[str, ...], n: int, d: float, trials: int,
+                estimators: tuple[str, ...], seed: int) -> list[dict]:
+    """Every (tip, estimator) summary for ``trials`` seeded trials at ``n`` points, ``d`` m."""
+    results = []
+    with tempfile.TemporaryDirectory(prefix="dualtip-bench-") as tmp:
+        workdir = Path(tmp)
+        for name in estimators:
+            by_tip: dict[str, list[Trial]] = {tip: [] for tip in tips}
+            for k in range(trials):
+                for trial in run_trial(seed * 100_000 + k, tips, n, d, name, workdir):
+                    by_tip[trial.tip].append(trial)
+            results.extend(summarise_trials(by_tip[tip]) for tip in tips)
+    return results
+
+
+def _configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--tip", choices=("I", "II", "both"), default="both")
+    parser.add_argument("--n", type=int, default=12, help="contact points before the fit")
+    parser.add_argument("--d", default="0.3 um", help="minimum spacing (with units)")
+    parser.add_argument("--trials", type=int, default=None,
+                        help="trials per estimator (default 8; 5 per cell with --grid)")
+    parser.add_argument("--estimator", default="all", help="estimator NAME or all")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--grid", action="store_true",
+                        help="also run the n × d grid of SPEC §3 (long)")
+    parser.add_argument("--json", action="store_true",
+                        help="print the results as one JSON object on the last line")
+
+
+def _print_table(rows: list[dict]) -> None:
+    print(f"{'tip':>3} {'estimator':>13} {'rms':>7} {'med|e|':>7} {'p95':>7} {'bias':>7} "
+          f"{'crlb':>6} {'ratio':>6} {'t_loc':>6} fail  (nm, s)")
+    for r in rows:
+        def f(key, fmt="7.1f"):
+            return format(r[key], fmt) if r.get(key) is not None else "   -  "
+        print(f"{r['tip']:>3} {r['name']:>13} {f('rms_nm')} {f('median_abs_nm')} {f('p95_nm')} "
+              f"{f('bias_nm')} {f('crlb_nm', '6.2f')} {f('crlb_ratio', '6.2f')} "
+              f"{f('time_to_localise_s', '6.2f')} {r['failures']}/{r['trials']}")
+
+
+@benchmark("guide", "Monte Carlo localisation of the grasp line (SPEC §3)", _configure)
+def guide_command(args: argparse.Namespace) -> int:
+    from ..yamlio import InputError
+
+    d = parse_quantity(args.d, "m")
+    tips = TIPS if args.tip == "both" else (args.tip,)
+    names = tuple(sorted(ESTIMATORS)) if args.estimator == "all" else (args.estimator,)
+    for name in names:
+        if name not in ESTIMATORS:
+            raise InputError("--estimator", 0, "estimator",
+                             f"unknown estimator {name!r}; available: {', '.join(ESTIMATORS)}")
+    started = time.perf_counter()
+    trials = args.trials or 8
+    rows = guide_bench(tips=tips, n=args.n, d=d, trials=trials, estimators=names,
+                       seed=args.seed)
+    output = {"estimators": rows, "n": args.n, "d_m": d, "trials": trials, "seed": args.seed}
+    if args.grid:
+        grid = []
+        for n in GRID_N:
+            for spacing in GRID_D:
+                for row in guide_bench(tips=tips, n=n, d=spacing, trials=args.trials or 5,
+                                       estimators=names, seed=args.seed):
+                    grid.append({"n": n, "d_m": spacing} | row)
+        output["grid"] = grid
+    output["wall_time_s"] = time.perf_counter() - started
+    if not args.json:
+        _print_table(rows)
+    print(json.dumps(output) if args.json else f"wall time {output['wall_time_s']:.1f} s")
+    return 0
