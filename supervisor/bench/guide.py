@@ -196,7 +196,7 @@ def _print_table(rows: list[dict]) -> None:
     print(f"{'tip':>3} {'estimator':>13} {'rms':>7} {'med|e|':>7} {'p95':>7} {'bias':>7} "
           f"{'crlb':>6} {'ratio':>6} {'t_loc':>6} fail  (nm, s)")
     for r in rows:
-        def f(key, fmt="7.1f"):
+        def f(key, fmt="7.1f", r=r):
             return format(r[key], fmt) if r.get(key) is not None else "   -  "
         print(f"{r['tip']:>3} {r['name']:>13} {f('rms_nm')} {f('median_abs_nm')} {f('p95_nm')} "
               f"{f('bias_nm')} {f('crlb_nm', '6.2f')} {f('crlb_ratio', '6.2f')} "

@@ -1,0 +1,66 @@
+"""Tip alignment end to end on the simulated rig: states, switches, alignment error."""
+
+from pathlib import Path
+
+import pytest
+
+from supervisor.run import RunOptions, prepare, summarise
+
+PROTOCOL = Path(__file__).resolve().parents[1] / "protocols" / "pick_place.yaml"
+ALIGN_STATES = [f"task1.align{tip}.{leaf}" for tip in ("I", "II")
+                for leaf in ("explore", "guided", "contact")]
+
+
+def _run(seed):
+    seen = {}
+    holder = {}
+
+    def observe(reading, sig, handle, cmd):
+        sup = holder["run"].supervisor
+        if sup.state not in seen:
+            seen[sup.state] = (sup.phase.actuator, sup.phase.photodiode, sig.approach)
+
+    run = prepare(RunOptions(protocol=PROTOCOL, seed=seed, max_time=120.0),
+                  observers=(observe,))
+    holder["run"] = run
+    run.loop.run()
+    return run, seen
+
+
+@pytest.fixture(scope="module", params=[1, 2, 3], ids=lambda s: f"seed{s}")
+def aligned(request):
+    return _run(request.param)
+
+
+def test_alignment_states_are_reached_in_order(aligned):
+    run, _ = aligned
+    states = [dest for _, _, _, dest in run.events]
+    reached = [s for s in states if ".align" in s]
+    assert reached == ALIGN_STATES
+    assert run.supervisor.state == "done"
+
+
+@pytest.mark.parametrize(("group", "switches"), [
+    pytest.param("alignI", ("nanostage", "I", 1.0), id="alignI"),
+    pytest.param("alignII", ("piezotube", "II", -1.0), id="alignII"),
+])
+def test_each_leaf_switches_actuator_photodiode_and_approach_on_entry(aligned, group, switches):
+    _, seen = aligned
+    for leaf in ("explore", "guided", "contact"):
+        assert seen[f"task1.{group}.{leaf}"] == switches
+
+
+def test_alignment_error_at_contact_is_within_bounds(aligned):
+    run, _ = aligned
+    alignment = summarise(run)["tasks"][0]["alignment"]
+    assert alignment["I"]["estimator"] == alignment["II"]["estimator"] == "known_radius"
+    assert alignment["I"]["error_nm"] <= 30.0
+    assert alignment["II"]["error_nm"] <= 100.0
+
+
+def test_the_guide_exists_only_after_the_fit(aligned):
+    run, _ = aligned
+    task = run.supervisor.run.task
+    for tip in ("I", "II"):
+        assert task.grasp_line[tip] == task.fits[tip].y0
+        assert task.fits[tip].n_points >= run.supervisor.run.config.guide.points

@@ -1,0 +1,27 @@
+"""``dualtip bench guide``: a small, fast run produces the JSON fields."""
+
+import json
+
+import pytest
+
+from supervisor.cli import main
+
+FIELDS = {"tip", "name", "rms_nm", "median_abs_nm", "p95_nm", "bias_nm", "crlb_nm",
+          "crlb_ratio", "time_to_localise_s", "failures"}
+
+
+def test_bench_guide_json_has_the_figures_per_tip_and_estimator(capsys):
+    status = main(["bench", "guide", "--tip", "I", "--trials", "1", "--estimator",
+                   "known_radius", "--d", "300 nm", "--json"])
+    assert status == 0
+    result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    (row,) = result["estimators"]
+    assert set(row) >= FIELDS
+    assert (row["tip"], row["name"], row["failures"]) == ("I", "known_radius", 0)
+    assert row["crlb_nm"] > 0 and row["rms_nm"] >= 0
+    assert result["d_m"] == pytest.approx(300e-9)
+
+
+def test_bench_guide_refuses_an_unknown_estimator(capsys):
+    assert main(["bench", "guide", "--estimator", "nonesuch"]) == 2
+    assert "nonesuch" in capsys.readouterr().err
