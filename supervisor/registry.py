@@ -75,25 +75,12 @@ class Registry:
         return sorted(self.provided[kind])
 
 
-BUILTIN_PLUGINS = {
-    "couplings": "plugins.couplings",
-    "estimators": "plugins.estimators",
-    "sim": "plugins.sim",
-}
-"""The built-ins ``pyproject.toml`` declares in the ``dualtip`` entry-point group. They are
-loaded through the entry points; one missing there (an editable install whose metadata
-predates the entry point) is registered from here under the same name."""
-
-
 def build_registry(extra_modules: Iterable[str] = (), *, entry_points: bool = True) -> Registry:
     """Load the ``dualtip`` entry-point plugins and the modules named by ``--plugin``."""
     manager = pluggy.PluginManager(hookspecs.PROJECT)
     manager.add_hookspecs(hookspecs)
     if entry_points:
         manager.load_setuptools_entrypoints(hookspecs.PROJECT)
-        for name, module in BUILTIN_PLUGINS.items():
-            if manager.get_plugin(name) is None and not manager.is_blocked(name):
-                manager.register(importlib.import_module(module), name=name)
     for name in extra_modules:
         try:
             module = importlib.import_module(name)
