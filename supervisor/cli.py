@@ -77,6 +77,8 @@ def _print_summary(summary: dict, *, as_json: bool) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from . import commands  # noqa: F401 - registers validate, step, plugins, graph
+
     parser = argparse.ArgumentParser(prog="dualtip", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, (help, configure, _) in COMMANDS.items():
@@ -92,7 +94,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return function(args)
     except (InputError, PluginError) as exc:
-        print(f"dualtip: error: {exc}", file=sys.stderr)
+        for line in str(exc).splitlines():
+            print(f"dualtip: error: {line}", file=sys.stderr)
         return EXIT_INPUT
     except KeyboardInterrupt:
         print("dualtip: interrupted", file=sys.stderr)
@@ -100,4 +103,6 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from .cli import main as package_main  # the module the sub-commands register in
+
+    sys.exit(package_main())

@@ -6,6 +6,7 @@ once loaded; YAML may write units ("0.3 um", "2.8 N/m").
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal, TypeVar
 
@@ -30,6 +31,7 @@ __all__ = [
     "Guide",
     "Haptic",
     "Model",
+    "OverridesAt",
     "RigConfig",
     "Safety",
     "Stage",
@@ -157,13 +159,66 @@ def _deep_merge(base: Any, override: Any) -> Any:
     return override
 
 
-def validate_model(model: type[M], data: Any, path: str | Path, lines: LineMap) -> M:
-    """Validate ``data`` as ``model``; the first error becomes an ``InputError`` with its line."""
+@dataclass(frozen=True, slots=True)
+class OverridesAt:
+    """Where inline overrides were written: the file, its line map and their key path.
+
+    A protocol's ``rig_overrides`` are ``OverridesAt(protocol, lines, ("rig_overrides",))``;
+    an error in an overridden key then names the protocol's file, line and key.
+    """
+
+    path: Path
+    lines: LineMap
+    key: tuple[str | int, ...]
+
+
+def _without_tags(loc: tuple, data: Any) -> tuple:
+    """``loc`` without the tags pydantic inserts for a discriminated union (``kind`` values).
+
+    A tag is a non-final part naming no key of the mapping it stands in but equal to one of
+    its values (``tasks.0.pick_place.target`` is written ``tasks.0.target``).
+    """
+    kept, node = [], data
+    for position, part in enumerate(loc):
+        is_tag = (isinstance(node, dict) and isinstance(part, str) and part not in node
+                  and position + 1 < len(loc) and part in map(str, node.values()))
+        if is_tag:
+            continue
+        kept.append(part)
+        try:
+            node = node[part]
+        except (KeyError, IndexError, TypeError):
+            node = None
+    return tuple(kept)
+
+
+def _overridden(loc: tuple, overrides: Any) -> bool:
+    """True when the value at ``loc`` was written (or replaced) by ``overrides``."""
+    node = overrides
+    for part in loc:
+        if not isinstance(node, dict):
+            return True
+        if part not in node:
+            return False
+        node = node[part]
+    return True
+
+
+def validate_model(model: type[M], data: Any, path: str | Path, lines: LineMap, *,
+                   overrides: dict | None = None,
+                   overrides_at: OverridesAt | None = None) -> M:
+    """Validate ``data`` as ``model``; the first error becomes an ``InputError`` with its line.
+
+    An error in a key that ``overrides`` wrote is reported where ``overrides_at`` says.
+    """
     try:
         return model.model_validate(data)
     except ValidationError as exc:
         error = exc.errors(include_url=False)[0]
-        where = locate(error["loc"], lines)
+        loc = _without_tags(error["loc"], data)
+        if overrides_at is not None and overrides and loc and _overridden(loc, overrides):
+            path, lines, loc = overrides_at.path, overrides_at.lines, (*overrides_at.key, *loc)
+        where = locate(loc, lines)
         message = error["msg"]
         if error["type"] == "missing":
             message = "required key is missing"
@@ -172,8 +227,12 @@ def validate_model(model: type[M], data: Any, path: str | Path, lines: LineMap) 
         raise InputError(path, where.line, where.key, message) from None
 
 
-def load_model(model: type[M], path: str | Path, overrides: dict | None = None) -> M:
-    """Load a YAML file as ``model``, with optional inline overrides merged on top."""
+def load_model(model: type[M], path: str | Path, overrides: dict | None = None, *,
+               overrides_at: OverridesAt | None = None) -> M:
+    """Load a YAML file as ``model``, with optional inline overrides merged on top.
+
+    ``overrides_at`` says where the overrides were written, for error messages.
+    """
     data, lines = load_yaml(path)
     if data is None:
         data = {}
@@ -181,4 +240,5 @@ def load_model(model: type[M], path: str | Path, overrides: dict | None = None) 
         raise InputError(path, 1, "", "expected a mapping at the top level")
     if overrides:
         data = _deep_merge(data, overrides)
-    return validate_model(model, data, path, lines)
+    return validate_model(model, data, path, lines, overrides=overrides,
+                          overrides_at=overrides_at)

@@ -38,7 +38,10 @@ def dualtip_rig_adapters() -> Mapping[str, Callable[..., Any]]:
     """Rig adapters by name (``--rig NAME[:ARG]``).
 
     Each factory is called as ``factory(rig_config, request)`` with a
-    ``supervisor.registry.SetupRequest`` and returns a ``supervisor.rig.Setup``.
+    ``supervisor.registry.SetupRequest`` and returns a ``supervisor.rig.Setup``. A factory
+    may have a ``validate(rig_config, request)`` attribute that checks the request without
+    building anything (no hardware touched) and raises ``InputError``; ``dualtip validate``
+    and ``dualtip run`` call it first (the ``sim`` adapter validates ``sim.yaml`` there).
     """
 
 

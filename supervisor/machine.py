@@ -19,6 +19,7 @@ from transitions.extensions.nesting import HierarchicalMachine, NestedState
 from .context import RunContext, TaskContext
 from .phase import Phase
 from .plan import GROUPS, NEXT, TASK_GROUPS, LeafSpec
+from .plan.overrides import with_couplings
 from .rig import Console, Reading
 from .signals import Signals
 
@@ -149,7 +150,7 @@ class Supervisor:
             index = int(head[4:]) - 1
             run.current = index
             group, _, leaf = rest.partition(".")
-            spec = GROUPS[group].leaf(leaf)
+            spec = with_couplings(GROUPS[group].leaf(leaf), group, run.task.task)
         else:
             spec = IDLE
         self.phase = Phase(state, spec, run, self.reading, self.handle)

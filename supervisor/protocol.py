@@ -10,9 +10,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import Field, field_validator
+from pydantic import Field
 
-from .config import Model, RigConfig, load_model
+from .config import Model, OverridesAt, RigConfig, load_model
 from .units import Length, Stiffness
 from .yamlio import InputError, load_yaml
 
@@ -30,17 +30,10 @@ class SphereSpec(Model):
 
 
 class Scene(Model):
-    spheres: list[SphereSpec] = Field(min_length=1)
+    """The simulated rig's sample; ids are unique and spheres do not overlap (checked by
+    ``supervisor.validate``, which can name the offending entry)."""
 
-    @field_validator("spheres")
-    @classmethod
-    def _unique_ids(cls, spheres: list[SphereSpec]) -> list[SphereSpec]:
-        seen: set[str] = set()
-        for sphere in spheres:
-            if sphere.id in seen:
-                raise ValueError(f"sphere id {sphere.id!r} is used twice")
-            seen.add(sphere.id)
-        return spheres
+    spheres: list[SphereSpec] = Field(min_length=1)
 
     def radius(self, sphere_id: str) -> float:
         return next(s.radius for s in self.spheres if s.id == sphere_id)
@@ -50,6 +43,10 @@ class TaskBase(Model):
     sphere: str = Field(min_length=1)
     target: XY
     confirm: bool = Field(False, description="wait for the operator at each phase boundary")
+    couplings: dict[str, str] = Field(
+        default_factory=dict,
+        description="GROUP.LEAF.AXIS → coupling name: sets that leaf's coupling on that axis",
+    )
 
 
 class PickPlace(TaskBase):
@@ -96,8 +93,14 @@ class Loaded(Model):
 
 def load_protocol(path: str | Path, *, rig_path: str | Path | None = None,
                   sim_path: str | Path | None = None) -> Loaded:
-    """Read, validate and resolve a protocol; ``rig_path``/``sim_path`` replace its own."""
+    """Read, validate and resolve a protocol; ``rig_path``/``sim_path`` replace its own.
+
+    Raises ``InputError`` for a schema error (in the protocol, the rig file or an inline
+    override, each located where it was written) and for an impossible plan
+    (``supervisor.validate.plan_errors``).
+    """
     from .config import validate_model
+    from .validate import PlanError, plan_errors
 
     path = Path(path)
     data, lines = load_yaml(path)
@@ -107,6 +110,12 @@ def load_protocol(path: str | Path, *, rig_path: str | Path | None = None,
     base = path.parent
     rig_file = Path(rig_path) if rig_path else base / protocol.rig
     sim_file = Path(sim_path) if sim_path else base / protocol.sim
-    rig = load_model(RigConfig, rig_file, protocol.rig_overrides or None)
+    if rig_path is None and not rig_file.is_file():
+        raise InputError(path, lines.get(("rig",)), "rig", f"no such file: {rig_file}")
+    rig = load_model(RigConfig, rig_file, protocol.rig_overrides or None,
+                     overrides_at=OverridesAt(path, lines, ("rig_overrides",)))
+    errors = plan_errors(path, protocol, lines, rig)
+    if errors:
+        raise PlanError(errors)
     return Loaded(path=path, protocol=protocol, rig=rig, rig_path=rig_file, sim_path=sim_file,
                   lines=lines)

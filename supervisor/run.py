@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .config import RigConfig
+from .config import OverridesAt, RigConfig
 from .context import RunContext
 from .loop import Loop
 from .machine import Supervisor, new_task_contexts
@@ -17,8 +17,9 @@ from .protocol import Loaded, load_protocol
 from .registry import PluginError, Registry, SetupRequest, build_registry
 from .rig import Clock, Console, Haptic, Rig, Setup
 from .signals import Signals
+from .validate import PlanError, check_request, coupling_errors
 
-__all__ = ["Run", "RunOptions", "prepare", "summarise"]
+__all__ = ["Run", "RunOptions", "load_checked", "prepare", "setup_request", "summarise"]
 
 
 @dataclass(slots=True)
@@ -58,8 +59,21 @@ def _check_setup(setup: Setup, name: str) -> None:
                 f"rig adapter {name!r} gave a {part} that is not a {protocol.__name__}")
 
 
-def prepare(options: RunOptions, *, observers: tuple[Callable, ...] = ()) -> Run:
-    """Load and validate everything (raising ``InputError``/``PluginError``), wire the run."""
+def setup_request(loaded: Loaded, options: RunOptions, seed: int) -> tuple[str, SetupRequest]:
+    """The rig adapter's name and what it is asked to build (``--rig NAME[:ARG]``)."""
+    protocol = loaded.protocol
+    adapter, _, argument = options.rig.partition(":")
+    request = SetupRequest(
+        sim_path=loaded.sim_path, scene=protocol.scene, seed=seed, argument=argument or None,
+        options={"sim_overrides": protocol.sim_overrides, "tasks": protocol.tasks,
+                 "sim_overrides_at": OverridesAt(loaded.path, loaded.lines, ("sim_overrides",)),
+                 **options.extra},
+    )
+    return adapter, request
+
+
+def load_checked(options: RunOptions) -> tuple[Loaded, Registry]:
+    """The protocol (``--feedback`` applied) and the plugins, with every name checked."""
     loaded = load_protocol(options.protocol, rig_path=options.config, sim_path=options.sim)
     protocol = loaded.protocol
     if options.feedback:
@@ -68,14 +82,21 @@ def prepare(options: RunOptions, *, observers: tuple[Callable, ...] = ()) -> Run
         protocol = protocol.model_copy(update={"tasks": tasks})
         loaded = loaded.model_copy(update={"protocol": protocol})
     registry = build_registry((*protocol.plugins, *options.plugins))
+    errors = coupling_errors(loaded, registry)
+    if errors:
+        raise PlanError(errors)
+    return loaded, registry
+
+
+def prepare(options: RunOptions, *, observers: tuple[Callable, ...] = ()) -> Run:
+    """Load and validate everything (raising ``InputError``/``PluginError``), wire the run."""
+    loaded, registry = load_checked(options)
+    protocol = loaded.protocol
     seed = protocol.seed if options.seed is None else options.seed
-    adapter, _, argument = options.rig.partition(":")
-    request = SetupRequest(
-        sim_path=loaded.sim_path, scene=protocol.scene, seed=seed, argument=argument or None,
-        options={"sim_overrides": protocol.sim_overrides, "tasks": protocol.tasks,
-                 **options.extra},
-    )
-    setup = registry.get("rig_adapters", adapter)(loaded.rig, request)
+    adapter, request = setup_request(loaded, options, seed)
+    factory = registry.get("rig_adapters", adapter)
+    check_request(factory, loaded.rig, request)
+    setup = factory(loaded.rig, request)
     _check_setup(setup, adapter)
     rig: RigConfig = loaded.rig
     contexts = new_task_contexts(protocol.tasks, rig.couplings)

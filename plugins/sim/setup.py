@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from supervisor.config import RigConfig, load_model
 from supervisor.registry import SetupRequest
 from supervisor.rig import Setup
+from supervisor.yamlio import InputError
 
 from .config import SimConfig
 from .handle import SimHandle
@@ -13,7 +16,7 @@ from .operator import SimOperator, register
 from .rig import Controls, SimRig, VirtualClock, seeded
 from .world import Sphere, World
 
-__all__ = ["make_setup", "spheres_from_scene"]
+__all__ = ["make_setup", "sim_config", "spheres_from_scene"]
 
 
 def spheres_from_scene(scene, sim: SimConfig, rng) -> list[Sphere]:
@@ -28,10 +31,26 @@ def spheres_from_scene(scene, sim: SimConfig, rng) -> list[Sphere]:
     return spheres
 
 
+def sim_config(request: SetupRequest) -> SimConfig:
+    """``sim.yaml`` with the protocol's ``sim_overrides``; an error names where it was written
+    (the protocol's ``sim`` key for a missing file, its line for an overridden key)."""
+    overrides = request.options.get("sim_overrides") or None
+    written_at = request.options.get("sim_overrides_at")
+    path = Path(request.sim_path)
+    if written_at is not None and not path.is_file():
+        raise InputError(written_at.path, written_at.lines.get(("sim",)), "sim",
+                         f"no such file: {path}")
+    return load_model(SimConfig, path, overrides, overrides_at=written_at)
+
+
+def check_request(rig: RigConfig, request: SetupRequest) -> None:
+    """``make_setup.validate``: check the simulation configuration without building the rig."""
+    sim_config(request)
+
+
 def make_setup(rig: RigConfig, request: SetupRequest) -> Setup:
     """The ``sim`` rig adapter: a seeded world, its operator and a virtual clock."""
-    overrides = request.options.get("sim_overrides") or None
-    sim = load_model(SimConfig, request.sim_path, overrides)
+    sim = sim_config(request)
     seed = request.seed
     world = World(rig, sim, spheres_from_scene(request.scene, sim, seeded(seed, 1)),
                   seed=seed)
@@ -47,3 +66,6 @@ def make_setup(rig: RigConfig, request: SetupRequest) -> Setup:
     )
     clock = VirtualClock(world, operator, 1.0 / rig.rate)
     return Setup(rig=SimRig(world), haptic=handle, console=operator, clock=clock, truth=world)
+
+
+make_setup.validate = check_request
