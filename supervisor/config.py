@@ -173,16 +173,17 @@ class OverridesAt:
 
 
 def _without_tags(loc: tuple, data: Any) -> tuple:
-    """``loc`` without the tags pydantic inserts for a discriminated union (``kind`` values).
-
-    A tag is a non-final part naming no key of the mapping it stands in but equal to one of
-    its values (``tasks.0.pick_place.target`` is written ``tasks.0.target``).
+    """``loc`` without the parts pydantic inserts for unions: a discriminated union's tag
+    (a non-final part naming no key of its mapping but equal to one of its values, so
+    ``tasks.0.pick_place.target`` is written ``tasks.0.target``) and a union member's type
+    (``tuple[...]``).
     """
     kept, node = [], data
     for position, part in enumerate(loc):
-        is_tag = (isinstance(node, dict) and isinstance(part, str) and part not in node
-                  and position + 1 < len(loc) and part in map(str, node.values()))
-        if is_tag:
+        unknown = isinstance(part, str) and not (isinstance(node, dict) and part in node)
+        is_tag = (unknown and isinstance(node, dict) and position + 1 < len(loc)
+                  and part in map(str, node.values()))
+        if is_tag or (unknown and "[" in part):
             continue
         kept.append(part)
         try:
@@ -219,7 +220,7 @@ def validate_model(model: type[M], data: Any, path: str | Path, lines: LineMap, 
         if overrides_at is not None and overrides and loc and _overridden(loc, overrides):
             path, lines, loc = overrides_at.path, overrides_at.lines, (*overrides_at.key, *loc)
         where = locate(loc, lines)
-        message = error["msg"]
+        message = error["msg"].removeprefix("Value error, ")
         if error["type"] == "missing":
             message = "required key is missing"
         elif error["type"] == "extra_forbidden":

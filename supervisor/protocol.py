@@ -25,7 +25,8 @@ class SphereSpec(Model):
     """A sphere of the scene: centre (x, y[, z]) in the sample frame, radius (m)."""
 
     id: str = Field(min_length=1)
-    position: tuple[Length, Length] | tuple[Length, Length, Length]
+    position: tuple[Length, ...] = Field(min_length=2, max_length=3,
+                                         description="(x, y) on the substrate or (x, y, z), m")
     radius: Length = Field(gt=0)
 
 
