@@ -1,0 +1,136 @@
+"""Plan checks (``supervisor.validate``) and ``dualtip validate``: possible plans pass,
+impossible ones are refused with the file, line and key of the offending entry."""
+
+import math
+from pathlib import Path
+
+import pytest
+import yaml
+
+from supervisor.cli import main
+from supervisor.protocol import load_protocol
+from supervisor.validate import CONTACT_TOLERANCE, PlanError, check_request
+from supervisor.yamlio import InputError
+
+ROOT = Path(__file__).resolve().parents[1]
+R = 2.5e-6  # sphere radius, m
+UM = 1e-6
+
+
+def sphere(id_, x, y, z=None, radius=R):
+    position = [x, y] if z is None else [x, y, z]
+    return {"id": id_, "position": position, "radius": radius}
+
+
+def pick(id_, x, y, **extra):
+    return {"kind": "pick_place", "sphere": id_, "target": [x, y], **extra}
+
+
+def write(tmp_path, spheres, tasks, **extra) -> Path:
+    data = {"name": "plan", "rig": str(ROOT / "config" / "rig.yaml"),
+            "sim": str(ROOT / "config" / "sim.yaml"), "scene": {"spheres": spheres},
+            "tasks": tasks, **extra}
+    path = tmp_path / "plan.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def errors(path) -> list[InputError]:
+    try:
+        load_protocol(path)
+    except PlanError as exc:
+        return exc.errors
+    return []
+
+
+def triangle():
+    """Three touching spheres on the substrate and the pocket on top of them (m)."""
+    h = 2 * R * math.sqrt(3) / 2
+    base = [sphere("a", 0.0, 0.0), sphere("b", 2 * R, 0.0), sphere("c", R, h)]
+    top = (R, h / 3, R + 2 * R * math.sqrt(2 / 3))
+    return base, top
+
+
+@pytest.mark.parametrize("gap", [0.0, CONTACT_TOLERANCE * 0.9, -CONTACT_TOLERANCE * 0.9],
+                         ids=["touching", "just-apart", "just-pressed"])
+def test_touching_spheres_are_allowed(tmp_path, gap):
+    spheres = [sphere("a", 0.0, 0.0), sphere("b", 2 * R + gap, 0.0)]
+    assert errors(write(tmp_path, spheres, [pick("a", -10 * UM, 0.0)])) == []
+
+
+def test_sphere_resting_in_the_pocket_of_three_is_allowed(tmp_path):
+    base, top = triangle()
+    assert errors(write(tmp_path, [*base, sphere("d", *top)], [pick("a", -10 * UM, 0.0)])) == []
+
+
+def test_sphere_just_above_the_pocket_floats(tmp_path):
+    base, (x, y, z) = triangle()
+    found = errors(write(tmp_path, [*base, sphere("d", x, y, z + 0.2 * UM)],
+                         [pick("a", -10 * UM, 0.0)]))
+    assert [e.key for e in found] == ["scene.spheres.3.position"]
+    assert "floats" in found[0].message
+
+
+def test_placing_on_spheres_needs_a_sphere_underneath(tmp_path):
+    base, (x, y, _) = triangle()
+    spheres = [*base, sphere("d", 20 * UM, 0.0)]
+    assert errors(write(tmp_path, spheres, [pick("d", x, y, place_on="spheres")])) == []
+    found = errors(write(tmp_path, spheres, [pick("d", 15 * UM, 0.0, place_on="spheres")]))
+    assert [e.key for e in found] == ["tasks.0.place_on"]
+
+
+def test_a_task_starts_where_the_previous_one_left_the_sphere(tmp_path):
+    spheres = [sphere("a", 0.0, 0.0), sphere("b", 10 * UM, 10 * UM)]
+    found = errors(write(tmp_path, spheres, [pick("a", 20 * UM, 0.0), pick("a", -10 * UM, 0.0)]))
+    assert [e.key for e in found] == ["tasks.1.target.0"]
+    assert "-30 µm" in found[0].message and "±25 µm" in found[0].message
+
+
+def test_a_target_may_take_the_place_a_sphere_has_left(tmp_path):
+    spheres = [sphere("a", 0.0, 0.0), sphere("b", 10 * UM, 0.0)]
+    tasks = [pick("b", 10 * UM, 10 * UM), pick("a", 10 * UM, 0.0)]
+    assert errors(write(tmp_path, spheres, tasks)) == []
+    tasks = [pick("b", 10 * UM, 10 * UM), pick("a", 10 * UM, 8 * UM)]
+    assert [e.key for e in errors(write(tmp_path, spheres, tasks))] == ["tasks.1.target"]
+
+
+def test_every_error_is_reported_with_its_line(tmp_path, capsys):
+    spheres = [sphere("a", 0.0, 0.0), sphere("a", 1 * UM, 0.0)]
+    path = write(tmp_path, spheres, [pick("zz", 0.0, 0.0), pick("a", 30 * UM, 0.0)])
+    assert main(["validate", str(path)]) == 2
+    lines = capsys.readouterr().err.splitlines()
+    keys = [line.split(": ")[3] for line in lines]
+    assert keys == ["scene.spheres.1.id", "scene.spheres.1.position", "tasks.0.sphere",
+                    "tasks.1.target.0"]
+    text = path.read_text().splitlines()
+    for line in lines:
+        number = int(line.split(": ")[2].rsplit(":", 1)[1])
+        assert text[number - 1].strip(), line
+
+
+def test_valid_protocol_reports_ok(capsys):
+    assert main(["validate", str(ROOT / "protocols" / "pick_place.yaml")]) == 0
+    assert ": ok: 'pick and place one sphere', 1 task(s), 1 sphere(s)" in capsys.readouterr().out
+
+
+def test_inline_rig_override_error_names_the_protocol(tmp_path, capsys):
+    path = write(tmp_path, [sphere("a", 0.0, 0.0)], [pick("a", 1 * UM, 0.0)],
+                 rig_overrides={"haptic": {"force_limit": "5 N"}})
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert f"{path}:" in err and "rig_overrides.haptic.force_limit" in err
+
+
+def test_error_in_a_replacement_rig_file_names_that_file(tmp_path, capsys):
+    rig = tmp_path / "rig.yaml"
+    rig.write_text((ROOT / "config" / "rig.yaml").read_text().replace("rate:", "rates:"))
+    path = write(tmp_path, [sphere("a", 0.0, 0.0)], [pick("a", 1 * UM, 0.0)])
+    assert main(["validate", str(path), "--config", str(rig)]) == 2
+    assert f"{rig}:" in capsys.readouterr().err
+
+
+def test_adapter_without_validate_is_not_checked():
+    def factory(rig, request):
+        raise AssertionError("built")
+
+    assert check_request(factory, None, None) is None
