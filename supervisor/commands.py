@@ -61,8 +61,10 @@ def step_command(args: argparse.Namespace) -> int:
     from .step import line_reader, step_through
 
     run = prepare(_options(args))
-    step_through(run, line_reader(sys.stdin, sys.stdout), sys.stdout)
+    stopped = step_through(run, line_reader(sys.stdin, sys.stdout), sys.stdout)
     summary = summarise(run)
+    if stopped:
+        summary["reason"] = "quit by the operator"
     _print_summary(summary, as_json=args.json)
     return EXIT_OK if summary["ok"] else EXIT_FAILED
 

@@ -8,6 +8,7 @@ anywhere, is drawn once per task.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
 
 from .machine import build_states
@@ -78,7 +79,7 @@ def _mermaid_state(node: StateNode, depth: int, out: list[str]) -> None:
 
 
 def mermaid(title: str, roots: list[StateNode], edges) -> str:
-    out = ["---", f"title: {title}", "---", "stateDiagram-v2"]
+    out = ["---", f"title: {json.dumps(title)}", "---", "stateDiagram-v2"]
     for root in roots:
         _mermaid_state(root, 1, out)
     out.append(f"    [*] --> {_mermaid_id(roots[0].path)}")
@@ -103,7 +104,7 @@ def _dot_state(node: StateNode, depth: int, out: list[str]) -> None:
 
 def dot(title: str, roots: list[StateNode], edges) -> str:
     table = _index(roots)
-    out = [f'digraph "{title}" {{', "  compound=true;",
+    out = [f"digraph {json.dumps(title)} {{", "  compound=true;",
            '  node [shape=box style=rounded];', '  "[*]" [shape=point];']
     for root in roots:
         _dot_state(root, 1, out)

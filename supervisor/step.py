@@ -177,11 +177,14 @@ def line_reader(stream: TextIO, out: TextIO) -> Callable[[], str | None]:
     return read_pipe
 
 
-def step_through(run: Run, read: Callable[[], str | None], out: TextIO) -> None:
-    """Tick ``run`` to its end (or a ``quit``), stopping at each phase boundary."""
+def step_through(run: Run, read: Callable[[], str | None], out: TextIO) -> bool:
+    """Tick ``run`` to its end (or a ``quit``), stopping at each phase boundary; True when
+    the operator quit."""
     stepper = Stepper(run, read, out)
     run.setup.clock = SteppingClock(run.setup.clock, stepper)
     try:
         run.loop.run()
     except Quit:
         print(f"   quit in {run.supervisor.state}", file=out, flush=True)
+        return True
+    return False

@@ -47,6 +47,13 @@ def test_piped_commands_stop_at_each_coarse_phase_in_order():
     assert "step> next" in result.stdout and "step> continue" in result.stdout
 
 
+def test_quit_is_the_reason_in_the_summary():
+    result = step("next\nquit\n", "--json")
+    summary = json.loads(result.stdout.splitlines()[-1])
+    assert (summary["final_state"], summary["reason"]) == (COARSE[1], "quit by the operator")
+    assert result.returncode == 1
+
+
 def test_each_stop_shows_switches_couplings_readings_and_prompt():
     result = step("quit\n")
     block = result.stdout.split("== task1.coarse.place")[1].split("step>")[0]
