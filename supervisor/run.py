@@ -17,7 +17,7 @@ from .protocol import Loaded, load_protocol
 from .registry import PluginError, Registry, SetupRequest, build_registry
 from .rig import Clock, Console, Haptic, Rig, Setup
 from .signals import Signals
-from .validate import PlanError, check_request, coupling_errors
+from .validate import PlanError, check_request, coupling_errors, plugin_errors
 
 __all__ = ["Run", "RunOptions", "load_checked", "prepare", "setup_request", "summarise"]
 
@@ -81,6 +81,9 @@ def load_checked(options: RunOptions) -> tuple[Loaded, Registry]:
                  if t.kind == "pick_place" else t for t in protocol.tasks]
         protocol = protocol.model_copy(update={"tasks": tasks})
         loaded = loaded.model_copy(update={"protocol": protocol})
+    missing = plugin_errors(loaded)
+    if missing:
+        raise PlanError(missing)
     registry = build_registry((*protocol.plugins, *options.plugins))
     errors = coupling_errors(loaded, registry)
     if errors:

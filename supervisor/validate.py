@@ -15,6 +15,7 @@ when the task starts) must lie within ±travel/2 of the nanostage in x and y.
 
 from __future__ import annotations
 
+import importlib.util
 import math
 from collections.abc import Iterator
 from pathlib import Path
@@ -23,7 +24,14 @@ from .config import RigConfig
 from .plan import GROUPS, TASK_GROUPS
 from .yamlio import InputError, LineMap, locate
 
-__all__ = ["CONTACT_TOLERANCE", "PlanError", "check_request", "coupling_errors", "plan_errors"]
+__all__ = [
+    "CONTACT_TOLERANCE",
+    "PlanError",
+    "check_request",
+    "coupling_errors",
+    "plan_errors",
+    "plugin_errors",
+]
 
 CONTACT_TOLERANCE = 50e-9
 """Gap or overlap (m) still counted as touching: small against a 2–3 µm radius."""
@@ -186,6 +194,22 @@ def plan_errors(path: Path, protocol, lines: LineMap, rig: RigConfig) -> list[In
     report = _Report(path, lines)
     _check_scene(report, protocol.scene)
     _check_tasks(report, protocol, rig)
+    return report.errors
+
+
+def _importable(module: str) -> bool:
+    try:
+        return importlib.util.find_spec(module) is not None
+    except (ImportError, ValueError):
+        return False
+
+
+def plugin_errors(loaded) -> list[InputError]:
+    """Modules of the protocol's ``plugins`` list that cannot be found."""
+    report = _Report(loaded.path, loaded.lines)
+    for index, module in enumerate(loaded.protocol.plugins):
+        if not _importable(module):
+            report.add(("plugins", index), f"no plugin module {module!r} can be imported")
     return report.errors
 
 

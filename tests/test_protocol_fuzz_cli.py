@@ -45,6 +45,8 @@ CORPUS = [
     ("name-is-list", lambda d: d.update(name=[1, 2]), "name"),
     ("seed-not-int", lambda d: d.update(seed="many"), "seed"),
     ("plugins-not-list", lambda d: d.update(plugins=5), "plugins"),
+    ("plugin-missing", lambda d: d.update(plugins=["no_such_plugin"]), "plugins.0"),
+    ("plugin-bad-name", lambda d: d.update(plugins=["..x"]), "plugins.0"),
     ("missing-scene", lambda d: d.pop("scene"), "scene"),
     ("scene-null", lambda d: d.update(scene=None), "scene"),
     ("no-spheres", lambda d: d["scene"].update(spheres=[]), "scene.spheres"),
