@@ -10,9 +10,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import Field, field_validator
+from pydantic import Field
 
-from .config import Model, RigConfig, load_model
+from .config import Model, OverridesAt, RigConfig, load_model
 from .units import Length, Stiffness
 from .yamlio import InputError, load_yaml
 
@@ -25,22 +25,16 @@ class SphereSpec(Model):
     """A sphere of the scene: centre (x, y[, z]) in the sample frame, radius (m)."""
 
     id: str = Field(min_length=1)
-    position: tuple[Length, Length] | tuple[Length, Length, Length]
+    position: tuple[Length, ...] = Field(min_length=2, max_length=3,
+                                         description="(x, y) on the substrate or (x, y, z), m")
     radius: Length = Field(gt=0)
 
 
 class Scene(Model):
-    spheres: list[SphereSpec] = Field(min_length=1)
+    """The simulated rig's sample; ids are unique and spheres do not overlap (checked by
+    ``supervisor.validate``, which can name the offending entry)."""
 
-    @field_validator("spheres")
-    @classmethod
-    def _unique_ids(cls, spheres: list[SphereSpec]) -> list[SphereSpec]:
-        seen: set[str] = set()
-        for sphere in spheres:
-            if sphere.id in seen:
-                raise ValueError(f"sphere id {sphere.id!r} is used twice")
-            seen.add(sphere.id)
-        return spheres
+    spheres: list[SphereSpec] = Field(min_length=1)
 
     def radius(self, sphere_id: str) -> float:
         return next(s.radius for s in self.spheres if s.id == sphere_id)
@@ -52,6 +46,10 @@ class TaskBase(Model):
     confirm: bool = Field(False, description="wait for the operator at each phase boundary")
     estimator: str | None = Field(None, min_length=1,
                                   description="guide estimator, overrides the rig's default")
+    couplings: dict[str, str] = Field(
+        default_factory=dict,
+        description="GROUP.LEAF.AXIS → coupling name: sets that leaf's coupling on that axis",
+    )
 
 
 class PickPlace(TaskBase):
@@ -98,8 +96,14 @@ class Loaded(Model):
 
 def load_protocol(path: str | Path, *, rig_path: str | Path | None = None,
                   sim_path: str | Path | None = None) -> Loaded:
-    """Read, validate and resolve a protocol; ``rig_path``/``sim_path`` replace its own."""
+    """Read, validate and resolve a protocol; ``rig_path``/``sim_path`` replace its own.
+
+    Raises ``InputError`` for a schema error (in the protocol, the rig file or an inline
+    override, each located where it was written) and for an impossible plan
+    (``supervisor.validate.plan_errors``).
+    """
     from .config import validate_model
+    from .validate import PlanError, plan_errors
 
     path = Path(path)
     data, lines = load_yaml(path)
@@ -109,6 +113,12 @@ def load_protocol(path: str | Path, *, rig_path: str | Path | None = None,
     base = path.parent
     rig_file = Path(rig_path) if rig_path else base / protocol.rig
     sim_file = Path(sim_path) if sim_path else base / protocol.sim
-    rig = load_model(RigConfig, rig_file, protocol.rig_overrides or None)
+    if rig_path is None and not rig_file.is_file():
+        raise InputError(path, lines.get(("rig",)), "rig", f"no such file: {rig_file}")
+    rig = load_model(RigConfig, rig_file, protocol.rig_overrides or None,
+                     overrides_at=OverridesAt(path, lines, ("rig_overrides",)))
+    errors = plan_errors(path, protocol, lines, rig)
+    if errors:
+        raise PlanError(errors)
     return Loaded(path=path, protocol=protocol, rig=rig, rig_path=rig_file, sim_path=sim_file,
                   lines=lines)
