@@ -58,3 +58,5 @@ safety:
   stale_after: 20 ms
   fault_ramp: 50 ms
   max_overruns: 5
+  max_tip_force: 10 uN     # a 2.8 N/m cantilever bent by 3.6 µm: beyond any grip
+  amplitude_excess: 50 nm  # 25 × the amplitude noise: the amplitude cannot exceed A0

@@ -47,3 +47,8 @@ operator:
 
 coarse_height: 2.5 um
 coarse_clearance: 2 um
+
+faults:                    # what `dualtip run --sim-fault KIND@TIME` injects (docs/faults.md)
+  drift_rate: 200 nm/s     # amplitude_drift: offset added to both tips' amplitudes
+  spike_force: 50 uN       # force_spike: on Tip I's deflection
+  spike_duration: 5 ms

@@ -44,15 +44,39 @@ def _run_options(parser: argparse.ArgumentParser) -> None:
                         help="simulated-time limit, s (default 900)")
     parser.add_argument("--json", action="store_true",
                         help="print the summary as one JSON object on the last line")
+    parser.add_argument("--sim-fault", action="append", default=[], type=sim_fault,
+                        metavar="KIND@TIME",
+                        help="inject a fault in the simulated rig at TIME, e.g. "
+                             "photodiode_dropout@1.5s (repeatable; docs/faults.md)")
+
+
+def sim_fault(text: str) -> tuple[str, float]:
+    """``KIND@TIME`` → ``(kind, seconds)``; TIME may carry a unit (``1.5s``, ``200 ms``)."""
+    from .units import parse_quantity
+
+    kind, at, when = text.partition("@")
+    if not at or not kind.strip() or not when.strip():
+        raise argparse.ArgumentTypeError(f"expected KIND@TIME (e.g. photodiode_dropout@1.5s), "
+                                         f"got {text!r}")
+    try:
+        seconds = parse_quantity(when.strip(), "s")
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"{text!r}: {exc}") from None
+    if not 0.0 <= seconds < float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r}: TIME must be a finite time ≥ 0 s")
+    return kind.strip(), seconds
 
 
 @command("run", "run a protocol (on the simulated rig by default)", _run_options)
 def run_command(args: argparse.Namespace) -> int:
     from .run import RunOptions, prepare, summarise
 
+    if args.sim_fault and args.rig.partition(":")[0] != "sim":
+        raise InputError("--sim-fault", None, "", f"needs the sim rig, not {args.rig!r}")
     options = RunOptions(protocol=args.protocol, config=args.config, sim=args.sim,
                          seed=args.seed, rig=args.rig, plugins=tuple(args.plugin),
-                         feedback=args.feedback, max_time=args.max_time)
+                         feedback=args.feedback, max_time=args.max_time,
+                         extra={"sim_faults": tuple(args.sim_fault)})
     run = prepare(options)
     run.loop.run()
     summary = summarise(run)

@@ -130,6 +130,9 @@ class Safety(Model):
     stale_after: Time = Field(gt=0, description="a measurement older than this is stale, s")
     fault_ramp: Time = Field(gt=0, description="time to ramp the haptic force to zero, s")
     max_overruns: int = Field(ge=1, description="consecutive overruns that raise a fault")
+    max_tip_force: Force = Field(gt=0, description="measured force on a tip that faults, N")
+    amplitude_excess: Length = Field(
+        gt=0, description="amplitude above the latched free amplitude A0 that faults, m")
 
 
 class RigConfig(Model):

@@ -1,5 +1,11 @@
-"""The fixed-rate tick loop: read → sense → phase (drive, couplings, detectors) → safety →
-write → observers; the machine is triggered only when an event fires.
+"""The fixed-rate tick loop: read → interlocks → sense → phase (drive, couplings,
+detectors) → safety → write → observers; the machine is triggered only when an event fires.
+
+Fail-safe order: the interlocks (``supervisor.interlock``) check each sample first; when one
+trips, the supervisor enters ``fault`` *before* the phase runs, so the tick runs the hold
+(``supervisor.hold``) and a NaN, infinite or stale sample never reaches a coupling. A phase
+that raises (a plugin's coupling, detector or automation) faults likewise, and the hold
+runs in the same tick. An automation whose set-point runs into its stage's travel faults.
 
 Time comes from an injected clock: virtual on the simulated rig (as fast as it can), the
 wall clock on hardware (sleep to just before the deadline, then spin; overruns counted).
@@ -13,6 +19,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from .context import Command
+from .interlock import Interlock
 from .machine import Supervisor
 from .rig import Setup
 from .safety import Safety
@@ -30,6 +37,8 @@ class LoopStats:
     consecutive_overruns: int = 0
     sim_time_s: float = 0.0
     wall_time_s: float = 0.0
+    last_force_N: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Haptic force written on the last tick (before the loop's final hold), N."""
 
 
 class WallClock:
@@ -69,7 +78,9 @@ class Loop:
         self.sensing = Sensing(run.config.cantilevers)
         self.signals = supervisor.signals
         self.safety = Safety(run.config)
+        self.interlock = Interlock(run)
         self.command = Command()
+        self.applied = [0.0, 0.0, 0.0]
         self.observers = observers
         self.max_time = max_time
         self.max_overruns = max_overruns
@@ -79,32 +90,46 @@ class Loop:
         """Initialise the actuators' set-points from the rig and enter the first phase."""
         rig, run = self.setup.rig, self.supervisor.run
         reading = rig.read()
+        reason = self.interlock.reading_fault(reading, self.setup.clock.now())
         run.setpoints["nanostage"][:] = reading.nanostage
         run.setpoints["motorized"][:] = reading.motorized
         self.sensing.update(reading, self.signals)
         self.supervisor.start(reading, self.setup.haptic.position())
+        if reason is not None:
+            self.supervisor.fail(reason)
 
     def tick(self) -> None:
         """One period of the loop."""
         setup, sup, sig, cmd = self.setup, self.supervisor, self.signals, self.command
         reading = setup.rig.read()
-        valid = self.sensing.update(reading, sig)
         handle = setup.haptic.position()
-        event = sup.phase.step(reading, sig, handle, cmd, self.dt)
+        reason = self.interlock.reading_fault(reading, setup.clock.now())
+        if reason is None:
+            if self.sensing.update(reading, sig):
+                reason = self.interlock.signal_fault(sig)
+            else:
+                reason = "measurement out of range"
+        if reason is not None:
+            sig.valid = False
+            sup.fail(reason)
+        try:
+            event = sup.phase.step(reading, sig, handle, cmd, self.dt)
+        except Exception as exc:  # a plugin failed: fault, and hold from this very tick
+            event = self._phase_failed(exc, reading, handle)
         run = sup.run
-        self.safety.apply(cmd, run.setpoints)
+        if self.safety.apply(cmd, run.setpoints) and sup.phase.automation is not None:
+            sup.fail(f"{cmd.actuator} set-point reached its travel limit while "
+                     f"{sup.phase.name} drove it")
         actuator = cmd.actuator
         if actuator is not None:
             sp = cmd.setpoint
             setup.rig.move(actuator, sp[0], sp[1], sp[2])
             run.setpoints[actuator][:] = sp
-        force = cmd.force
+        force, applied = cmd.force, self.applied
+        applied[0], applied[1], applied[2] = force[0], force[1], force[2]
         setup.haptic.apply_force(force[0], force[1], force[2])
         for observe in self.observers:
             observe(reading, sig, handle, cmd)
-        if not valid:
-            sup.fail("measurement not finite (photodiode dropout)")
-            return
         command = setup.console.poll()
         if command is not None:
             sup.fire(command, reading, handle)
@@ -129,10 +154,21 @@ class Loop:
                 clock.wait_until(deadline)
         finally:
             gc.unfreeze()
+            force = self.command.force
+            stats.last_force_N = (force[0], force[1], force[2])
             stats.sim_time_s = clock.now()
             stats.wall_time_s = time.perf_counter() - wall0
             self._hold()
         return stats
+
+    def _phase_failed(self, exc: Exception, reading, handle) -> str | None:
+        """Fault on a phase's exception; the hold ramps from the last force applied."""
+        sup, cmd = self.supervisor, self.command
+        name = sup.phase.name
+        force = self.applied
+        cmd.force[0], cmd.force[1], cmd.force[2] = force[0], force[1], force[2]
+        sup.fail(f"{type(exc).__name__} in {name}: {exc}")
+        return sup.phase.step(reading, self.signals, handle, cmd, self.dt)
 
     def _count_overrun(self, late: float) -> None:
         stats = self.stats
@@ -140,7 +176,9 @@ class Loop:
             stats.overruns += 1
             stats.consecutive_overruns += 1
             if stats.consecutive_overruns >= self.max_overruns:
-                self.supervisor.fail(f"{stats.consecutive_overruns} consecutive overruns")
+                self.supervisor.fail(
+                    f"{stats.consecutive_overruns} consecutive overruns of the "
+                    f"{self.dt * 1e3:g} ms tick (last {late * 1e3:.2f} ms late)")
         else:
             stats.consecutive_overruns = 0
 

@@ -1,12 +1,22 @@
 """Builds the hierarchical state machine from a validated protocol, and is its model.
 
-States are ``task<i>.<group>.<leaf>`` (separator ``.``), plus ``done``, ``failed`` and
-``fault``. The machine is triggered only when a detector, an automation or the operator
-names an event; on entering a leaf, the leaf's plan (``Phase``) is built and cached, and
-the loop runs that cache until the next event.
+States are ``task<i>.<group>.<leaf>`` (separator ``.``), plus ``done``, ``failed``,
+``paused`` and ``fault``. The machine is triggered only when a detector, an automation or
+the operator names an event; on entering a leaf, the leaf's plan (``Phase``) is built and
+cached, and the loop runs that cache until the next event.
 
-Callback order (transitions): the transition's ``after_state_change`` runs ``_entered``,
-which builds the new phase, shows it on the console and notifies observers.
+Callback order (transitions): ``before_state_change`` runs ``_leaving`` (remembers the
+task leaf left for a hold); ``after_state_change`` runs ``_entered``, which builds the new
+phase, shows it on the console and notifies observers.
+
+Holds (``supervisor.hold``): ``pause`` from any task state enters ``paused``; ``resume``
+re-enters the leaf that was paused (a fresh entry: the handle is clutched again, couplings
+reset, an automation restarts). ``fault`` is reachable from every other state; on entry the
+haptic force ramps to zero over ``safety.fault_ramp`` and the actuators hold. Only an
+operator command leaves it: ``reset`` re-enters the leaf the fault interrupted (as
+``resume`` does), ``abort`` ends the run in ``failed``. With nobody to reset (the headless
+simulated operator never does) the run ends in ``fault`` once the ramp is complete and the
+console had no command pending on that tick (``finished``).
 """
 
 from __future__ import annotations
@@ -17,6 +27,7 @@ from typing import Any
 from transitions.extensions.nesting import HierarchicalMachine, NestedState
 
 from .context import RunContext, TaskContext
+from .hold import Hold
 from .phase import Phase
 from .plan import GROUPS, NEXT, TASK_GROUPS, LeafSpec
 from .rig import Console, Reading
@@ -25,8 +36,11 @@ from .signals import Signals
 __all__ = ["TERMINAL", "Supervisor", "build_states"]
 
 TERMINAL = ("done", "failed", "fault")
+"""States a run may end in (``fault`` only once its hold has ramped the force to zero)."""
+HOLDS = ("paused", "fault")
 IDLE = LeafSpec("idle", "")
-ALWAYS_IMMEDIATE = frozenset({"fault", "abort", "lost", "confirm", "again", "pause", "resume"})
+ALWAYS_IMMEDIATE = frozenset({"fault", "abort", "lost", "confirm", "again", "pause", "resume",
+                              "reset"})
 
 
 class _State(NestedState):
@@ -41,10 +55,23 @@ def _groups(task) -> tuple[str, ...]:
     return TASK_GROUPS[task.kind]
 
 
+class _ReturnsTo:
+    """Condition of ``resume``/``reset``: true for the leaf the hold was entered from."""
+
+    __slots__ = ("leaf",)
+
+    def __init__(self, leaf: str):
+        self.leaf = leaf
+
+    def __call__(self, event_data) -> bool:
+        return event_data.model.return_to == self.leaf
+
+
 def build_states(tasks) -> tuple[list[dict], list[dict]]:
     """States and transitions of the whole protocol, as plain data for transitions."""
     states: list[Any] = []
     transitions: list[dict] = []
+    leaves: list[str] = []
     for index, task in enumerate(tasks, start=1):
         prefix = f"task{index}"
         names = _groups(task)
@@ -56,6 +83,7 @@ def build_states(tasks) -> tuple[list[dict], list[dict]]:
                 "children": [leaf.name for leaf in spec.leaves],
                 "initial": spec.leaves[0].name,
             })
+            leaves.extend(f"{prefix}.{name}.{leaf.name}" for leaf in spec.leaves)
             after = (f"{prefix}.{names[position + 1]}" if position + 1 < len(names)
                      else f"task{index + 1}" if index < len(tasks) else "done")
             for event, source, dest in spec.transitions:
@@ -69,8 +97,14 @@ def build_states(tasks) -> tuple[list[dict], list[dict]]:
                                     "dest": target})
         states.append({"name": prefix, "children": children, "initial": names[0]})
         transitions.append({"trigger": "abort", "source": prefix, "dest": "failed"})
-    states.extend(TERMINAL)
-    transitions.append({"trigger": "fault", "source": "*", "dest": "fault"})
+        transitions.append({"trigger": "pause", "source": prefix, "dest": "paused"})
+    states.extend((*TERMINAL, "paused"))
+    for event, hold in (("resume", "paused"), ("reset", "fault")):
+        transitions.extend({"trigger": event, "source": hold, "dest": leaf,
+                            "conditions": [_ReturnsTo(leaf)]} for leaf in leaves)
+    transitions.append({"trigger": "abort", "source": list(HOLDS), "dest": "failed"})
+    others = [s["name"] if isinstance(s, dict) else s for s in states if s != "fault"]
+    transitions.append({"trigger": "fault", "source": others, "dest": "fault"})
     return states, transitions
 
 
@@ -90,19 +124,26 @@ class Supervisor:
         self.phase: Phase | None = None
         self.pending: str | None = None
         self.fault_reason: str | None = None
+        self.faults: list[tuple[float, str]] = []
+        self.return_to: str | None = None
         self.state = ""
         states, transitions = build_states([t.task for t in run.tasks])
         self.machine = _Machine(
             model=self, states=states, transitions=transitions, initial=states[0]["name"],
             auto_transitions=False, ignore_invalid_triggers=True, send_event=True,
-            after_state_change=self._entered, model_attribute="state",
+            before_state_change=self._leaving, after_state_change=self._entered,
+            model_attribute="state",
         )
 
     # -- events -----------------------------------------------------------------------------
 
     @property
     def finished(self) -> bool:
-        return self.state in TERMINAL
+        """Done or failed; or in fault with the force ramp complete (nobody reset it)."""
+        state = self.state
+        if state == "fault":
+            return self.phase.settled
+        return state in TERMINAL
 
     def start(self, reading: Reading, handle) -> None:
         """Build the initial leaf's phase (the machine is already in it)."""
@@ -113,6 +154,8 @@ class Supervisor:
         """Trigger ``event``; in confirm mode an automatic event waits for ``confirm``."""
         if reading is not None:
             self.reading, self.handle = reading, handle
+        if event == "fault":
+            return self.fail(f"fault event in {self.state}")
         if event == "confirm" and self.pending is not None:
             event, self.pending = self.pending, None
         elif event not in ALWAYS_IMMEDIATE and self._waits_for_operator():
@@ -122,16 +165,23 @@ class Supervisor:
             return False
         return self.trigger(event)
 
-    def fail(self, reason: str) -> None:
-        """Go to ``fault`` for ``reason`` (kept for the summary)."""
-        if self.fault_reason is None:
-            self.fault_reason = reason
-        self.trigger("fault")
+    def fail(self, reason: str) -> bool:
+        """Go to ``fault`` for ``reason`` (kept for the summary); no-op when already there."""
+        if self.state == "fault":
+            return False
+        self.fault_reason = reason
+        t = self.reading.t if self.reading is not None else 0.0
+        self.faults.append((t, reason))
+        return self.trigger("fault")
 
     def _waits_for_operator(self) -> bool:
         if self.finished:
             return False
         return bool(getattr(self.run.task.task, "confirm", False))
+
+    def _leaving(self, event_data) -> None:
+        if event_data.transition.dest in HOLDS and self.state.startswith("task"):
+            self.return_to = self.state
 
     def _entered(self, event_data) -> None:
         transition = event_data.transition
@@ -150,12 +200,22 @@ class Supervisor:
             run.current = index
             group, _, leaf = rest.partition(".")
             spec = GROUPS[group].leaf(leaf)
+        elif state in HOLDS:
+            self.phase = Hold(state, self._hold_prompt(state), run.config.safety.fault_ramp)
+            self.console.show(state, self.phase.spec.prompt, self.signals)
+            return
         else:
             spec = IDLE
         self.phase = Phase(state, spec, run, self.reading, self.handle)
         self.phase.latch(run, self.signals)
         prompt = spec.prompt.format(**self._prompt_fields()) if spec.prompt else state
         self.console.show(state, prompt, self.signals)
+
+    def _hold_prompt(self, state: str) -> str:
+        back = self.return_to or "the start"
+        if state == "paused":
+            return f"paused in {back}: resume to continue, abort to stop"
+        return f"fault: {self.fault_reason}; reset to return to {back}, abort to stop"
 
     def _prompt_fields(self) -> dict[str, Any]:
         task = self.run.task.task

@@ -123,9 +123,12 @@ def summarise(run: Run) -> dict[str, Any]:
         "wall_time_s": round(stats.wall_time_s, 6),
         "ticks": stats.ticks,
         "overruns": stats.overruns,
+        "last_force_N": list(stats.last_force_N),
         "tasks": tasks,
         "clamps": dict(run.loop.safety.reports),
     }
+    if sup.faults:
+        summary["faults"] = [{"t_s": round(t, 6), "reason": why} for t, why in sup.faults]
     if final == "fault":
         summary["fault"] = sup.fault_reason or "fault"
     elif final != "done" and not math.isnan(stats.sim_time_s):

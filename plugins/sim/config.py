@@ -79,6 +79,14 @@ class Operator(Model):
     speed: LengthRate = Field(gt=0, description="typical hand speed, m/s")
 
 
+class Faults(Model):
+    """Sizes of the faults ``--sim-fault`` injects (``plugins.sim.faults``)."""
+
+    drift_rate: LengthRate = Field(gt=0, description="growth of the amplitude offset, m/s")
+    spike_force: Force = Field(gt=0, description="deflection spike on Tip I, N")
+    spike_duration: Time = Field(gt=0, description="length of the spike, s")
+
+
 class SimConfig(Model):
     """Everything the simulated rig needs beyond the rig configuration."""
 
@@ -94,3 +102,4 @@ class SimConfig(Model):
     operator: Operator
     coarse_height: Length = Field(gt=0, description="tip height the operator sets by eye, m")
     coarse_clearance: Length = Field(gt=0, description="gap the operator leaves to the sphere, m")
+    faults: Faults

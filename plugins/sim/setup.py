@@ -5,8 +5,10 @@ from __future__ import annotations
 from supervisor.config import RigConfig, load_model
 from supervisor.registry import SetupRequest
 from supervisor.rig import Setup
+from supervisor.yamlio import InputError
 
 from .config import SimConfig
+from .faults import FAULTS, inject
 from .handle import SimHandle
 from .microscope import Microscope
 from .operator import SimOperator, register
@@ -29,7 +31,11 @@ def spheres_from_scene(scene, sim: SimConfig, rng) -> list[Sphere]:
 
 
 def make_setup(rig: RigConfig, request: SetupRequest) -> Setup:
-    """The ``sim`` rig adapter: a seeded world, its operator and a virtual clock."""
+    """The ``sim`` rig adapter: a seeded world, its operator and a virtual clock.
+
+    ``request.options["sim_faults"]``: ``(kind, at)`` pairs armed with
+    ``plugins.sim.faults.inject`` (``dualtip run --sim-fault KIND@TIME``).
+    """
     overrides = request.options.get("sim_overrides") or None
     sim = load_model(SimConfig, request.sim_path, overrides)
     seed = request.seed
@@ -46,4 +52,10 @@ def make_setup(rig: RigConfig, request: SetupRequest) -> Setup:
         alpha_d=rig.haptic.alpha_d, rng=seeded(seed, 3),
     )
     clock = VirtualClock(world, operator, 1.0 / rig.rate)
-    return Setup(rig=SimRig(world), haptic=handle, console=operator, clock=clock, truth=world)
+    sim_rig = SimRig(world)
+    for kind, at in request.options.get("sim_faults", ()):
+        if kind not in FAULTS:
+            raise InputError("--sim-fault", None, kind,
+                             f"unknown fault kind; available: {', '.join(sorted(FAULTS))}")
+        inject(sim_rig, kind, at)
+    return Setup(rig=sim_rig, haptic=handle, console=operator, clock=clock, truth=world)

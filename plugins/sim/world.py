@@ -149,12 +149,12 @@ class World:
             noise = self.rng.normal(0.0, walk, 3).tolist()
             for axis in range(3):
                 self.drift[axis] += noise[axis]
-        for fault in self.faults:
-            fault.apply(self)
         if self.grip is not None:
             self.grip.step(self, dt)
         for name in TIPS:
             self._tap(name, dt)
+        for fault in self.faults:
+            fault.apply(self)
 
     def _tap(self, name: str, dt: float) -> None:
         """Tapping amplitude of one tip, and the push it gives a sphere it touches."""
