@@ -1,0 +1,123 @@
+"""Injected faults of the simulated rig end in their documented states (docs/faults.md)."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from plugins.sim.faults import FAULTS, inject
+from plugins.sim.rig import SimRig
+from supervisor.run import RunOptions, prepare, summarise
+
+ROOT = Path(__file__).resolve().parents[1]
+PROTOCOL = ROOT / "protocols" / "pick_place.yaml"
+
+
+def run_with(*faults, max_time=30.0):
+    run = prepare(RunOptions(protocol=PROTOCOL, max_time=max_time,
+                             extra={"sim_faults": faults}))
+    run.loop.run()
+    return run, summarise(run)
+
+
+END_STATES = {
+    "photodiode_dropout": (("photodiode_dropout", 1.5), "photodiode I amplitude not finite",
+                           (1.5, 1.5)),
+    "frozen_piezotube": (("frozen_piezotube", 1.0), "piezotube set-point reached its travel",
+                         (3.0, 6.0)),
+    "amplitude_drift": (("amplitude_drift", 1.5), "(amplitude drift)", (1.5, 2.0)),
+    "force_spike": (("force_spike", 1.5), "force on Tip I", (1.5, 1.5)),
+}
+
+
+@pytest.mark.parametrize(("fault", "cause", "when"), END_STATES.values(), ids=END_STATES.keys())
+def test_injected_fault_ends_in_fault_with_zero_force(fault, cause, when):
+    run, summary = run_with(fault)
+    assert summary["ok"] is False
+    assert summary["final_state"] == "fault"
+    assert cause in summary["fault"]
+    t, _ = run.supervisor.faults[0]
+    assert when[0] - 1e-9 <= t <= when[1] + 1e-9
+    assert summary["last_force_N"] == [0.0, 0.0, 0.0]
+    assert run.setup.haptic.force == [0.0, 0.0, 0.0]
+
+
+def test_frozen_piezotube_after_the_detection_goes_unnoticed():
+    """Open loop, no readback: a freeze once Tip II is set is not something it can see."""
+    _, summary = run_with(("frozen_piezotube", 3.35))
+    assert summary["final_state"] == "done"
+
+
+def test_sphere_slip_with_nothing_held_changes_nothing():
+    _, plain = run_with()
+    _, slipped = run_with(("sphere_slip", 1.0))
+    assert slipped["final_state"] == plain["final_state"] == "done"
+    assert slipped["tasks"][0]["final_m"] == plain["tasks"][0]["final_m"]
+
+
+class _Grip:
+    def step(self, world, dt):
+        """Holds the sphere where it is."""
+
+    def holds(self, name):
+        return True
+
+
+def test_sphere_slip_drops_a_held_sphere():
+    run = prepare(RunOptions(protocol=PROTOCOL))
+    world = run.setup.truth
+    sphere = world.spheres[0]
+    sphere.held, sphere.centre[2] = True, 4e-6
+    world.grip = _Grip()
+    inject(run.setup.rig, "sphere_slip", 0.0)
+    world.step(1e-3)
+    assert (sphere.held, sphere.lost, world.grip) == (False, True, None)
+    assert sphere.centre[2] == sphere.radius
+
+
+def test_faults_are_armed_only_from_their_time():
+    faults = (("frozen_piezotube", 0.01),)
+    run = prepare(RunOptions(protocol=PROTOCOL, extra={"sim_faults": faults}))
+    world = run.setup.truth
+    world.step(5e-3)
+    assert not world.piezotube.frozen
+    world.step(5e-3)
+    assert world.piezotube.frozen
+    assert isinstance(run.setup.rig, SimRig)
+
+
+def test_every_kind_is_documented():
+    text = (ROOT / "docs" / "faults.md").read_text(encoding="utf-8")
+    assert all(f"`{kind}`" in text for kind in FAULTS)
+
+
+def dualtip(*args):
+    return subprocess.run([sys.executable, "-m", "supervisor.cli", *args], cwd=ROOT,
+                          capture_output=True, text=True, timeout=120, check=False)
+
+
+def test_must_show_photodiode_dropout_through_the_cli():
+    done = dualtip("run", "protocols/pick_place.yaml", "--sim-fault", "photodiode_dropout@1.5s",
+                   "--json")
+    assert done.returncode == 1, done.stderr
+    summary = json.loads(done.stdout.strip().splitlines()[-1])
+    assert summary["ok"] is False
+    assert summary["final_state"] == "fault"
+    assert "photodiode" in summary["fault"] and "dropout" in summary["fault"]
+    assert summary["last_force_N"] == [0.0, 0.0, 0.0]
+
+
+@pytest.mark.parametrize(("value", "message"), [
+    ("photodiode_dropot@1s", "--sim-fault: photodiode_dropot: unknown fault kind"),
+    ("photodiode_dropout@soon", "argument --sim-fault"),
+    ("photodiode_dropout@3 m", "argument --sim-fault"),
+    ("photodiode_dropout@-1s", "argument --sim-fault"),
+    ("photodiode_dropout", "argument --sim-fault: expected KIND@TIME"),
+], ids=["kind", "time_text", "time_unit", "time_negative", "no_time"])
+def test_bad_sim_fault_exits_2_naming_the_option(value, message):
+    done = dualtip("run", "protocols/pick_place.yaml", "--sim-fault", value)
+    assert done.returncode == 2
+    assert message in done.stderr
+    assert "Traceback" not in done.stderr
