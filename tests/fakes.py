@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from functools import cache
 from pathlib import Path
 
 from supervisor.context import RunContext
@@ -138,11 +139,15 @@ def spy_plan(monkeypatch) -> None:
     monkeypatch.setitem(TASK_GROUPS, "pick_place", ("spy",))
 
 
+@cache
+def _loaded():
+    return load_protocol(PROTOCOL), build_registry()
+
+
 def make_loop(setup: Setup, *, outputs=(), seen=None, rate: float | None = None) -> Loop:
     """A real supervisor and loop on ``setup``; spy couplings return ``outputs`` in turn."""
-    loaded = load_protocol(PROTOCOL)
+    loaded, registry = _loaded()
     rig = loaded.rig
-    registry = build_registry()
     queue, record = deque(outputs), [] if seen is None else seen
     registry.provided["couplings"]["spy"] = Provided(
         lambda params, axis: SpyCoupling(queue, record), "tests")
