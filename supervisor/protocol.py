@@ -10,7 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import Field, field_validator
+from pydantic import Field, ValidationInfo, field_validator
 
 from .config import Model, RigConfig, load_model
 from .units import Length, Stiffness
@@ -80,6 +80,16 @@ class Protocol(Model):
     plugins: list[str] = Field(default_factory=list)
     scene: Scene
     tasks: list[Task] = Field(min_length=1)
+
+    @field_validator("tasks")
+    @classmethod
+    def _spheres_in_scene(cls, tasks: list, info: ValidationInfo) -> list:
+        scene = info.data.get("scene")
+        known = {s.id for s in scene.spheres} if scene is not None else set()
+        for number, task in enumerate(tasks, start=1):
+            if scene is not None and task.sphere not in known:
+                raise ValueError(f"task {number}: sphere {task.sphere!r} is not in the scene")
+        return tasks
 
 
 class Loaded(Model):
