@@ -180,3 +180,22 @@ def test_consecutive_overruns_raise_a_fault():
     assert sup.fault_reason.startswith("5 consecutive overruns")
     assert sup.faults[0][0] == pytest.approx(0.01 + 4 * 1.5e-3, abs=1e-3)
     assert stats.last_force_N == (0.0, 0.0, 0.0)
+
+
+def test_fault_while_paused_resets_to_the_paused_leaf(spy):
+    samples = [None] * 10 + [{"amplitude_I": NAN}, {"amplitude_I": 0.4}]
+    loop = make_loop(setup_of(samples, commands={5: "pause", 30: "reset"}))
+    loop.start()
+    ticks(loop, 11)
+    sup = loop.supervisor
+    assert sup.state == "fault" and "photodiode I" in sup.fault_reason
+    ticks(loop, 20)
+    assert sup.state == DRIVE
+
+
+def test_fault_event_from_a_plugin_records_where_it_happened(spy):
+    loop = make_loop(setup_of())
+    loop.start()
+    loop.supervisor.fire("fault")
+    assert loop.supervisor.state == "fault"
+    assert loop.supervisor.fault_reason == f"fault event in {DRIVE}"
