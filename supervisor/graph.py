@@ -35,15 +35,21 @@ def _node(spec, parent: str) -> StateNode:
 
 
 def state_tree(tasks) -> tuple[list[StateNode], list[tuple[str, str, str]]]:
-    """Top-level states and ``(event, source, dest)`` transitions, ``*`` expanded per task."""
+    """Top-level states and ``(event, source, dest)`` transitions.
+
+    ``*`` and lists of sources are expanded; a conditional return from a hold (``resume``,
+    ``reset``: back to the interrupted leaf) is drawn once, to that leaf's task.
+    """
     states, transitions = build_states(tasks)
     roots = [_node(spec, "") for spec in states]
     tasks_ = [root.path for root in roots if root.children]
-    edges: list[tuple[str, str, str]] = []
+    edges: dict[tuple[str, str, str], None] = {}
     for t in transitions:
-        sources = tasks_ if t["source"] == "*" else [t["source"]]
-        edges.extend((t["trigger"], source, t["dest"]) for source in sources)
-    return roots, edges
+        source = t["source"]
+        sources = tasks_ if source == "*" else source if isinstance(source, list) else [source]
+        dest = t["dest"].split(".", 1)[0] if t.get("conditions") else t["dest"]
+        edges.update(((t["trigger"], s, dest), None) for s in sources)
+    return roots, list(edges)
 
 
 def _index(roots: list[StateNode]) -> dict[str, StateNode]:

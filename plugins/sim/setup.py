@@ -10,6 +10,7 @@ from supervisor.rig import Setup
 from supervisor.yamlio import InputError
 
 from .config import SimConfig
+from .faults import FAULTS, inject
 from .handle import SimHandle
 from .microscope import Microscope
 from .operator import SimOperator, register
@@ -49,7 +50,11 @@ def check_request(rig: RigConfig, request: SetupRequest) -> None:
 
 
 def make_setup(rig: RigConfig, request: SetupRequest) -> Setup:
-    """The ``sim`` rig adapter: a seeded world, its operator and a virtual clock."""
+    """The ``sim`` rig adapter: a seeded world, its operator and a virtual clock.
+
+    ``request.options["sim_faults"]``: ``(kind, at)`` pairs armed with
+    ``plugins.sim.faults.inject`` (``dualtip run --sim-fault KIND@TIME``).
+    """
     sim = sim_config(request)
     seed = request.seed
     world = World(rig, sim, spheres_from_scene(request.scene, sim, seeded(seed, 1)),
@@ -66,7 +71,13 @@ def make_setup(rig: RigConfig, request: SetupRequest) -> Setup:
     )
     operator.witness = world.witness
     clock = VirtualClock(world, operator, 1.0 / rig.rate)
-    return Setup(rig=SimRig(world), haptic=handle, console=operator, clock=clock, truth=world)
+    sim_rig = SimRig(world)
+    for kind, at in request.options.get("sim_faults", ()):
+        if kind not in FAULTS:
+            raise InputError("--sim-fault", None, kind,
+                             f"unknown fault kind; available: {', '.join(sorted(FAULTS))}")
+        inject(sim_rig, kind, at)
+    return Setup(rig=sim_rig, haptic=handle, console=operator, clock=clock, truth=world)
 
 
 make_setup.validate = check_request
