@@ -16,11 +16,12 @@ adhesion:
   snap_range: 30 nm
 
 grip:
-  slide: 0.2 um
-  residual_fraction: 0.25
+  slide: 0.2 um            # the sphere slides down the gripper as the pull nears 2πRW
+  residual_fraction: 0.25  # of 2πRW: the tighter grip's bend after pull-off
   friction: 0.6
   lateral_stiffness: 40 N/m
-  tip_adhesion: 0.3
+  stiffness: 4 N/m         # squeeze along x per contact (cantilever torsion + contact)
+  tip_adhesion: 20 nN      # a tip snapped onto the substrate stays bent by this
 
 nanostage:
   readback_noise: 0.1 nm
@@ -44,6 +45,10 @@ operator:
   damping: 8 N*s/m
   reaction_time: 0.3 s
   speed: 20 mm/s
+  fine_speed: 1 mm/s       # lifting and placing: 0.5 µm/s at the nanostage
+  grip_force: 1.2 uN       # |F_I + F_II| the operator squeezes to
+  transport_height: 1.2 um # feel: the height kept above the pick-up height
+  settle: 0.2 s
 
 coarse_height: 2.5 um
 coarse_clearance: 2 um

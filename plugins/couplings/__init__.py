@@ -9,6 +9,8 @@ __all__ = ["dualtip_couplings"]
 
 @hookimpl
 def dualtip_couplings():
+    from .assist_z import AssistZ
+    from .feel_z import FeelZ
     from .null import Null
 
-    return {"null": Null}
+    return {"assist_z": AssistZ, "feel_z": FeelZ, "null": Null}

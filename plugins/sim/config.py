@@ -43,11 +43,13 @@ class Adhesion(Model):
 class Grip(Model):
     """The sphere held between the tips."""
 
-    slide: Length = Field(ge=0, description="slide of the sphere in the gripper at pull-off, m")
-    residual_fraction: Dimensionless = Field(ge=0, le=1, description="bend kept at pull-off")
+    slide: Length = Field(ge=0, description="slide down the gripper before pull-off, m")
+    residual_fraction: Dimensionless = Field(ge=0, lt=1,
+                                             description="bend kept after pull-off, of 2πRW")
     friction: Dimensionless = Field(gt=0, description="tip–sphere friction coefficient")
     lateral_stiffness: Stiffness = Field(gt=0, description="cantilever stiffness along x, N/m")
-    tip_adhesion: Dimensionless = Field(ge=0, description="tip–sphere pull-off, fraction of W")
+    stiffness: Stiffness = Field(gt=0, description="squeeze stiffness of one contact along x, N/m")
+    tip_adhesion: Force = Field(ge=0, description="pull-off of a tip snapped onto a surface, N")
 
 
 class Nanostage(Model):
@@ -77,6 +79,10 @@ class Operator(Model):
     damping: Damping = Field(ge=0, description="hand damping, N·s/m")
     reaction_time: Time = Field(ge=0, description="delay before reacting to a prompt, s")
     speed: LengthRate = Field(gt=0, description="typical hand speed, m/s")
+    fine_speed: LengthRate = Field(gt=0, description="hand speed lifting and placing, m/s")
+    grip_force: Force = Field(gt=0, description="summed tip force the operator squeezes to, N")
+    transport_height: Length = Field(gt=0, description="sphere height kept in feel, m")
+    settle: Time = Field(gt=0, description="how long the hand waits for the display to settle, s")
 
 
 class SimConfig(Model):

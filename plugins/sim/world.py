@@ -19,6 +19,7 @@ import numpy as np
 from supervisor.config import RigConfig
 
 from .config import SimConfig
+from .grip import Grip
 from .stages import ClosedLoopStage, ManualStage, Piezotube
 
 __all__ = ["Sphere", "World"]
@@ -75,7 +76,7 @@ class World:
         self.drift = [0.0, 0.0, 0.0]
         self.amplitude = {"I": sim.tapping.free_amplitude, "II": sim.tapping.free_amplitude}
         self.force = {"I": 0.0, "II": 0.0}
-        self.grip = None
+        self.grip = Grip(rig, sim)
         self.faults: list = []
 
     # -- geometry -----------------------------------------------------------------------

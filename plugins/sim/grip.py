@@ -1,0 +1,221 @@
+"""A sphere held between the two tips, and its adhesive contact with the substrate.
+
+Quasi-static, stepped by ``World.step`` (SPEC §4 (i)–(vi)). SI units; z up; sample frame
+unless said otherwise.
+
+- **Grasp.** When both tips touch the same free sphere, the grip forms. The squeeze is the
+  overlap ``δ`` along x of the tips with the sphere's horizontal section at their heights;
+  its x force is ``stiffness·δ/2`` per contact. The contacts lie below the equator, so each
+  contact force pushes the sphere up and bends its cantilever down: ``F_i = −P_x·dz/ρ`` (the
+  grip offset, ``F0 = F_I + F_II < 0``). The sphere centres itself between the tips.
+- **Lift-off (i).** Moving the substrate down stretches the sphere–substrate contact
+  (``contact_stiffness`` in series with both cantilevers): the tension ``T`` pulls both tips
+  further down, ``F_I + F_II = F0 − T``. Beyond ``residual_fraction`` of the pull-off
+  force the friction gives and the sphere slides down between the tips by up to ``slide``
+  (wedging tighter as it goes; the tighter grip is ``residual_fraction``, the contact
+  geometry of the squeeze stays the one of the grasp).
+- **Pull-off (ii).** At ``T = 2πRW`` (DMT) the contact breaks: the tips spring back, keeping
+  a bend of ``residual_fraction·2πRW`` from the tighter grip (the force jumps, not to F0).
+- **Snap-in (iii).** Placing, the contact re-forms when the gap falls below ``snap_range``;
+  pressing on, the substrate pushes the sphere up and the force climbs back to ``F0``.
+- **Loss.** Before pull-off the grip carries ``T`` with the cradle of the lower contacts
+  (``|F0|``) and friction on the contact forces ``P_I + P_II`` plus both tips' adhesion
+  (``tip_adhesion``); a weaker grip lets the
+  sphere slip out sideways. A tip off the sphere's centre line by ``dy`` spends friction
+  ``dy/ρ`` on the sideways squeeze, so an off-line grip holds less; beyond the friction
+  cone (``dy/ρ > friction``) the tip slides off: moving the tips apart releases.
+- **Release (iv)–(vi).** A tip sliding off the sphere lets go of it (its force jumps to 0);
+  a freed tip within ``snap_range`` of the substrate snaps onto it and stays bent by the
+  tip adhesion ``tip_adhesion`` (also each tip's adhesion to the sphere).
+"""
+
+from __future__ import annotations
+
+import math
+
+from supervisor.config import RigConfig
+
+from .config import SimConfig
+
+__all__ = ["Grip"]
+
+TIPS = ("I", "II")
+
+
+class Grip:
+    """The grip hook of ``World``: forms, holds, loses and releases a sphere."""
+
+    def __init__(self, rig: RigConfig, sim: SimConfig):
+        self.sim = sim
+        self.k_tips = rig.cantilevers.I.k_n + rig.cantilevers.II.k_n
+        self.sphere = None
+        self.attached = False
+        self.pulled_off = False
+        self.slid = 0.0
+        self.tension = 0.0
+        self.offset = (0.0, 0.0)
+        self.parting: dict[str, object] = {}
+        self.snapped: set[str] = set()
+
+    def holds(self, tip: str) -> bool:
+        """True when the grip sets this tip's force (holding, parting or snapped)."""
+        return (self.sphere is not None) or tip in self.parting or tip in self.snapped
+
+    # -- stepping ---------------------------------------------------------------------------
+
+    def step(self, world, dt: float) -> None:
+        self._part(world)
+        if self.sphere is None:
+            self._form(world)
+        else:
+            self._hold(world)
+
+    def _form(self, world) -> None:
+        """Both tips pressing one free sphere: the grip forms where the sphere rests."""
+        (gap_I, sphere), (gap_II, other) = (world.nearest_surface(tip) for tip in TIPS)
+        if sphere is None or sphere is not other or sphere.held or sphere in self.parting.values():
+            return
+        touch = self.sim.tapping.residual
+        if gap_I > touch or gap_II > touch:
+            return
+        self.sphere = sphere
+        sphere.held, sphere.lost = True, False
+        self.attached = sphere.centre[2] - sphere.radius <= self.sim.adhesion.snap_range
+        self.pulled_off = False
+        self.slid = 0.0
+        self.tension = 0.0
+        (_, iy, iz), (_, jy, jz) = world.tip("I"), world.tip("II")
+        _, cy, cz = world.sphere_lab(sphere)
+        self.offset = (cy - 0.5 * (iy + jy), cz - 0.5 * (iz + jz))
+        self._hold(world)
+
+    def _hold(self, world) -> None:
+        """Place the held sphere between the tips and set both tips' forces."""
+        sphere, grip = self.sphere, self.sim.grip
+        radius = sphere.radius
+        (ix, iy, iz), (jx, jy, jz) = world.tip("I"), world.tip("II")
+        residual = grip.residual_fraction * sphere.pull_off_force()
+        hang = self.slid + (residual / self.k_tips if self.pulled_off else 0.0)
+        cy = 0.5 * (iy + jy) + self.offset[0]
+        cz = 0.5 * (iz + jz) + self.offset[1]
+        dy_I, dz_I, dy_II, dz_II = cy - iy, cz - iz, cy - jy, cz - jz
+        cz -= hang
+        rho_I = math.sqrt(max(0.0, radius * radius - dy_I * dy_I - dz_I * dz_I))
+        rho_II = math.sqrt(max(0.0, radius * radius - dy_II * dy_II - dz_II * dz_II))
+        overlap = rho_I + rho_II - (jx - ix)
+        if overlap < -2.0 * self.sim.tapping.residual:
+            self._let_go(world)
+            return
+        overlap = max(overlap, 0.0)
+        sideways = max(abs(dy_I) / rho_I if rho_I else math.inf,
+                       abs(dy_II) / rho_II if rho_II else math.inf)
+        if sideways > grip.friction:
+            self._let_go(world)
+            return
+        squeeze = 0.5 * grip.stiffness * overlap
+        normal = squeeze * radius / rho_I + squeeze * radius / rho_II
+        grip_I, grip_II = -squeeze * dz_I / rho_I, -squeeze * dz_II / rho_II
+        ox, oy, oz = world.sample_offset()
+        load = self._substrate(cz - oz - radius, sphere)
+        if not self.pulled_off:
+            friction = math.sqrt(grip.friction ** 2 - sideways ** 2)
+            held = friction * (normal + 2.0 * grip.tip_adhesion) - grip_I - grip_II
+            if load > held:
+                self._lose(world)
+                return
+        else:
+            grip_I -= 0.5 * residual
+            grip_II -= 0.5 * residual
+        world.force["I"] = grip_I - 0.5 * load
+        world.force["II"] = grip_II - 0.5 * load
+        if self.attached:
+            cz -= load / self.k_tips
+        c = sphere.centre
+        c[0], c[1], c[2] = ix + rho_I - 0.5 * overlap - ox, cy - oy, cz - oz
+
+    def _substrate(self, free_gap: float, sphere) -> float:
+        """Tension ``T`` (N, < 0 when pressed) the substrate puts on the held sphere.
+
+        ``free_gap`` is the gap the sphere would have without any substrate force (m).
+        Updates the slide, the pull-off and the snap-in.
+        """
+        adhesion = self.sim.adhesion
+        if not self.attached:
+            if free_gap > adhesion.snap_range:
+                self.tension = 0.0
+                return 0.0
+            self.attached = True
+        pull_off = sphere.pull_off_force()
+        k = 1.0 / (1.0 / self.k_tips + 1.0 / adhesion.contact_stiffness)
+        tension = k * free_gap if self.pulled_off else self._slip(free_gap, k, pull_off)
+        if tension >= pull_off:
+            self.attached, self.pulled_off = False, True
+            tension = 0.0
+        self.tension = tension
+        return tension
+
+    def _slip(self, free_gap: float, k: float, pull_off: float) -> float:
+        """Tension while the friction gives: slip resistance grows from ``f_r·F_po`` to ``F_po``.
+
+        The slide is irreversible and at most ``slide``; ``free_gap`` already includes it.
+        """
+        grip = self.sim.grip
+        start = grip.residual_fraction * pull_off
+        tension = k * free_gap
+        if grip.slide <= 0.0 or tension <= start + (pull_off - start) * self.slid / grip.slide:
+            return tension
+        unslid = free_gap + self.slid
+        rate = (pull_off - start) / grip.slide
+        self.slid = max(self.slid, min(grip.slide, (k * unslid - start) / (k + rate)))
+        return k * (unslid - self.slid)
+
+    # -- endings ----------------------------------------------------------------------------
+
+    def _lose(self, world) -> None:
+        """The sphere slips out sideways and falls back onto the substrate."""
+        sphere = self.sphere
+        sphere.lost = True
+        c = sphere.centre
+        ty = 0.5 * (world.tip_in_sample("I")[1] + world.tip_in_sample("II")[1])
+        side = 1.0 if c[1] >= ty else -1.0
+        c[1] = ty + side * (sphere.radius + self.sim.adhesion.snap_range)
+        self._free(world)
+
+    def _let_go(self, world) -> None:
+        """A tip slides off the sphere: the grip ends; a sphere in the air is lost."""
+        if not self.attached:
+            self.sphere.lost = True
+        self._free(world)
+
+    def _free(self, world) -> None:
+        sphere = self.sphere
+        sphere.held = False
+        if not self.attached or sphere.lost:
+            sphere.centre[2] = sphere.radius
+        self.sphere = None
+        self.attached = False
+        for tip in TIPS:
+            self.parting[tip] = sphere
+            world.force[tip] = 0.0
+        self._part(world)
+
+    def _part(self, world) -> None:
+        """Freed tips: no push on the sphere they left until clear; snap onto the substrate."""
+        for tip in list(self.parting):
+            sphere = self.parting[tip]
+            x, y, z = world.tip_in_sample(tip)
+            c = sphere.centre
+            clear = math.sqrt((x - c[0]) ** 2 + (y - c[1]) ** 2 + (z - c[2]) ** 2) > sphere.radius
+            if z <= self.sim.adhesion.snap_range:
+                self.snapped.add(tip)
+            if clear:
+                del self.parting[tip]
+            if tip not in self.snapped:
+                world.force[tip] = 0.0
+        adhesion, k_n = self.sim.grip.tip_adhesion, 0.5 * self.k_tips
+        for tip in list(self.snapped):
+            if world.tip_in_sample(tip)[2] > self.sim.adhesion.snap_range + adhesion / k_n:
+                self.snapped.discard(tip)
+                world.force[tip] = 0.0
+            else:
+                world.force[tip] = -adhesion

@@ -1,0 +1,68 @@
+"""Scenes for the pick-and-place tests: a world with the tips where alignment leaves them.
+
+Tests may set up the world (that is the test's scene): both tips ``h0`` above the
+substrate on the sphere's grasp line, each ``A_CP`` from its surface along x.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from plugins.sim.config import SimConfig
+from plugins.sim.world import Sphere, World
+from supervisor.config import RigConfig, load_model
+
+ROOT = Path(__file__).resolve().parents[1]
+RIG = ROOT / "config" / "rig.yaml"
+SIM = ROOT / "config" / "sim.yaml"
+RADIUS = 2.5e-6
+H0 = 550e-9
+GAP = 0.1e-6
+
+
+def configs(sim_overrides: dict | None = None) -> tuple[RigConfig, SimConfig]:
+    return load_model(RigConfig, RIG), load_model(SimConfig, SIM, sim_overrides)
+
+
+def section(radius: float = RADIUS, height: float = H0) -> float:
+    """Half-width (m) of the sphere's horizontal section at ``height`` above the substrate."""
+    return math.sqrt(radius * radius - (radius - height) ** 2)
+
+
+def aligned_world(*, work: float = 0.07, seed: int = 0, offset_y: tuple[float, float] = (0, 0),
+                  sim_overrides: dict | None = None, height: float = H0) -> World:
+    """A sphere at the sample origin and both tips beside it, as after alignII."""
+    rig, sim = configs(sim_overrides)
+    world = World(rig, sim, [Sphere("s1", [0.0, 0.0, RADIUS], RADIUS, work)], seed=seed)
+    reach = section(RADIUS, height) + GAP
+    world.motorized.position[:] = [-reach, offset_y[0], height]
+    world.motorized.setpoint[:] = world.motorized.position
+    world.manual.position = [reach, offset_y[1], height]
+    return world
+
+
+def squeeze(world: World, depth: float, speed: float = 0.5e-6, dt: float = 1e-3) -> None:
+    """Drive Tip II along −x by ``2·GAP + depth`` (the sphere rolls onto Tip I, then grips)."""
+    travel = 2.0 * GAP + depth
+    x = 0.0
+    while x > -travel:
+        x = max(-travel, x - speed * dt)
+        world.piezotube.command(x, 0.0, 0.0)
+        world.step(dt)
+    for _ in range(20):
+        world.step(dt)
+
+
+def lift(world: World, height: float, speed: float = 0.5e-6, dt: float = 1e-3, record=None):
+    """Move the nanostage (the substrate) down until the sphere is ``height`` up; log forces."""
+    z = world.nanostage.setpoint[2]
+    target = z - height
+    step = speed * dt if height > 0 else -speed * dt
+    while (z > target) if height > 0 else (z < target):
+        z += -abs(step) if height > 0 else abs(step)
+        world.nanostage.command(world.nanostage.setpoint[0], world.nanostage.setpoint[1], z)
+        world.step(dt)
+        if record is not None:
+            record.append((world.t, -world.nanostage.position[2],
+                           world.force["I"] + world.force["II"]))
