@@ -53,6 +53,20 @@ alignment:
   detect_drop: 40 nm
   settle_time: 20 ms
 
+pick_place:                # Table III events (F_ao = F_I + F_II against F0)
+  record_time: 20 ms       # F_I0, F_II0 and the pick-up position averaged at grasp
+  lift_force: 20 nN        # A → AB: F_ao this far below F0
+  pull_off_jump: 100 nN    # AB → BC: F_ao rises this much within the window
+  pull_off_window: 2 ms
+  lost_force: 20 nN        # both |F_I|, |F_II| below: the sphere is lost
+  detach_margin: 20 nm     # BC → CD above z_PO by this; E → EF below it by this
+  transport_start: 0.5 um  # CD → D: horizontal travel since the pull-off
+  place_drop: 100 nm       # D → DE: z below the transport height by this
+  contact_tolerance: 10 nN # → F: F_ao back within this of F0 (vertical stop)
+  samples: 2               # consecutive samples a level detector needs
+  release_distance: 3 um   # each tip moves apart along y
+  release_speed: 2 um/s
+
 safety:
   force_limit: 3 N
   stale_after: 20 ms

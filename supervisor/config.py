@@ -30,6 +30,7 @@ __all__ = [
     "Guide",
     "Haptic",
     "Model",
+    "PickPlace",
     "RigConfig",
     "Safety",
     "Stage",
@@ -123,6 +124,28 @@ class Alignment(Model):
     settle_time: Time = Field(ge=0, description="wait after the retract before alignment, s")
 
 
+class PickPlace(Model):
+    """Event thresholds of grasp, pick-and-place and release (SPEC §2 steps 4–6, Table III).
+
+    Forces are the summed tip force ``F_ao`` against the grip offset ``F0`` (N); heights
+    are the sphere's ``z`` above its pick-up height (m). Level detectors need ``samples``
+    consecutive samples so that one noisy sample (≈ 1.4 nN rms on the sum) cannot fire them.
+    """
+
+    record_time: Time = Field(gt=0, description="averaging of F_I0, F_II0 at grasp, s")
+    lift_force: Force = Field(gt=0, description="F_ao this far below F0: lift-off begun, N")
+    pull_off_jump: Force = Field(gt=0, description="rise of F_ao within the window: pull-off, N")
+    pull_off_window: Time = Field(gt=0, description="span of the pull-off jump, s")
+    lost_force: Force = Field(gt=0, description="both |F_I|, |F_II| below this: lost, N")
+    detach_margin: Length = Field(gt=0, description="z beyond z_PO: detached / descending, m")
+    transport_start: Length = Field(gt=0, description="horizontal travel: transport begun, m")
+    place_drop: Length = Field(gt=0, description="z below the transport height: placing, m")
+    contact_tolerance: Force = Field(gt=0, description="F_ao back within this of F0: placed, N")
+    samples: int = Field(ge=1, description="consecutive samples a level detector needs")
+    release_distance: Length = Field(gt=0, description="each tip moves apart along y, m")
+    release_speed: LengthRate = Field(gt=0, description="speed of the tips moving apart, m/s")
+
+
 class Safety(Model):
     """Limits the supervisor enforces after every coupling."""
 
@@ -141,6 +164,7 @@ class RigConfig(Model):
     couplings: Couplings
     guide: Guide
     alignment: Alignment
+    pick_place: PickPlace
     safety: Safety
     rate: Frequency = Field(gt=0, le=10_000, description="tick rate of the loop, Hz")
 

@@ -6,6 +6,7 @@ path and only does float arithmetic and direct calls.
 
 from __future__ import annotations
 
+from . import grasping, pickplace_events  # noqa: F401 - register their automations, detectors
 from .automation import AUTOMATIONS
 from .context import Command, RunContext
 from .detectors import DETECTORS

@@ -66,3 +66,50 @@ def lift(world: World, height: float, speed: float = 0.5e-6, dt: float = 1e-3, r
         if record is not None:
             record.append((world.t, -world.nanostage.position[2],
                            world.force["I"] + world.force["II"]))
+
+
+PROTOCOL = """name: pick and place from the aligned grasp geometry
+rig: {rig}
+sim: {sim}
+seed: {seed}
+sim_overrides: {overrides}
+scene:
+  spheres:
+    - {{id: s1, position: [0 um, 0 um], radius: 2.5 um}}
+tasks:
+  - {{kind: pick_place, sphere: s1, target: [12 um, 4 um], feedback: {feedback}{k_z}}}
+"""
+
+
+def aligned_run(tmp_path, monkeypatch, *, feedback: str = "assist", seed: int = 1,
+                sim_overrides: dict | None = None, k_z: float | None = None):
+    """A prepared run whose machine starts at ``grasp``, the tips placed as alignment leaves them.
+
+    Until alignment is available its group is a stub, so ``again`` has somewhere to go.
+    """
+    import json
+
+    from supervisor import plan
+    from supervisor.run import RunOptions, prepare
+
+    if "alignI" not in plan.GROUPS:
+        monkeypatch.setitem(plan.GROUPS, "alignI", plan.GroupSpec(
+            "alignI", (plan.LeafSpec("explore", "stub"),), ()))
+        monkeypatch.setitem(plan.TASK_GROUPS, "pick_place",
+                            ("alignI", "grasp", "pickplace", "release"))
+    protocol = tmp_path / "pick.yaml"
+    protocol.write_text(PROTOCOL.format(
+        rig=RIG, sim=SIM, seed=seed, overrides=json.dumps(sim_overrides or {}),
+        feedback=feedback, k_z="" if k_z is None else f", k_z: {k_z}"))
+    run = prepare(RunOptions(protocol=protocol, max_time=60.0))
+    world = run.setup.truth
+    reach = section() + GAP
+    world.motorized.position[:] = [-reach, 0.0, H0]
+    world.motorized.setpoint[:] = world.motorized.position
+    world.manual.position = [reach, 0.0, H0]
+    context = run.supervisor.run.task
+    free = world.sim.tapping.free_amplitude
+    context.free_amplitude.update(I=free, II=free)
+    context.grasp_line.update(I=0.0, II=0.0)
+    run.supervisor.machine.set_state("task1.grasp.squeeze", model=run.supervisor)
+    return run

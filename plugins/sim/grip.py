@@ -17,7 +17,9 @@ unless said otherwise.
 - **Pull-off (ii).** At ``T = 2πRW`` (DMT) the contact breaks: the tips spring back, keeping
   a bend of ``residual_fraction·2πRW`` from the tighter grip (the force jumps, not to F0).
 - **Snap-in (iii).** Placing, the contact re-forms when the gap falls below ``snap_range``;
-  pressing on, the substrate pushes the sphere up and the force climbs back to ``F0``.
+  pressing on, the substrate pushes the sphere up and the force climbs back to ``F0``. A
+  placed sphere, pressed and adhering, stays where it is on the substrate while the tips
+  move (before pull-off it rolls to centre itself between the squeezing tips).
 - **Loss.** Before pull-off the grip carries ``T`` with the cradle of the lower contacts
   (``|F0|``) and friction on the contact forces ``P_I + P_II`` plus both tips' adhesion
   (``tip_adhesion``); a weaker grip lets the
@@ -96,6 +98,10 @@ class Grip:
         (ix, iy, iz), (jx, jy, jz) = world.tip("I"), world.tip("II")
         residual = grip.residual_fraction * sphere.pull_off_force()
         hang = self.slid + (residual / self.k_tips if self.pulled_off else 0.0)
+        ox, oy, oz = world.sample_offset()
+        placed = self.attached and self.pulled_off
+        if placed:
+            self.offset = (sphere.centre[1] + oy - 0.5 * (iy + jy), self.offset[1])
         cy = 0.5 * (iy + jy) + self.offset[0]
         cz = 0.5 * (iz + jz) + self.offset[1]
         dy_I, dz_I, dy_II, dz_II = cy - iy, cz - iz, cy - jy, cz - jz
@@ -115,7 +121,6 @@ class Grip:
         squeeze = 0.5 * grip.stiffness * overlap
         normal = squeeze * radius / rho_I + squeeze * radius / rho_II
         grip_I, grip_II = -squeeze * dz_I / rho_I, -squeeze * dz_II / rho_II
-        ox, oy, oz = world.sample_offset()
         load = self._substrate(cz - oz - radius, sphere)
         if not self.pulled_off:
             friction = math.sqrt(grip.friction ** 2 - sideways ** 2)
@@ -131,7 +136,9 @@ class Grip:
         if self.attached:
             cz -= load / self.k_tips
         c = sphere.centre
-        c[0], c[1], c[2] = ix + rho_I - 0.5 * overlap - ox, cy - oy, cz - oz
+        if not placed:
+            c[0], c[1] = ix + rho_I - 0.5 * overlap - ox, cy - oy
+        c[2] = cz - oz
 
     def _substrate(self, free_gap: float, sphere) -> float:
         """Tension ``T`` (N, < 0 when pressed) the substrate puts on the held sphere.

@@ -56,7 +56,7 @@ class GroupSpec:
 GROUPS: dict[str, GroupSpec] = {}
 
 TASK_GROUPS: dict[str, tuple[str, ...]] = {
-    "pick_place": ("coarse",),
+    "pick_place": ("coarse", "alignI", "alignII", "grasp", "pickplace", "release"),
     "push": ("coarse",),
 }
 
@@ -68,7 +68,7 @@ def group(spec: GroupSpec) -> GroupSpec:
 
 
 def _load_builtin() -> None:
-    from . import coarse  # noqa: F401
+    from . import coarse, pickplace  # noqa: F401
 
 
 _load_builtin()

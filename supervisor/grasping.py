@@ -1,0 +1,80 @@
+"""Automations of grasp and release (SPEC §2 steps 4 and 6)."""
+
+from __future__ import annotations
+
+import math
+
+from .automation import automation
+from .context import Command, RunContext
+from .plan import LeafSpec
+from .rig import Reading
+from .signals import Signals
+
+__all__ = ["Part", "RecordGrip"]
+
+
+@automation("record_grip")
+class RecordGrip:
+    """Hold still and average ``F_I0``, ``F_II0`` and the nanostage over ``record_time`` (s).
+
+    Sets the task's grip, ``F0 = F_I0 + F_II0``, the pick-up position (the nanostage readback
+    the sphere's displacement is measured from) and clears ``z_PO``; then ``recorded``.
+    """
+
+    def __init__(self, spec: LeafSpec, run: RunContext, reading: Reading):
+        self.run = run
+        self.setpoint = list(run.setpoints[spec.actuator])
+        self.duration = run.config.pick_place.record_time
+        self.sums = [0.0] * 5
+        self.samples = 0
+
+    def __call__(self, reading: Reading, sig: Signals, cmd: Command, dt: float) -> str | None:
+        cmd.setpoint[:] = self.setpoint
+        sums, n = self.sums, reading.nanostage
+        for i, value in enumerate((sig.force_I, sig.force_II, n[0], n[1], n[2])):
+            sums[i] += value
+        self.samples += 1
+        if self.samples * dt < self.duration:
+            return None
+        mean = [value / self.samples for value in sums]
+        task = self.run.task
+        task.grip = (mean[0], mean[1])
+        task.grip_offset = sig.grip_offset = mean[0] + mean[1]
+        task.pickup = (mean[2], mean[3], mean[4])
+        task.pull_off_height = sig.pull_off_height = math.nan
+        return "recorded"
+
+
+@automation("part")
+class Part:
+    """Move the leaf's tip away from the sphere along y (Tip I −y, Tip II +y), then settle.
+
+    Fires ``parted`` ``settle_time`` after covering ``release_distance``; the last tip to
+    part marks the task ``placed``.
+    """
+
+    def __init__(self, spec: LeafSpec, run: RunContext, reading: Reading):
+        self.run = run
+        config = run.config.pick_place
+        self.setpoint = list(run.setpoints[spec.actuator])
+        self.direction = 1.0 if spec.tip == "II" else -1.0
+        self.target = self.setpoint[1] + self.direction * config.release_distance
+        self.speed = config.release_speed
+        self.settle = run.config.alignment.settle_time
+        self.marks = spec.tip == "I"
+        self.waited = 0.0
+
+    def __call__(self, reading: Reading, sig: Signals, cmd: Command, dt: float) -> str | None:
+        sp = self.setpoint
+        remaining = self.target - sp[1]
+        step = self.speed * dt
+        sp[1] = self.target if abs(remaining) <= step else sp[1] + math.copysign(step, remaining)
+        cmd.setpoint[:] = sp
+        if sp[1] != self.target:
+            return None
+        self.waited += dt
+        if self.waited < self.settle:
+            return None
+        if self.marks:
+            self.run.task.outcome = "placed"
+        return "parted"
