@@ -97,6 +97,7 @@ def aligned_run(tmp_path, monkeypatch, *, feedback: str = "assist", seed: int = 
             "alignI", (plan.LeafSpec("explore", "stub"),), ()))
         monkeypatch.setitem(plan.TASK_GROUPS, "pick_place",
                             ("alignI", "grasp", "pickplace", "release"))
+    tmp_path.mkdir(parents=True, exist_ok=True)
     protocol = tmp_path / "pick.yaml"
     protocol.write_text(PROTOCOL.format(
         rig=RIG, sim=SIM, seed=seed, overrides=json.dumps(sim_overrides or {}),

@@ -58,6 +58,9 @@ class Grip:
         self.offset = (0.0, 0.0)
         self.parting: dict[str, object] = {}
         self.snapped: set[str] = set()
+        self.t = 0.0
+        self.log: list[tuple[float, str]] = []
+        """Ground truth for tests: (time s, "grip" | "pulloff" | "snap" | "lost" | "release")."""
 
     def holds(self, tip: str) -> bool:
         """True when the grip sets this tip's force (holding, parting or snapped)."""
@@ -66,6 +69,7 @@ class Grip:
     # -- stepping ---------------------------------------------------------------------------
 
     def step(self, world, dt: float) -> None:
+        self.t = world.t
         self._part(world)
         if self.sphere is None:
             self._form(world)
@@ -81,6 +85,7 @@ class Grip:
         if gap_I > touch or gap_II > touch:
             return
         self.sphere = sphere
+        self.log.append((self.t, "grip"))
         sphere.held, sphere.lost = True, False
         self.attached = sphere.centre[2] - sphere.radius <= self.sim.adhesion.snap_range
         self.pulled_off = False
@@ -109,7 +114,7 @@ class Grip:
         rho_I = math.sqrt(max(0.0, radius * radius - dy_I * dy_I - dz_I * dz_I))
         rho_II = math.sqrt(max(0.0, radius * radius - dy_II * dy_II - dz_II * dz_II))
         overlap = rho_I + rho_II - (jx - ix)
-        if overlap < -2.0 * self.sim.tapping.residual:
+        if overlap < -4.0 * self.sim.tapping.residual * radius / max(min(rho_I, rho_II), 1e-12):
             self._let_go(world)
             return
         overlap = max(overlap, 0.0)
@@ -152,11 +157,13 @@ class Grip:
                 self.tension = 0.0
                 return 0.0
             self.attached = True
+            self.log.append((self.t, "snap"))
         pull_off = sphere.pull_off_force()
         k = 1.0 / (1.0 / self.k_tips + 1.0 / adhesion.contact_stiffness)
         tension = k * free_gap if self.pulled_off else self._slip(free_gap, k, pull_off)
         if tension >= pull_off:
             self.attached, self.pulled_off = False, True
+            self.log.append((self.t, "pulloff"))
             tension = 0.0
         self.tension = tension
         return tension
@@ -189,13 +196,14 @@ class Grip:
         self._free(world)
 
     def _let_go(self, world) -> None:
-        """A tip slides off the sphere: the grip ends; a sphere in the air is lost."""
-        if not self.attached:
+        """The tips slide off or leave the sphere: a sphere not yet placed is lost."""
+        if not (self.attached and self.pulled_off):
             self.sphere.lost = True
         self._free(world)
 
     def _free(self, world) -> None:
         sphere = self.sphere
+        self.log.append((self.t, "lost" if sphere.lost else "release"))
         sphere.held = False
         if not self.attached or sphere.lost:
             sphere.centre[2] = sphere.radius

@@ -1,0 +1,88 @@
+"""The simulated grip, SPEC §4 (i)–(vi): signs and order of the forces, loss, release."""
+
+from __future__ import annotations
+
+import pytest
+
+from tests.pickplace_fixtures import RADIUS, aligned_world, lift, squeeze
+
+QUIET = {"sample_drift": 0, "piezotube": {"drift": 0}}
+
+
+def total(world) -> float:
+    return world.force["I"] + world.force["II"]
+
+
+@pytest.fixture
+def gripped():
+    world = aligned_world(sim_overrides=QUIET)
+    squeeze(world, 0.24e-6)
+    return world
+
+
+def test_grip_in_lower_hemisphere_bends_both_cantilevers_down(gripped):
+    assert gripped.sphere("s1").held
+    assert gripped.force["I"] < -0.1e-6 and gripped.force["II"] < -0.1e-6
+
+
+def test_lift_off_pull_off_and_placing_in_order(gripped):
+    world, sphere = gripped, gripped.sphere("s1")
+    f0, pull_off = total(world), sphere.pull_off_force()
+    up: list = []
+    lift(world, 0.8e-6, record=up)
+    forces = [f for _, _, f in up]
+    jump = max(range(1, len(forces)), key=lambda i: forces[i] - forces[i - 1])
+    before, after = forces[jump - 1], forces[jump]
+    assert before == pytest.approx(f0 - pull_off, rel=0.02)  # (i) adhesion, DMT 2πRW
+    assert f0 - after == pytest.approx(0.25 * pull_off, rel=0.02)  # (ii) not back to F0
+    assert world.grip.slid == pytest.approx(0.2e-6)  # (ii) the slide
+    assert sphere.centre[2] > RADIUS
+    down: list = []
+    lift(world, -0.8e-6, record=down)
+    forces = [f for _, _, f in down]
+    snap = next(i for i in range(1, len(forces)) if forces[i] < forces[i - 1] - 50e-9)
+    assert forces[snap] < after  # (iii) snap-in pulls the tips down
+    assert max(forces[snap:]) > f0  # pressing on brings the force back to F0 and past it
+    assert [what for _, what in world.grip.log] == ["grip", "pulloff", "snap"]
+
+
+def test_tips_part_from_a_placed_sphere_and_leave_it_in_place(gripped):
+    world, sphere = gripped, gripped.sphere("s1")
+    lift(world, 0.8e-6)
+    lift(world, -0.6e-6)
+    where = list(sphere.centre[:2])
+    y = 0.0
+    while world.grip.sphere is not None:  # (iv) Tip II moves away along y
+        y += 2e-9
+        world.piezotube.command(world.piezotube.command_xyz[0], y, 0.0)
+        world.step(1e-3)
+    assert world.force["I"] == 0.0 and world.force["II"] == 0.0
+    assert not sphere.held and not sphere.lost
+    assert sphere.centre[:2] == pytest.approx(where, abs=1e-12)
+
+
+def test_freed_tips_near_the_substrate_snap_and_stay_bent():
+    world = aligned_world(sim_overrides=QUIET, height=20e-9)  # contacts just above the glass
+    squeeze(world, 0.1e-6)
+    world.piezotube.command(world.piezotube.command_xyz[0], 3e-6, 0.0)
+    for _ in range(50):
+        world.step(1e-3)
+    assert world.grip.sphere is None
+    assert world.force["I"] == pytest.approx(-20e-9)  # (v) snapped, (vi) a slight bend
+    assert world.force["II"] == pytest.approx(-20e-9)
+
+
+@pytest.mark.parametrize(("depth", "offset", "lost"), [
+    pytest.param(0.24e-6, (0.0, 0.0), False, id="firm-on-line-holds"),
+    pytest.param(0.02e-6, (0.0, 0.0), True, id="weak-grip-loses"),
+    pytest.param(0.24e-6, (0.75e-6, 0.75e-6), True, id="off-line-loses"),
+])
+def test_weak_or_off_line_grip_loses_the_sphere(depth, offset, lost):
+    world = aligned_world(sim_overrides=QUIET, work=0.105, offset_y=offset)
+    squeeze(world, depth)
+    lift(world, 0.8e-6)
+    sphere = world.sphere("s1")
+    assert sphere.lost is lost
+    if lost:
+        assert world.force["I"] == 0.0 and world.force["II"] == 0.0
+        assert sphere.centre[2] == pytest.approx(RADIUS)

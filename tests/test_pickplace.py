@@ -1,0 +1,122 @@
+"""Pick-and-place on the simulated rig from the aligned grasp geometry (Tables III and IV).
+
+Each run starts at ``grasp`` with the tips where alignment leaves them; the simulated
+operator grasps, lifts, transports, places and releases while the test records the z
+feedback per sub-state.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+
+import numpy as np
+import pytest
+
+from supervisor.run import summarise
+from tests.pickplace_fixtures import aligned_run
+
+
+def run_recorded(tmp_path, monkeypatch, **options):
+    run = aligned_run(tmp_path, monkeypatch, **options)
+    trace = defaultdict(list)
+
+    def observe(reading, sig, handle, cmd):
+        leaf = run.supervisor.state.rpartition(".")[2]
+        trace[leaf].append((sig.t, sig.tip_z, cmd.force[2]))
+
+    run.loop.observers = (observe,)
+    run.loop.run()
+    return run, {leaf: np.array(rows) for leaf, rows in trace.items()}
+
+
+@pytest.fixture(scope="module", params=["assist", "feel"])
+def scheme(request, tmp_path_factory):
+    monkeypatch = pytest.MonkeyPatch()
+    try:
+        yield request.param, *run_recorded(tmp_path_factory.mktemp(request.param), monkeypatch,
+                                           feedback=request.param)
+    finally:
+        monkeypatch.undo()
+
+
+def test_goes_through_every_sub_state_in_order(scheme):
+    _, run, _ = scheme
+    leaves = [dest.rpartition(".")[2] for _, _, _, dest in run.events]
+    steps = ["A", "AB", "BC", "CD", "D", "DE", "E", "EF", "F"]
+    assert [leaf for leaf in leaves if leaf in steps] == steps
+    assert run.supervisor.state == "done"
+
+
+def test_places_the_sphere_within_100_nm(scheme):
+    _, run, _ = scheme
+    task = summarise(run)["tasks"][0]
+    assert task["outcome"] == "placed"
+    assert task["error_nm"] <= 100.0
+    assert task["final_m"][2] == pytest.approx(2.5e-6, abs=20e-9)
+
+
+EXPECTED = {
+    # (leaf, statistic): sign per scheme, Table III (assist) and Table IV (feel)
+    ("AB", "mean"): {"assist": 1, "feel": -1},
+    ("D", "mean"): {"assist": 0, "feel": -1},
+    ("DE", "mean"): {"assist": 1, "feel": -1},
+    ("F", "mean"): {"assist": 0, "feel": 0},
+}
+
+
+@pytest.mark.parametrize(("leaf", "statistic"), list(EXPECTED), ids=[k[0] for k in EXPECTED])
+def test_sign_of_the_z_feedback(scheme, leaf, statistic):
+    feedback, _, trace = scheme
+    force = trace[leaf][:, 2]
+    sign = EXPECTED[(leaf, statistic)][feedback]
+    if leaf == "F":
+        assert np.all(force == 0.0)
+    elif sign == 0:
+        assert abs(np.median(force)) < 0.1
+    else:
+        assert np.sign(np.median(force)) == sign
+        assert abs(np.median(force)) > 0.1
+
+
+def test_assist_placing_push_grows_then_fades(scheme):
+    feedback, _, trace = scheme
+    if feedback != "assist":
+        pytest.skip("Table III is the assisted scheme")
+    placing = trace["DE"][:, 2]
+    assert placing[-50:].mean() > placing[:50].mean() > 0.0  # D–E: repulsive, growing
+    lowering = trace["EF"][:, 2]
+    assert lowering[-5:].mean() < lowering[:50].mean()  # E–F: decreasing
+
+
+def test_feel_lift_off_is_attractive_then_residual(scheme):
+    feedback, _, trace = scheme
+    if feedback != "feel":
+        pytest.skip("Table IV feel column")
+    pull = trace["AB"][:, 2].min()
+    residual = np.median(trace["D"][:, 2])
+    assert pull < residual < 0.0
+
+
+def transport_height(tmp_path, monkeypatch, k_z):
+    _, trace = run_recorded(tmp_path, monkeypatch, feedback="assist", k_z=k_z)
+    return float(np.median(trace["D"][:, 1]))
+
+
+def test_lowering_k_z_raises_z_D(tmp_path, monkeypatch):
+    stiff = transport_height(tmp_path / "stiff", monkeypatch, 1e6)
+    soft = transport_height(tmp_path / "soft", monkeypatch, 0.5e6)
+    assert soft > stiff + 0.3e-6
+
+
+@pytest.mark.parametrize("feedback", ["assist", "feel"])
+def test_weak_grip_raises_lost_within_20_ms(tmp_path, monkeypatch, feedback):
+    run, trace = run_recorded(tmp_path, monkeypatch, feedback=feedback,
+                              sim_overrides={"operator": {"grip_force": "0.08 uN"}})
+    lost_at = next(t for t, what in run.setup.truth.grip.log if what == "lost")
+    raised = next((t for t, event, _, dest in run.events if event == "lost"), None)
+    assert raised is not None
+    assert 0.0 <= raised - lost_at <= 20e-3
+    assert any(event == "again" for _, event, _, _ in run.events)
+    assert run.supervisor.run.task.outcome == "lost"
+    if feedback == "feel":
+        assert trace["lost"][:, 2].max() > 0.0  # the forces fell to 0: feedback turns positive
