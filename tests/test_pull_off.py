@@ -12,9 +12,11 @@ NOISE = 2 ** 0.5 * 1e-9
 """Summed-force noise, N: two photodiodes at 1 nN rms each."""
 
 
+CONFIG = configs()[0].pick_place
+
+
 def detector() -> JumpDetector:
-    config = configs()[0].pick_place
-    return JumpDetector(config.pull_off_jump, round(config.pull_off_window / 1e-3))
+    return JumpDetector(CONFIG.pull_off_jump, round(CONFIG.pull_off_window / 1e-3))
 
 
 @pytest.mark.parametrize("pull_rate", [pytest.param(0.0, id="hold"),

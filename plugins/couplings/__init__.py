@@ -9,8 +9,11 @@ __all__ = ["dualtip_couplings"]
 
 @hookimpl
 def dualtip_couplings():
+    from .amplitude_x import AmplitudeX
     from .assist_z import AssistZ
     from .feel_z import FeelZ
+    from .grasp_line_y import GraspLineY
     from .null import Null
 
-    return {"assist_z": AssistZ, "feel_z": FeelZ, "null": Null}
+    return {"null": Null, "amplitude_x": AmplitudeX, "grasp_line_y": GraspLineY,
+            "assist_z": AssistZ, "feel_z": FeelZ}

@@ -57,7 +57,7 @@ GROUPS: dict[str, GroupSpec] = {}
 
 TASK_GROUPS: dict[str, tuple[str, ...]] = {
     "pick_place": ("coarse", "alignI", "alignII", "grasp", "pickplace", "release"),
-    "push": ("coarse",),
+    "push": ("coarse", "alignI"),
 }
 
 
@@ -68,7 +68,7 @@ def group(spec: GroupSpec) -> GroupSpec:
 
 
 def _load_builtin() -> None:
-    from . import coarse, pickplace  # noqa: F401
+    from . import align, coarse, pickplace  # noqa: F401
 
 
 _load_builtin()
