@@ -120,3 +120,22 @@ def test_weak_grip_raises_lost_within_20_ms(tmp_path, monkeypatch, feedback):
     assert run.supervisor.run.task.outcome == "lost"
     if feedback == "feel":
         assert trace["lost"][:, 2].max() > 0.0  # the forces fell to 0: feedback turns positive
+
+
+@pytest.mark.parametrize("feedback", ["assist", "feel"])
+def test_dualtip_run_places_the_sphere(feedback, capsys):
+    """End to end from coarse positioning: ``dualtip run protocols/pick_place.yaml --json``."""
+    import json
+
+    from supervisor.cli import main
+    from tests.pickplace_fixtures import ROOT
+
+    status = main(["run", str(ROOT / "protocols" / "pick_place.yaml"), "--json",
+                   "--feedback", feedback])
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    task = summary["tasks"][0]
+    assert status == 0 and summary["final_state"] == "done"
+    assert task["feedback"] == feedback and task["outcome"] == "placed"
+    assert task["target_m"] == pytest.approx([12e-6, 4e-6])
+    assert len(task["final_m"]) == 3
+    assert task["error_nm"] <= 100.0
