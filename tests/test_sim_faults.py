@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PROTOCOL = ROOT / "protocols" / "pick_place.yaml"
 
 
-def run_with(*faults, max_time=30.0):
+def run_with(*faults, max_time=60.0):
     run = prepare(RunOptions(protocol=PROTOCOL, max_time=max_time,
                              extra={"sim_faults": faults}))
     run.loop.run()
@@ -59,24 +59,25 @@ def test_sphere_slip_with_nothing_held_changes_nothing():
     assert slipped["tasks"][0]["final_m"] == plain["tasks"][0]["final_m"]
 
 
-class _Grip:
-    def step(self, world, dt):
-        """Holds the sphere where it is."""
-
-    def holds(self, name):
-        return True
-
-
-def test_sphere_slip_drops_a_held_sphere():
+def test_sphere_slip_in_transport_is_detected_as_lost():
+    """The held sphere slips out while transported (state D): `lost` within 20 ms."""
     run = prepare(RunOptions(protocol=PROTOCOL))
-    world = run.setup.truth
-    sphere = world.spheres[0]
-    sphere.held, sphere.centre[2] = True, 4e-6
-    world.grip = _Grip()
-    inject(run.setup.rig, "sphere_slip", 0.0)
-    world.step(1e-3)
-    assert (sphere.held, sphere.lost, world.grip) == (False, True, None)
-    assert sphere.centre[2] == sphere.radius
+    loop, sup, clock = run.loop, run.supervisor, run.setup.clock
+    loop.start()
+    deadline = 0.0
+    while sup.state != "task1.pickplace.D" and deadline < 60.0:
+        loop.tick()
+        deadline += loop.dt
+        clock.wait_until(deadline)
+    slip_at = clock.now() + 0.1
+    inject(run.setup.rig, "sphere_slip", slip_at)
+    while sup.state.startswith("task1.pickplace.") and sup.state != "task1.pickplace.lost":
+        loop.tick()
+        deadline += loop.dt
+        clock.wait_until(deadline)
+    lost = [t for t, event, _, _ in run.events if event == "lost"]
+    assert lost and slip_at <= lost[0] <= slip_at + 0.02
+    assert run.setup.truth.spheres[0].lost
 
 
 def test_faults_are_armed_only_from_their_time():

@@ -10,7 +10,10 @@ __all__ = ["dualtip_couplings"]
 @hookimpl
 def dualtip_couplings():
     from .amplitude_x import AmplitudeX
+    from .assist_z import AssistZ
+    from .feel_z import FeelZ
     from .grasp_line_y import GraspLineY
     from .null import Null
 
-    return {"null": Null, "amplitude_x": AmplitudeX, "grasp_line_y": GraspLineY}
+    return {"null": Null, "amplitude_x": AmplitudeX, "grasp_line_y": GraspLineY,
+            "assist_z": AssistZ, "feel_z": FeelZ}

@@ -99,9 +99,9 @@ class ForceSpike(SimFault):
 class SphereSlip(SimFault):
     """A held sphere slips out of the gripper once, at ``at``.
 
-    Every sphere marked ``held`` is released: ``held`` cleared, ``lost`` set, the grip model
-    removed (``world.grip = None``: both tips read their free forces again) and the sphere
-    drops onto the substrate below where it was. When no sphere is held it does nothing.
+    The grip model loses its sphere as it does when a grip is too weak (``Grip.slip``): the
+    sphere is marked ``lost`` and falls beside the tips, both forces fall back to zero.
+    When no sphere is held it does nothing.
 
     End state: not a fault of the supervisor's own: both forces fall back to zero, which
     the pick-and-place phases' loss detection reads as a lost sphere. With no sphere held
@@ -118,12 +118,7 @@ class SphereSlip(SimFault):
         if self.done:
             return
         self.done = True
-        for sphere in world.spheres:
-            if sphere.held:
-                sphere.held, sphere.lost = False, True
-                sphere.centre[2] = sphere.radius
-                sphere.resting_on = ()
-                world.grip = None
+        world.grip.slip(world)
 
 
 FAULTS: dict[str, type[SimFault]] = {
