@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from .context import Command
 from .interlock import Interlock
 from .machine import Supervisor
-from .rig import Setup
+from .rig import Reading, Setup
 from .safety import Safety
 from .signals import Sensing, Signals
 
@@ -81,15 +81,20 @@ class Loop:
         self.interlock = Interlock(run)
         self.command = Command()
         self.applied = [0.0, 0.0, 0.0]
+        self._first: Reading | None = None
         self.observers = list(observers)
         self.max_time = max_time
         self.max_overruns = max_overruns
         self.stats = LoopStats()
 
     def start(self) -> None:
-        """Initialise the actuators' set-points from the rig and enter the first phase."""
+        """Initialise the actuators' set-points from the rig and enter the first phase.
+
+        The sample read here is also the first tick's: a rig is sampled once per tick, so a
+        replay of the recorded ticks starts from exactly what the run started from.
+        """
         rig, run = self.setup.rig, self.supervisor.run
-        reading = rig.read()
+        reading = self._first = rig.read()
         reason = self.interlock.reading_fault(reading, self.setup.clock.now())
         run.setpoints["nanostage"][:] = reading.nanostage
         run.setpoints["motorized"][:] = reading.motorized
@@ -101,7 +106,11 @@ class Loop:
     def tick(self) -> None:
         """One period of the loop."""
         setup, sup, sig, cmd = self.setup, self.supervisor, self.signals, self.command
-        reading = setup.rig.read()
+        reading = self._first
+        if reading is None:
+            reading = setup.rig.read()
+        else:
+            self._first = None
         handle = setup.haptic.position()
         reason = (self.interlock.reading_fault(reading, setup.clock.now())
                   or self.interlock.handle_fault(handle))
