@@ -71,26 +71,44 @@ def sim_fault(text: str) -> tuple[str, float]:
     return kind.strip(), seconds
 
 
-@command("run", "run a protocol (on the simulated rig by default)", _run_options)
-def run_command(args: argparse.Namespace) -> int:
-    from .run import RunOptions, prepare, summarise
+def run_options(args: argparse.Namespace):
+    """``RunOptions`` from the options ``_run_options`` defines (``run`` and ``step``)."""
+    from .run import RunOptions
 
     if args.sim_fault and args.rig.partition(":")[0] != "sim":
         raise InputError("--sim-fault", None, "", f"needs the sim rig, not {args.rig!r}")
-    options = RunOptions(protocol=args.protocol, config=args.config, sim=args.sim,
-                         seed=args.seed, rig=args.rig, plugins=tuple(args.plugin),
-                         feedback=args.feedback, max_time=args.max_time,
-                         extra={"sim_faults": tuple(args.sim_fault)})
-    run = prepare(options)
+    return RunOptions(protocol=args.protocol, config=args.config, sim=args.sim,
+                      seed=args.seed, rig=args.rig, plugins=tuple(args.plugin),
+                      feedback=args.feedback, max_time=args.max_time,
+                      extra={"sim_faults": tuple(args.sim_fault)})
+
+
+def run_protocol(args: argparse.Namespace, drive: Callable[..., str | None]) -> int:
+    """Prepare a run, record it if asked, let ``drive(run)`` tick it, print the summary.
+
+    ``drive`` returns a reason to put in the summary (e.g. the operator quit) or None. The
+    recording is closed with the summary whatever happens, so nothing ticked is lost.
+    """
+    from .run import prepare, summarise
+
+    run = prepare(run_options(args))
     recorder = _recorder(run, args)
+    reason = None
     try:
-        run.loop.run()
+        reason = drive(run)
     finally:
         summary = summarise(run)
+        if reason is not None:
+            summary["reason"] = reason
         if recorder is not None:
             recorder.close(summary)
     _print_summary(summary, as_json=args.json)
     return EXIT_OK if summary["ok"] else EXIT_FAILED
+
+
+@command("run", "run a protocol (on the simulated rig by default)", _run_options)
+def run_command(args: argparse.Namespace) -> int:
+    return run_protocol(args, lambda run: run.loop.run() and None)
 
 
 def _recorder(run, args: argparse.Namespace):

@@ -12,7 +12,7 @@ import json
 import sys
 from pathlib import Path
 
-from .cli import EXIT_FAILED, EXIT_OK, _print_summary, _run_options, command
+from .cli import EXIT_OK, _run_options, command, run_protocol
 from .registry import Registry, build_registry
 
 __all__ = ["graph_command", "plugins_command", "step_command", "validate_command"]
@@ -57,16 +57,13 @@ def validate_command(args: argparse.Namespace) -> int:
 @command("step", "run a protocol, stopping at each phase boundary for a command",
          _run_options)
 def step_command(args: argparse.Namespace) -> int:
-    from .run import prepare, summarise
     from .step import line_reader, step_through
 
-    run = prepare(_options(args))
-    stopped = step_through(run, line_reader(sys.stdin, sys.stdout), sys.stdout)
-    summary = summarise(run)
-    if stopped:
-        summary["reason"] = "quit by the operator"
-    _print_summary(summary, as_json=args.json)
-    return EXIT_OK if summary["ok"] else EXIT_FAILED
+    def drive(run) -> str | None:
+        stopped = step_through(run, line_reader(sys.stdin, sys.stdout), sys.stdout)
+        return "quit by the operator" if stopped else None
+
+    return run_protocol(args, drive)
 
 
 def _plugins_options(parser: argparse.ArgumentParser) -> None:

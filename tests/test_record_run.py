@@ -85,3 +85,16 @@ def test_a_run_killed_mid_way_leaves_a_readable_recording(tmp_path):
     ticks = load(path).ticks["t_s"]
     assert len(ticks) >= flushed >= 2000
     assert ticks[1] - ticks[0] == 1e-3
+
+
+def test_step_records_like_run(tmp_path, capsys, monkeypatch):
+    import io
+
+    path = tmp_path / "stepped.h5"
+    monkeypatch.setattr("sys.stdin", io.StringIO("next\nquit\n"))
+    status = main(["step", PROTOCOL, "--json", "--record", str(path)])
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert status == 1 and summary["reason"] == "quit by the operator"
+    recording = load(path)
+    assert len(recording.ticks["t_s"]) == summary["ticks"] > 0
+    assert recording.summary["reason"] == "quit by the operator"
