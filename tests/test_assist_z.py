@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import pytest
+from pickplace_fixtures import configs
 
 from plugins.couplings.assist_z import AssistZ
 from supervisor.signals import NAN, Signals
-from tests.pickplace_fixtures import configs
 
 F0 = -1.0e-6
 Z_PO = 0.4e-6

@@ -5,10 +5,10 @@ from __future__ import annotations
 import math
 
 import pytest
+from pickplace_fixtures import configs
 
 from plugins.couplings.feel_z import FeelZ
 from supervisor.signals import Signals
-from tests.pickplace_fixtures import configs
 
 F0 = -1.0e-6
 

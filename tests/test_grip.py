@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 import pytest
-
-from tests.pickplace_fixtures import RADIUS, aligned_world, lift, squeeze
+from pickplace_fixtures import RADIUS, aligned_world, lift, squeeze
 
 QUIET = {"sample_drift": 0, "piezotube": {"drift": 0}}
 

@@ -14,9 +14,14 @@ RAMP_TICKS = 50  # safety.fault_ramp 50 ms at 1 kHz
 
 def setup_of(samples=(), *, first=None, commands=None, positions=(), costs=(),
              realtime=False) -> Setup:
-    """Fakes whose ``samples`` are read by ticks 0, 1, …; ``first`` is the start reading."""
+    """Fakes whose ``samples`` are read by ticks 0, 1, …; ``first`` adds to the start reading.
+
+    The loop's start reads the rig once and tick 0 uses that same sample.
+    """
     clock = FakeClock(realtime)
-    return Setup(rig=FakeRig(clock, [first, *samples], costs), haptic=FakeHaptic(positions),
+    samples = list(samples)
+    head = {**(first or {}), **((samples[0] if samples else None) or {})} or None
+    return Setup(rig=FakeRig(clock, [head, *samples[1:]], costs), haptic=FakeHaptic(positions),
                  console=FakeConsole(commands), clock=clock)
 
 
@@ -173,7 +178,7 @@ def test_isolated_overruns_are_counted_without_fault():
 
 
 def test_consecutive_overruns_raise_a_fault():
-    costs = [0.1e-3] * 10 + [1.5e-3] * 10
+    costs = [0.1e-3] * 9 + [1.5e-3] * 10  # the start sample is tick 0's: ticks 0-8 fast
     loop, stats = _run_with_costs(costs)
     sup = loop.supervisor
     assert sup.state == "fault" and sup.finished

@@ -11,9 +11,9 @@ from collections import defaultdict
 
 import numpy as np
 import pytest
+from pickplace_fixtures import aligned_run
 
 from supervisor.run import summarise
-from tests.pickplace_fixtures import aligned_run
 
 
 def run_recorded(tmp_path, monkeypatch, **options):
@@ -127,8 +127,9 @@ def test_dualtip_run_places_the_sphere(feedback, capsys):
     """End to end from coarse positioning: ``dualtip run protocols/pick_place.yaml --json``."""
     import json
 
+    from pickplace_fixtures import ROOT
+
     from supervisor.cli import main
-    from tests.pickplace_fixtures import ROOT
 
     status = main(["run", str(ROOT / "protocols" / "pick_place.yaml"), "--json",
                    "--feedback", feedback])

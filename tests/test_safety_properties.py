@@ -55,7 +55,7 @@ def bounds(actuator):
 def test_loop_never_exceeds_limits(samples, outputs, handles, commands):
     seen = []
     clock = FakeClock()
-    rig, haptic = FakeRig(clock, [None, *samples]), FakeHaptic(handles)
+    rig, haptic = FakeRig(clock, samples), FakeHaptic(handles)
     with pytest.MonkeyPatch.context() as patch:
         spy_plan(patch)
         loop = make_loop(Setup(rig=rig, haptic=haptic, console=FakeConsole(commands),
