@@ -78,20 +78,20 @@ def test_sign_of_the_z_feedback(scheme, leaf, statistic):
         assert abs(np.median(force)) > 0.1
 
 
+@pytest.mark.parametrize("scheme", ["assist"], indirect=True)
 def test_assist_placing_push_grows_then_fades(scheme):
-    feedback, _, trace = scheme
-    if feedback != "assist":
-        pytest.skip("Table III is the assisted scheme")
+    """Table III is the assisted scheme."""
+    _, _, trace = scheme
     placing = trace["DE"][:, 2]
     assert placing[-50:].mean() > placing[:50].mean() > 0.0  # D–E: repulsive, growing
     lowering = trace["EF"][:, 2]
     assert lowering[-5:].mean() < lowering[:50].mean()  # E–F: decreasing
 
 
+@pytest.mark.parametrize("scheme", ["feel"], indirect=True)
 def test_feel_lift_off_is_attractive_then_residual(scheme):
-    feedback, _, trace = scheme
-    if feedback != "feel":
-        pytest.skip("Table IV feel column")
+    """Table IV, the feel column."""
+    _, _, trace = scheme
     pull = trace["AB"][:, 2].min()
     residual = np.median(trace["D"][:, 2])
     assert pull < residual < 0.0
