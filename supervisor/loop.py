@@ -138,14 +138,19 @@ class Loop:
             sup.fire(event, reading, handle)
 
     def run(self) -> LoopStats:
-        """Tick at the configured rate until the machine finishes or time runs out."""
+        """Tick at the configured rate until the machine finishes or time runs out.
+
+        The collector runs once and freezes the set-up's heap *before* the first reading, so
+        the first tick follows ``start`` at once (the handle's clutch reference and the
+        first sample are not a collection old: tens of ms on a large heap).
+        """
         clock, stats, sup = self.setup.clock, self.stats, self.supervisor
-        self.start()
         gc.collect()
         gc.freeze()
         wall0 = time.perf_counter()
-        deadline = clock.now()
         try:
+            self.start()
+            deadline = clock.now()
             while not sup.finished and deadline < self.max_time:
                 self.tick()
                 stats.ticks += 1

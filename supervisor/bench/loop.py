@@ -1,0 +1,296 @@
+"""``dualtip bench loop``: what one tick of the supervisor costs, and how well it keeps time.
+
+Two measurements, both on the real supervisor and loop (``dualtip run``'s wiring) at
+``--rate``:
+
+1. **Compute time** on a virtual clock (no pacing), ``time.perf_counter_ns()`` around each
+   ``Loop.tick()``, with the garbage collector frozen as ``Loop.run`` freezes it. A tick
+   includes the rig adapter's ``read``/``move``, the handle's ``position``/``apply_force``,
+   the console's ``poll`` (on the simulated rig: the simulated operator's), the
+   interlocks, sensing, the phase (couplings, detectors, automation), safety, and — on the
+   ticks where an event fires — the machine's transition and the new leaf's plan.
+
+   - ``--rig null`` (``plugins.null``: fixed readings, a slowly circling handle): the
+     machine is put straight into each of ``NULL_PHASES`` and ticked ``NULL_TICKS`` times
+     there (no event fires: the readings hold the phase).
+   - ``--rig sim``: the real protocol (``protocols/pick_place.yaml``) from start to
+     ``done``, every tick timed. The simulator's own step (the simulated operator, the
+     handle's and the world's physics: what ``VirtualClock.wait_until`` runs between
+     ticks) is timed apart and reported as ``sim_step_*``; it is not in ``tick_*``.
+
+   ``max_rate_hz``: the highest rate whose period is at least twice the p99 tick.
+2. **Period error** on the wall clock (``supervisor.loop.WallClock``: sleep to just before
+   the deadline, then spin) for ``--seconds``: ``Loop.run`` itself (gc frozen, overruns
+   counted as it counts them, but its fault on consecutive overruns disabled so that the
+   run lasts ``--seconds``) on the same rig, its clock wrapped so each wait records how
+   late the next tick starts against its ideal start. On the null rig the machine is held
+   in the first of ``NULL_PHASES``; on the simulated rig the protocol runs from its start,
+   the simulator stepping inside the wait (so its time is part of the period).
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import json
+import math
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from ..loop import WallClock
+from ..run import Run, RunOptions, prepare
+from . import benchmark
+
+__all__ = ["NULL_PHASES", "NULL_TICKS", "PacedClock", "compute_time", "loop_bench",
+           "wall_clock"]
+
+ROOT = Path(__file__).resolve().parents[2]
+PROTOCOL = ROOT / "protocols" / "pick_place.yaml"
+NULL_PLUGIN = "plugins.null"
+NULL_TICKS = 5000
+"""Ticks timed in each phase on the null rig."""
+GRIP_FORCE = -100e-9
+"""N on each tip while the null rig holds a grasped sphere (beyond ``lost_force``)."""
+PULL_OFF_BELOW = 0.2e-6
+"""m: how far below the held sphere the null rig's ``z_PO`` lies (Eq. 10's spring acts)."""
+NULL_PHASES = ("task1.alignI.explore", "task1.alignII.guided", "task1.pickplace.D")
+"""The null rig's phases: Eq. 3 with the guide detector (the heaviest alignment leaf);
+Eq. 3 and Eq. 4 on the open-loop piezotube with full-contact detection; Eq. 10 (the spring
+branch) with the transport's detectors."""
+
+
+class PacedClock:
+    """A ``Clock`` on the wall clock around a rig's virtual clock.
+
+    ``wait_until(t)`` first lets the virtual clock reach ``t`` (the simulator steps there),
+    then waits on a ``WallClock`` for the same instant, and records how late it returned
+    (s) in ``late``; ``now()`` is wall time in the virtual clock's time line.
+    """
+
+    realtime = True
+
+    def __init__(self, inner, capacity: int):
+        self._inner = inner
+        self._wall = WallClock()
+        self._origin = self._wall.now() - inner.now()
+        self.late = np.zeros(capacity)
+        self.count = 0
+
+    def now(self) -> float:
+        return self._wall.now() - self._origin
+
+    def wait_until(self, t: float) -> None:
+        self._inner.wait_until(t)
+        wall = self._wall
+        target = t + self._origin
+        wall.wait_until(target)
+        late = wall.now() - target
+        if self.count < len(self.late):
+            self.late[self.count] = late
+            self.count += 1
+
+
+def _protocol(directory: Path, rate: float) -> Path:
+    """``protocols/pick_place.yaml`` at ``rate`` (Hz), its files resolved absolutely."""
+    document = yaml.safe_load(PROTOCOL.read_text())
+    for key in ("rig", "sim"):
+        document[key] = str((PROTOCOL.parent / document[key]).resolve())
+    document["rig_overrides"] = {**(document.get("rig_overrides") or {}), "rate": rate}
+    path = directory / "bench_loop.yaml"
+    path.write_text(yaml.safe_dump(document))
+    return path
+
+
+def _prepare(protocol: Path, rig: str, max_time: float) -> Run:
+    plugins = (NULL_PLUGIN,) if rig == "null" else ()
+    return prepare(RunOptions(protocol=protocol, rig=rig, plugins=plugins, max_time=max_time))
+
+
+def _hold_in(run: Run, state: str) -> None:
+    """Latch what ``state`` needs on the null rig (free amplitudes as its fixed sample reads,
+    grasp lines, grip, pick-up, ``z_PO``) and put the machine there, before ``Loop.start``
+    builds its plan."""
+    sup = run.supervisor
+    task = sup.run.task
+    cantilevers = sup.run.config.cantilevers
+    sample = run.setup.rig.sample
+    task.free_amplitude.update(I=cantilevers.I.beta * sample.amplitude_I,
+                               II=cantilevers.II.beta * sample.amplitude_II)
+    task.grasp_line.update(I=0.0, II=0.0)
+    if ".pickplace." in state:
+        sample.deflection_I = GRIP_FORCE / (cantilevers.I.k_n * cantilevers.I.S_n)
+        sample.deflection_II = GRIP_FORCE / (cantilevers.II.k_n * cantilevers.II.S_n)
+        task.grip = (GRIP_FORCE, GRIP_FORCE)
+        task.grip_offset = 2.0 * GRIP_FORCE
+        task.pickup = tuple(sample.nanostage)
+        task.pull_off_height = -PULL_OFF_BELOW
+    sup.machine.set_state(state, model=sup)
+
+
+def _stats(values_us: np.ndarray) -> dict:
+    p50, p99 = np.percentile(values_us, (50, 99))
+    return {"ticks": len(values_us), "p50_us": round(float(p50), 2),
+            "p99_us": round(float(p99), 2), "max_us": round(float(values_us.max()), 2)}
+
+
+class _GcCount:
+    """Counts the garbage collections (any generation) while it is entered."""
+
+    def __init__(self):
+        self.collections = 0
+
+    def _callback(self, phase: str, info: dict) -> None:
+        if phase == "start":
+            self.collections += 1
+
+    def __enter__(self):
+        gc.callbacks.append(self._callback)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        gc.callbacks.remove(self._callback)
+
+
+def _timed_ticks(run: Run, limit: int, times: list, names: list, sim_steps: list) -> None:
+    """Tick ``run`` on its virtual clock until it finishes or ``limit`` ticks, gc frozen."""
+    loop, clock, sup = run.loop, run.setup.clock, run.supervisor
+    clock_ns = time.perf_counter_ns
+    gc.collect()
+    gc.freeze()
+    try:
+        loop.start()
+        deadline = clock.now()
+        for _ in range(limit):
+            if sup.finished:
+                break
+            names.append(sup.phase.name)
+            t0 = clock_ns()
+            loop.tick()
+            t1 = clock_ns()
+            deadline += loop.dt
+            clock.wait_until(deadline)
+            t2 = clock_ns()
+            times.append(t1 - t0)
+            sim_steps.append(t2 - t1)
+    finally:
+        gc.unfreeze()
+
+
+def compute_time(protocol: Path, rig: str) -> dict:
+    """Per-tick compute time (µs) over all ticks and per phase, and the simulator's step."""
+    times: list[int] = []
+    names: list[str] = []
+    sim_steps: list[int] = []
+    with _GcCount() as collections:
+        if rig == "null":
+            for state in NULL_PHASES:
+                run = _prepare(protocol, rig, max_time=math.inf)
+                _hold_in(run, state)
+                _timed_ticks(run, NULL_TICKS, times, names, sim_steps)
+            final = run.supervisor.state
+        else:
+            run = _prepare(protocol, rig, max_time=900.0)
+            _timed_ticks(run, 10**8, times, names, sim_steps)
+            final = run.supervisor.state
+    ticks_us = np.array(times) / 1e3
+    overall = _stats(ticks_us)
+    by_name = np.array(names)
+    phases = {name: _stats(ticks_us[by_name == name]) for name in dict.fromkeys(names)}
+    result = {
+        "ticks": overall["ticks"],
+        "tick_p50_us": overall["p50_us"],
+        "tick_p99_us": overall["p99_us"],
+        "tick_max_us": overall["max_us"],
+        "max_rate_hz": math.floor(1e6 / (2.0 * overall["p99_us"])),
+        "phases": phases,
+        "compute_final_state": final,
+        "compute_gc_collections": collections.collections,
+    }
+    if rig == "sim":
+        step = _stats(np.array(sim_steps) / 1e3)
+        result |= {"sim_step_p50_us": step["p50_us"], "sim_step_p99_us": step["p99_us"],
+                   "sim_step_max_us": step["max_us"]}
+    return result
+
+
+def wall_clock(protocol: Path, rig: str, rate: float, seconds: float) -> dict:
+    """``Loop.run`` paced by the wall clock for ``seconds``: period error (µs), overruns."""
+    run = _prepare(protocol, rig, max_time=900.0)
+    if rig == "null":
+        _hold_in(run, NULL_PHASES[0])
+    capacity = int(seconds * rate) + 16
+    clock = PacedClock(run.setup.clock, capacity)
+    run.setup.clock = clock
+    run.loop.max_time = seconds
+    run.loop.max_overruns = sys.maxsize  # measure the whole run: count overruns, never fault
+    with _GcCount() as collections:
+        stats = run.loop.run()
+    late_us = clock.late[:clock.count] * 1e6
+    period = _stats(late_us) if clock.count else {"p50_us": None, "p99_us": None,
+                                                  "max_us": None}
+    return {
+        "wall_ticks": stats.ticks,
+        "period_p50_us": period["p50_us"],
+        "period_p99_us": period["p99_us"],
+        "period_max_us": period["max_us"],
+        "overruns": stats.overruns,
+        "wall_final_state": run.supervisor.state,
+        "wall_gc_collections": collections.collections,
+    }
+
+
+def loop_bench(*, rig: str, rate: float, seconds: float) -> dict:
+    """Both measurements for ``rig`` (``null`` or ``sim``) at ``rate`` (Hz)."""
+    with tempfile.TemporaryDirectory(prefix="dualtip-bench-loop-") as tmp:
+        protocol = _protocol(Path(tmp), rate)
+        result = {"rig": rig, "rate_hz": rate, "seconds": seconds}
+        result |= compute_time(protocol, rig)
+        result |= wall_clock(protocol, rig, rate, seconds)
+    return result
+
+
+def _configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--rate", type=float, default=1000.0, help="tick rate, Hz (default 1000)")
+    parser.add_argument("--seconds", type=float, default=5.0,
+                        help="wall-clock run length, s (default 5)")
+    parser.add_argument("--rig", choices=("null", "sim"), default="null")
+    parser.add_argument("--json", action="store_true",
+                        help="print the results as one JSON object on the last line")
+
+
+def _print_table(result: dict) -> None:
+    print(f"{'phase':<24} {'ticks':>7} {'p50':>7} {'p99':>7} {'max':>8}  (µs)")
+    for name, row in result["phases"].items():
+        print(f"{name:<24} {row['ticks']:>7} {row['p50_us']:>7.1f} {row['p99_us']:>7.1f} "
+              f"{row['max_us']:>8.1f}")
+    print(f"tick p50 {result['tick_p50_us']:.1f} µs, p99 {result['tick_p99_us']:.1f} µs, "
+          f"max {result['tick_max_us']:.1f} µs over {result['ticks']} ticks; "
+          f"max rate {result['max_rate_hz']} Hz")
+    if "sim_step_p99_us" in result:
+        print(f"simulator step (not in the tick) p50 {result['sim_step_p50_us']:.1f} µs, "
+              f"p99 {result['sim_step_p99_us']:.1f} µs")
+    print(f"wall clock at {result['rate_hz']:g} Hz for {result['seconds']:g} s: "
+          f"{result['wall_ticks']} ticks, period error p99 {result['period_p99_us']} µs, "
+          f"max {result['period_max_us']} µs, {result['overruns']} overruns")
+
+
+@benchmark("loop", "per-tick compute time and wall-clock period error of the loop", _configure)
+def loop_command(args: argparse.Namespace) -> int:
+    from ..yamlio import InputError
+
+    if not 0.0 < args.rate <= 100_000.0:
+        raise InputError("--rate", 0, "rate", f"expected a rate in (0, 100000] Hz, got {args.rate}")
+    if not 0.0 < args.seconds <= 3600.0:
+        raise InputError("--seconds", 0, "seconds",
+                         f"expected a duration in (0, 3600] s, got {args.seconds}")
+    result = loop_bench(rig=args.rig, rate=args.rate, seconds=args.seconds)
+    if not args.json:
+        _print_table(result)
+    else:
+        print(json.dumps(result))
+    return 0

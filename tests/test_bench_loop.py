@@ -1,0 +1,72 @@
+"""``dualtip bench loop`` and the ``null`` rig: the figures are produced, the rig holds still."""
+
+import json
+
+import pytest
+
+from supervisor.bench.loop import NULL_PHASES, NULL_TICKS
+from supervisor.cli import main
+from supervisor.registry import SetupRequest, build_registry
+from supervisor.rig import Clock, Console, Haptic, Rig
+
+FIELDS = {"rig", "rate_hz", "seconds", "ticks", "tick_p50_us", "tick_p99_us", "tick_max_us",
+          "period_p99_us", "overruns", "max_rate_hz", "phases", "wall_ticks"}
+
+
+@pytest.fixture(scope="module")
+def null_bench():
+    import contextlib
+    import io
+
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        status = main(["bench", "loop", "--rig", "null", "--seconds", "0.2", "--json"])
+    return status, json.loads(out.getvalue().strip().splitlines()[-1])
+
+
+def test_bench_loop_null_json_has_every_figure(null_bench):
+    status, result = null_bench
+    assert status == 0
+    assert set(result) >= FIELDS
+    assert (result["rig"], result["rate_hz"], result["seconds"]) == ("null", 1000.0, 0.2)
+    assert 0 < result["tick_p50_us"] <= result["tick_p99_us"] <= result["tick_max_us"]
+    assert result["max_rate_hz"] == int(1e6 / (2 * result["tick_p99_us"]))
+    assert result["period_p99_us"] >= 0.0 and result["overruns"] >= 0
+    assert 0 < result["wall_ticks"] <= 200
+
+
+def test_bench_loop_null_holds_each_phase_for_its_ticks(null_bench):
+    _, result = null_bench
+    assert list(result["phases"]) == list(NULL_PHASES)
+    assert all(row["ticks"] == NULL_TICKS for row in result["phases"].values())
+    assert result["ticks"] == NULL_TICKS * len(NULL_PHASES)
+    assert result["compute_final_state"] == NULL_PHASES[-1]
+    assert result["wall_final_state"] == NULL_PHASES[0]
+
+
+@pytest.mark.parametrize("argv", [["--rate", "0"], ["--seconds", "-1"]], ids=["rate", "seconds"])
+def test_bench_loop_refuses_bad_options(capsys, argv):
+    assert main(["bench", "loop", "--rig", "null", *argv]) == 2
+    assert argv[0] in capsys.readouterr().err
+
+
+def test_null_rig_satisfies_the_capability_protocols(rig_config):
+    factory = build_registry(["plugins.null"]).get("rig_adapters", "null")
+    setup = factory(rig_config, SetupRequest(sim_path=None, scene=None, seed=0))
+    for part, protocol in (("rig", Rig), ("haptic", Haptic), ("console", Console),
+                           ("clock", Clock)):
+        assert isinstance(getattr(setup, part), protocol), part
+
+
+def test_null_rig_reads_free_tips_and_fresh_samples(rig_config):
+    factory = build_registry(["plugins.null"]).get("rig_adapters", "null")
+    setup = factory(rig_config, SetupRequest(sim_path=None, scene=None, seed=0))
+    first = setup.rig.read().t
+    setup.clock.wait_until(0.5)
+    reading = setup.rig.read()
+    assert reading.t == 0.5 > first
+    assert reading.amplitude_I * rig_config.cantilevers.I.beta == pytest.approx(0.4e-6)
+    assert (reading.deflection_I, reading.deflection_II) == (0.0, 0.0)
+    x, y, z = setup.haptic.position()
+    assert 0.0 < x < 5e-3 and 0.0 < y < 5e-3 and z == 0.0
+    assert setup.console.poll() is None

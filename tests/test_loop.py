@@ -1,0 +1,25 @@
+"""``Loop.run``: the collector is kept out of the loop, from the first reading on."""
+
+import gc
+from pathlib import Path
+
+from supervisor.run import RunOptions, prepare
+
+PROTOCOL = Path(__file__).resolve().parents[1] / "protocols" / "pick_place.yaml"
+
+
+def test_run_freezes_the_heap_before_the_first_reading_and_unfreezes_after():
+    run = prepare(RunOptions(protocol=PROTOCOL, rig="null", plugins=("plugins.null",),
+                             max_time=0.05))
+    rig, frozen = run.setup.rig, []
+    read = rig.read
+
+    def read_noting_the_freeze():
+        frozen.append(gc.get_freeze_count() > 0)
+        return read()
+
+    rig.read = read_noting_the_freeze
+    stats = run.loop.run()
+    assert stats.ticks == 50 and len(frozen) == 51
+    assert all(frozen)
+    assert gc.get_freeze_count() == 0
