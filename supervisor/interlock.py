@@ -24,7 +24,7 @@ from .signals import Signals
 __all__ = ["Interlock"]
 
 _CHANNELS = ("amplitude_I", "amplitude_II", "deflection_I", "deflection_II")
-_TIPS = (("I", "amplitude_I", "force_I"), ("II", "amplitude_II", "force_II"))
+_TIPS = (("I", "force_I"), ("II", "force_II"))
 
 
 class Interlock:
@@ -77,17 +77,21 @@ class Interlock:
         free = self._run.task.free_amplitude
         if free:
             excess = self._excess
-            for tip, amplitude, _ in _TIPS:
-                a0 = free.get(tip)
-                if a0 is not None and getattr(sig, amplitude) > a0 + excess:
-                    return (f"amplitude of Tip {tip} {getattr(sig, amplitude) * 1e9:.0f} nm "
-                            f"exceeds its free amplitude {a0 * 1e9:.0f} nm by more than "
-                            f"{excess * 1e9:g} nm (amplitude drift)")
+            a0 = free.get("I")
+            if a0 is not None and sig.amplitude_I > a0 + excess:
+                return self._amplitude_fault("I", sig.amplitude_I, a0)
+            a0 = free.get("II")
+            if a0 is not None and sig.amplitude_II > a0 + excess:
+                return self._amplitude_fault("II", sig.amplitude_II, a0)
         return None
+
+    def _amplitude_fault(self, tip: str, amplitude: float, a0: float) -> str:
+        return (f"amplitude of Tip {tip} {amplitude * 1e9:.0f} nm exceeds its free amplitude "
+                f"{a0 * 1e9:.0f} nm by more than {self._excess * 1e9:g} nm (amplitude drift)")
 
     def _force_fault(self, sig: Signals) -> str:
         limit = self._max_force
-        for tip, _, force in _TIPS:
+        for tip, force in _TIPS:
             value = getattr(sig, force)
             if not -limit <= value <= limit:
                 return (f"force on Tip {tip} {value * 1e6:.3g} µN beyond the "

@@ -68,5 +68,5 @@ def test_null_rig_reads_free_tips_and_fresh_samples(rig_config):
     assert reading.amplitude_I * rig_config.cantilevers.I.beta == pytest.approx(0.4e-6)
     assert (reading.deflection_I, reading.deflection_II) == (0.0, 0.0)
     x, y, z = setup.haptic.position()
-    assert 0.0 < x < 5e-3 and 0.0 < y < 5e-3 and z == 0.0
+    assert 0.0 < x <= 0.1e-3 and 0.0 < y <= 0.2e-3 and z == 0.0
     assert setup.console.poll() is None

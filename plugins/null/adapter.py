@@ -3,8 +3,9 @@
 Every sample is the same fixed reading — both tips oscillating freely (amplitude ``A0``
 = 0.4 µm, the simulated rig's default), no static deflection (zero force), the closed-loop
 stages' readbacks fixed at their centre — stamped with the clock's time so the interlocks
-see fresh samples. The handle follows a slow circle in x–y (radius 5 mm, period 20 s: the
-actuators move ≈ 1 nm per tick at 1 kHz, far below any step limit) and stays at z = 0; the
+see fresh samples. The handle follows a slow circle in x–y through its centre (radius
+0.1 mm, period 5 s: the actuators trace 50 nm at ≈ 0.06 nm per tick at 1 kHz, and a
+virtual spring of Eq. 4 stays well inside the force limit) and stays at z = 0; the
 console never commands; the clock is virtual (``wait_until`` jumps to the deadline). What
 the supervisor sends is counted, never fed back. ``NullRig.sample`` may be edited (volts,
 m) to hold a phase whose detectors would fire on free amplitudes and zero forces.
@@ -22,9 +23,9 @@ __all__ = ["FREE_AMPLITUDE", "NullClock", "NullConsole", "NullHandle", "NullRig"
 
 FREE_AMPLITUDE = 0.4e-6
 """m: the tips' fixed oscillation amplitude (free, far from any object)."""
-CIRCLE_RADIUS = 5e-3
+CIRCLE_RADIUS = 0.1e-3
 """m: radius of the handle's circle in x–y."""
-CIRCLE_PERIOD = 20.0
+CIRCLE_PERIOD = 5.0
 """s: period of the handle's circle."""
 
 

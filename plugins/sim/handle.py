@@ -34,9 +34,13 @@ class SimHandle:
         self.force[2] = min(max(fz, -limit), limit)
 
     def step(self, dt: float, hand) -> None:
-        """Integrate one step (semi-implicit Euler) under the hand's force ``hand`` (N)."""
+        """Integrate one step (semi-implicit Euler) under the hand's force ``hand`` (N).
+
+        The state stays plain floats even when the hand's force is NumPy scalars, so the
+        supervisor's per-tick arithmetic on ``position()`` is float arithmetic.
+        """
         for axis in range(3):
-            a = (hand[axis] + self.force[axis] - self._damping * self.v[axis]) / self._mass
+            a = (float(hand[axis]) + self.force[axis] - self._damping * self.v[axis]) / self._mass
             v = self.v[axis] + a * dt
             p = self.p[axis] + v * dt
             bound = self._workspace[axis]
