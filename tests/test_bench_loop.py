@@ -51,7 +51,7 @@ def test_bench_loop_refuses_bad_options(capsys, argv):
 
 
 def test_null_rig_satisfies_the_capability_protocols(rig_config):
-    factory = build_registry(["plugins.null"]).get("rig_adapters", "null")
+    factory = build_registry().get("rig_adapters", "null")
     setup = factory(rig_config, SetupRequest(sim_path=None, scene=None, seed=0))
     for part, protocol in (("rig", Rig), ("haptic", Haptic), ("console", Console),
                            ("clock", Clock)):
@@ -59,7 +59,7 @@ def test_null_rig_satisfies_the_capability_protocols(rig_config):
 
 
 def test_null_rig_reads_free_tips_and_fresh_samples(rig_config):
-    factory = build_registry(["plugins.null"]).get("rig_adapters", "null")
+    factory = build_registry().get("rig_adapters", "null")
     setup = factory(rig_config, SetupRequest(sim_path=None, scene=None, seed=0))
     first = setup.rig.read().t
     setup.clock.wait_until(0.5)

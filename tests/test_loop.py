@@ -9,7 +9,7 @@ PROTOCOL = Path(__file__).resolve().parents[1] / "protocols" / "pick_place.yaml"
 
 
 def test_run_freezes_the_heap_before_the_first_reading_and_unfreezes_after():
-    run = prepare(RunOptions(protocol=PROTOCOL, rig="null", plugins=("plugins.null",),
+    run = prepare(RunOptions(protocol=PROTOCOL, rig="null",
                              max_time=0.05))
     rig, frozen = run.setup.rig, []
     read = rig.read
@@ -20,6 +20,6 @@ def test_run_freezes_the_heap_before_the_first_reading_and_unfreezes_after():
 
     rig.read = read_noting_the_freeze
     stats = run.loop.run()
-    assert stats.ticks == 50 and len(frozen) == 51
+    assert stats.ticks == 50 and len(frozen) == 50  # the start sample is tick 0's
     assert all(frozen)
     assert gc.get_freeze_count() == 0

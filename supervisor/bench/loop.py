@@ -51,7 +51,6 @@ __all__ = ["NULL_PHASES", "NULL_TICKS", "PacedClock", "compute_time", "loop_benc
 
 ROOT = Path(__file__).resolve().parents[2]
 PROTOCOL = ROOT / "protocols" / "pick_place.yaml"
-NULL_PLUGIN = "plugins.null"
 NULL_TICKS = 5000
 """Ticks timed in each phase on the null rig."""
 GRIP_FORCE = -100e-9
@@ -107,8 +106,7 @@ def _protocol(directory: Path, rate: float) -> Path:
 
 
 def _prepare(protocol: Path, rig: str, max_time: float) -> Run:
-    plugins = (NULL_PLUGIN,) if rig == "null" else ()
-    return prepare(RunOptions(protocol=protocol, rig=rig, plugins=plugins, max_time=max_time))
+    return prepare(RunOptions(protocol=protocol, rig=rig, max_time=max_time))
 
 
 def _hold_in(run: Run, state: str) -> None:
