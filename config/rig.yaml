@@ -23,6 +23,11 @@ stages:
     closed_loop: true
     max_step: 50 nm
 
+piezotube_model:     # Tip II's tube hysteresis, calibrated; the supervisor pre-compensates it
+  hysteresis: 0.10    # weight of the play: ±50 nm lag after a long excursion
+  hysteresis_span: 1 um
+  compensate: true
+
 cantilevers:
   I: {beta: 1e-6 m/V, k_n: 2.8 N/m, S_n: 8e-7 m/V}
   II: {beta: 1e-6 m/V, k_n: 2.8 N/m, S_n: 8e-7 m/V}

@@ -33,6 +33,7 @@ __all__ = [
     "Model",
     "OverridesAt",
     "PickPlace",
+    "PiezotubeModel",
     "RigConfig",
     "Safety",
     "Stage",
@@ -162,6 +163,20 @@ class Safety(Model):
         gt=0, description="amplitude above the latched free amplitude A0 that faults, m")
 
 
+class PiezotubeModel(Model):
+    """The piezotube's calibrated hysteresis, compensated by the supervisor
+    (`supervisor.hysteresis`): one play operator of full width ``hysteresis_span`` weighing
+    ``hysteresis`` against the command. On a real rig both come from a calibration (the
+    tube's lag against an interferometer or a closed-loop stage over slow triangle sweeps);
+    the default rig's match the simulator's tube. Without the section: no compensation."""
+
+    hysteresis: Dimensionless = Field(
+        0.0, ge=0, lt=1, description="weight of the play: lag after a long excursion is "
+        "hysteresis·span/2")
+    hysteresis_span: Length = Field(1e-6, gt=0, description="full width of the play, m")
+    compensate: bool = Field(True, description="pre-compensate the piezotube's set-points")
+
+
 class RigConfig(Model):
     """Everything the supervisor knows about the rig (`config/rig.yaml`)."""
 
@@ -173,6 +188,7 @@ class RigConfig(Model):
     alignment: Alignment
     pick_place: PickPlace
     safety: Safety
+    piezotube_model: PiezotubeModel = Field(default_factory=PiezotubeModel)
     rate: Frequency = Field(gt=0, le=10_000, description="tick rate of the loop, Hz")
 
 

@@ -11,6 +11,7 @@ from typing import Any
 
 from .config import OverridesAt, RigConfig
 from .context import RunContext
+from .hysteresis import compensated
 from .loop import Loop
 from .machine import Supervisor, new_task_contexts
 from .protocol import Loaded, load_protocol
@@ -103,6 +104,7 @@ def prepare(options: RunOptions, *, observers: tuple[Callable, ...] = ()) -> Run
     check_request(factory, loaded.rig, request)
     setup = factory(loaded.rig, request)
     _check_setup(setup, adapter)
+    setup.rig = compensated(setup.rig, loaded.rig)
     rig: RigConfig = loaded.rig
     contexts = new_task_contexts(protocol.tasks, rig.couplings)
     run = RunContext(

@@ -88,7 +88,7 @@ def test_faults_are_armed_only_from_their_time():
     assert not world.piezotube.frozen
     world.step(5e-3)
     assert world.piezotube.frozen
-    assert isinstance(run.setup.rig, SimRig)
+    assert isinstance(run.setup.rig.adapter, SimRig)  # behind the piezotube compensation
 
 
 def test_every_kind_is_documented():

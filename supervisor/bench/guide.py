@@ -92,17 +92,19 @@ class _Watch:
 
 
 def _protocol(path: Path, seed: int, rng: np.random.Generator, n: int, d: float,
-              estimator: str) -> None:
+              estimator: str, sim_overrides: dict, compensate: bool) -> None:
     """A one-sphere protocol: radius uniform in 2–3 µm, centre uniform in ±2 µm."""
     radius = float(rng.uniform(2e-6, 3e-6))
     x, y = (float(v) for v in rng.uniform(-2e-6, 2e-6, 2))
-    overrides: dict = {"guide": {"points": n, "spacing": d, "estimator": estimator}}
+    overrides: dict = {"guide": {"points": n, "spacing": d, "estimator": estimator},
+                       "piezotube_model": {"compensate": compensate}}
     document = {
         "name": f"guide bench trial {seed}",
         "rig": str(ROOT / "config" / "rig.yaml"),
         "sim": str(ROOT / "config" / "sim.yaml"),
         "seed": seed,
         "rig_overrides": overrides,
+        "sim_overrides": sim_overrides,
         "scene": {"spheres": [{"id": "s1", "position": [x, y], "radius": radius}]},
         "tasks": [{"kind": "pick_place", "sphere": "s1", "target": [x + 12e-6, y]}],
     }
@@ -110,11 +112,14 @@ def _protocol(path: Path, seed: int, rng: np.random.Generator, n: int, d: float,
 
 
 def run_trial(seed: int, tips: tuple[str, ...], n: int, d: float, estimator: str,
-              workdir: Path, max_time: float = 120.0) -> list[Trial]:
-    """Run one seeded trial; one `Trial` per requested tip."""
+              workdir: Path, max_time: float = 120.0,
+              sim_overrides: dict | None = None, compensate: bool = True) -> list[Trial]:
+    """Run one seeded trial; one `Trial` per requested tip. ``sim_overrides`` is a
+    protocol's ``sim_overrides`` block (e.g. ``{"sample_drift": 0}``); ``compensate`` switches
+    the supervisor's piezotube hysteresis compensation (rig ``piezotube_model``)."""
     rng = np.random.default_rng([seed, 7])
     path = workdir / f"trial{seed}.yaml"
-    _protocol(path, seed, rng, n, d, estimator)
+    _protocol(path, seed, rng, n, d, estimator, sim_overrides or {}, compensate)
     watch = _Watch(tips)
     run = prepare(RunOptions(protocol=path, max_time=max_time), observers=(watch,))
     watch.run = run
@@ -164,15 +169,18 @@ def summarise_trials(trials: list[Trial]) -> dict:
 
 
 def guide_bench(*, tips: tuple[str, ...], n: int, d: float, trials: int,
-                estimators: tuple[str, ...], seed: int) -> list[dict]:
-    """Every (tip, estimator) summary for ``trials`` seeded trials at ``n`` points, ``d`` m."""
+                estimators: tuple[str, ...], seed: int,
+                sim_overrides: dict | None = None, compensate: bool = True) -> list[dict]:
+    """Every (tip, estimator) summary for ``trials`` seeded trials at ``n`` points, ``d`` m,
+    on the simulator's defaults changed by ``sim_overrides`` (see `run_trial`)."""
     results = []
     with tempfile.TemporaryDirectory(prefix="dualtip-bench-") as tmp:
         workdir = Path(tmp)
         for name in estimators:
             by_tip: dict[str, list[Trial]] = {tip: [] for tip in tips}
             for k in range(trials):
-                for trial in run_trial(seed * 100_000 + k, tips, n, d, name, workdir):
+                for trial in run_trial(seed * 100_000 + k, tips, n, d, name, workdir,
+                                       sim_overrides=sim_overrides, compensate=compensate):
                     by_tip[trial.tip].append(trial)
             results.extend(summarise_trials(by_tip[tip]) for tip in tips)
     return results
@@ -186,10 +194,32 @@ def _configure(parser: argparse.ArgumentParser) -> None:
                         help="trials per estimator (default 8; 5 per cell with --grid)")
     parser.add_argument("--estimator", default="all", help="estimator NAME or all")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--no-compensation", action="store_true",
+                        help="leave the piezotube's hysteresis uncompensated")
+    parser.add_argument("--sim", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a simulator value, e.g. sample_drift=0 or "
+                        "piezotube.hysteresis=0 (repeatable)")
     parser.add_argument("--grid", action="store_true",
                         help="also run the n × d grid of SPEC §3 (long)")
     parser.add_argument("--json", action="store_true",
                         help="print the results as one JSON object on the last line")
+
+
+def _sim_overrides(items: list[str]) -> dict:
+    """``["a.b=1 nm", ...]`` as a nested ``sim_overrides`` block (values parsed as YAML)."""
+    from ..yamlio import InputError
+
+    overrides: dict = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise InputError("--sim", 0, item, "expected KEY=VALUE")
+        *parents, leaf = key.split(".")
+        node = overrides
+        for parent in parents:
+            node = node.setdefault(parent, {})
+        node[leaf] = yaml.safe_load(value)
+    return overrides
 
 
 def _print_table(rows: list[dict]) -> None:
@@ -216,15 +246,18 @@ def guide_command(args: argparse.Namespace) -> int:
                              f"unknown estimator {name!r}; available: {', '.join(ESTIMATORS)}")
     started = time.perf_counter()
     trials = args.trials or 8
-    rows = guide_bench(tips=tips, n=args.n, d=d, trials=trials, estimators=names,
-                       seed=args.seed)
-    output = {"estimators": rows, "n": args.n, "d_m": d, "trials": trials, "seed": args.seed}
+    sim = _sim_overrides(args.sim)
+    common = {"estimators": names, "seed": args.seed, "sim_overrides": sim,
+              "compensate": not args.no_compensation}
+    rows = guide_bench(tips=tips, n=args.n, d=d, trials=trials, **common)
+    output = {"estimators": rows, "n": args.n, "d_m": d, "trials": trials, "seed": args.seed,
+              "compensation": common["compensate"], "sim_overrides": sim}
     if args.grid:
         grid = []
         for n in GRID_N:
             for spacing in GRID_D:
                 for row in guide_bench(tips=tips, n=n, d=spacing, trials=args.trials or 5,
-                                       estimators=names, seed=args.seed):
+                                       **common):
                     grid.append({"n": n, "d_m": spacing} | row)
         output["grid"] = grid
     output["wall_time_s"] = time.perf_counter() - started

@@ -1,0 +1,119 @@
+"""The piezotube's hysteresis compensation (`supervisor.hysteresis`): the inverse play
+cancels the tube's play operator for a command history, and the rig wrapper uses it."""
+
+import numpy as np
+import pytest
+
+from plugins.sim.stages import Piezotube
+from supervisor.config import RigConfig, load_model
+from supervisor.hysteresis import CompensatedRig, PlayInverse, compensated
+from tests.conftest import ROOT
+
+WIDTH, SPAN = 0.10, 1e-6
+TRAVEL, MAX_STEP = (5e-6, 5e-6, 5e-6), 50e-9
+
+
+def _history(kind: str, ticks: int = 6000) -> np.ndarray:
+    """Intended tube positions (ticks, 3), m: strokes, reversals and slow wandering."""
+    rng = np.random.default_rng(3)
+    t = np.arange(ticks) * 1e-3
+    if kind == "triangle":
+        wave = 1.5e-6 * (4 * np.abs((t / 1.3 + 0.25) % 1 - 0.5) - 1)  # from 0
+        return np.column_stack([wave, 0.5 * wave, 0.2 * wave])
+    if kind == "small_reversals":  # back and forth well inside one span
+        wave = 0.2e-6 * np.sin(2 * np.pi * t / 0.7) + 0.05e-6 * np.sin(2 * np.pi * t / 0.13)
+        return np.column_stack([wave, -wave, 0.3 * wave])
+    steps = rng.normal(0.0, 4e-9, (ticks, 3))  # a random walk of a few µm/s
+    return np.cumsum(steps, axis=0)
+
+
+def _tube_error(intended: np.ndarray, inverse: PlayInverse | None) -> np.ndarray:
+    """|tube − intended| per tick (m) of a creep-free simulated tube driven with (or
+    without) the inverse."""
+    tube = Piezotube(width=WIDTH, span=SPAN, drift=0.0, rng=np.random.default_rng(0))
+    out = [0.0, 0.0, 0.0]
+    errors = []
+    for x, y, z in intended:
+        if inverse is None:
+            out[:] = x, y, z
+        else:
+            inverse.command(x, y, z, out)
+        tube.command(*out)
+        tube.step(1e-3)
+        errors.append(np.abs(np.array(tube.position) - (x, y, z)).max())
+    return np.array(errors)
+
+
+@pytest.mark.parametrize("kind", ["triangle", "small_reversals", "random_walk"])
+def test_the_inverse_cancels_the_play_to_a_few_nm(kind):
+    intended = _history(kind)
+    bare = _tube_error(intended, None)
+    inverse = PlayInverse(width=WIDTH, span=SPAN, travel=TRAVEL, max_step=MAX_STEP)
+    corrected = _tube_error(intended, inverse)
+    assert bare.max() > 10e-9  # the play is there to cancel
+    assert corrected.max() < 1e-9
+
+
+def test_a_step_beyond_max_step_is_spread_over_ticks_and_then_caught_up():
+    inverse = PlayInverse(width=WIDTH, span=SPAN, travel=TRAVEL, max_step=MAX_STEP)
+    intended = np.zeros((200, 3))
+    intended[10:] = (1e-6, 0.0, 0.0)  # a 1 µm jump: 20+ ticks of max_step
+    out, last = [0.0, 0.0, 0.0], 0.0
+    for x, y, z in intended:
+        inverse.command(x, y, z, out)
+        assert abs(out[0] - last) <= MAX_STEP + 1e-15
+        last = out[0]
+    assert inverse.position(0) == pytest.approx(1e-6, abs=1e-12)
+
+
+def test_commands_stay_within_travel():
+    inverse = PlayInverse(width=WIDTH, span=SPAN, travel=TRAVEL, max_step=1.0)
+    out = [0.0, 0.0, 0.0]
+    inverse.command(5e-6, -5e-6, 0.0, out)
+    assert out[0] == pytest.approx(5e-6) and out[1] == pytest.approx(-5e-6)
+
+
+@pytest.mark.parametrize(("width", "span", "max_step"), [(1.0, SPAN, MAX_STEP),
+                                                         (-0.1, SPAN, MAX_STEP),
+                                                         (WIDTH, SPAN, 0.0)],
+                         ids=["width_one", "negative_width", "no_step"])
+def test_bad_parameters_are_refused(width, span, max_step):
+    with pytest.raises(ValueError):
+        PlayInverse(width=width, span=span, travel=TRAVEL, max_step=max_step)
+
+
+class _Recorder:
+    def __init__(self):
+        self.moves = []
+        self.extra = "adapter's"
+
+    def read(self):
+        return None
+
+    def move(self, actuator, x, y, z):
+        self.moves.append((actuator, x, y, z))
+
+    def stop(self):
+        self.moves.append(("stop",))
+
+
+def _rig(overrides=None) -> RigConfig:
+    return load_model(RigConfig, ROOT / "config" / "rig.yaml", overrides)
+
+
+def test_the_default_rig_compensates_only_the_piezotube():
+    adapter = _Recorder()
+    rig = compensated(adapter, _rig())
+    assert isinstance(rig, CompensatedRig) and rig.extra == "adapter's"
+    rig.move("nanostage", 1e-6, 0.0, 0.0)
+    rig.move("piezotube", 40e-9, 0.0, 0.0)  # inside the play: the tube moves 1 − w as far
+    assert adapter.moves[0] == ("nanostage", 1e-6, 0.0, 0.0)
+    assert adapter.moves[1][1] == pytest.approx(40e-9 / (1 - 0.10))
+
+
+@pytest.mark.parametrize("overrides", [{"piezotube_model": {"compensate": False}},
+                                       {"piezotube_model": {"hysteresis": 0.0}}],
+                         ids=["switched_off", "no_hysteresis"])
+def test_without_a_model_the_adapter_is_used_as_it_is(overrides):
+    adapter = _Recorder()
+    assert compensated(adapter, _rig(overrides)) is adapter
