@@ -84,7 +84,7 @@ class Retract:
     """
 
     settle = 0.05
-    average = 0.02
+    average = 0.2
 
     def __init__(self, spec: LeafSpec, run: RunContext, reading: Reading):
         self.tip, self.actuator = spec.tip, spec.actuator

@@ -64,3 +64,23 @@ def test_the_guide_exists_only_after_the_fit(aligned):
     for tip in ("I", "II"):
         assert task.grasp_line[tip] == task.fits[tip].y0
         assert task.fits[tip].n_points >= run.supervisor.run.config.guide.points
+
+
+def test_the_hysteresis_compensation_brings_tip_II_onto_the_grasp_line(aligned, tmp_path):
+    """Same seed without the piezotube compensation: the play's lag (±50 nm) is back in Tip
+    II's error at contact; with it the error is a fraction of that."""
+    run, _ = aligned
+    compensated = summarise(run)["tasks"][0]["alignment"]["II"]["error_nm"]
+    assert compensated <= 30.0
+    if run.seed != 1:
+        return
+    text = PROTOCOL.read_text(encoding="utf-8")
+    root = PROTOCOL.parent.parent.as_posix()
+    text = text.replace("../config/", f"{root}/config/")
+    text += "rig_overrides: {piezotube_model: {compensate: false}}\n"
+    protocol = tmp_path / "uncompensated.yaml"
+    protocol.write_text(text, encoding="utf-8")
+    bare = prepare(RunOptions(protocol=protocol, seed=run.seed, max_time=120.0))
+    bare.loop.run()
+    uncompensated = summarise(bare)["tasks"][0]["alignment"]["II"]["error_nm"]
+    assert uncompensated > 2 * compensated

@@ -25,3 +25,19 @@ def test_bench_guide_json_has_the_figures_per_tip_and_estimator(capsys):
 def test_bench_guide_refuses_an_unknown_estimator(capsys):
     assert main(["bench", "guide", "--estimator", "nonesuch"]) == 2
     assert "nonesuch" in capsys.readouterr().err
+
+
+def test_bench_guide_reports_its_switches_and_sim_overrides(capsys):
+    status = main(["bench", "guide", "--tip", "II", "--trials", "1", "--estimator",
+                   "known_radius", "--no-compensation", "--sim", "piezotube.drift=0 nm/s",
+                   "--sim", "sample_drift=0", "--json"])
+    assert status == 0
+    result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert result["compensation"] is False
+    assert result["sim_overrides"] == {"piezotube": {"drift": "0 nm/s"}, "sample_drift": 0}
+    assert result["estimators"][0]["failures"] == 0
+
+
+def test_bench_guide_refuses_a_sim_override_without_a_value(capsys):
+    assert main(["bench", "guide", "--sim", "sample_drift"]) == 2
+    assert "KEY=VALUE" in capsys.readouterr().err

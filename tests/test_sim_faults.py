@@ -47,7 +47,7 @@ def test_injected_fault_ends_in_fault_with_zero_force(fault, cause, when):
 def test_frozen_piezotube_after_the_detection_goes_unnoticed():
     """Open loop, no readback: a freeze once Tip II is set is not something it can see;
     Tip II's alignment never meets the sphere and the run ends at its time limit."""
-    _, summary = run_with(("frozen_piezotube", 3.35), max_time=40.0)
+    _, summary = run_with(("frozen_piezotube", 4.3), max_time=40.0)
     assert summary["ok"] is False and "fault" not in summary
     assert summary["final_state"].startswith("task1.alignII.")
 
