@@ -11,14 +11,20 @@ PROTOCOL = Path(__file__).resolve().parents[1] / "protocols" / "pick_place.yaml"
 def test_run_freezes_the_heap_before_the_first_reading_and_unfreezes_after():
     run = prepare(RunOptions(protocol=PROTOCOL, rig="null",
                              max_time=0.05))
-    rig, frozen = run.setup.rig, []
-    read = rig.read
+    frozen = []
 
-    def read_noting_the_freeze():
-        frozen.append(gc.get_freeze_count() > 0)
-        return read()
+    class NotingTheFreeze:
+        def __init__(self, rig):
+            self._rig = rig
 
-    rig.read = read_noting_the_freeze
+        def read(self):
+            frozen.append(gc.get_freeze_count() > 0)
+            return self._rig.read()
+
+        def __getattr__(self, name):
+            return getattr(self._rig, name)
+
+    run.setup.rig = NotingTheFreeze(run.setup.rig)
     stats = run.loop.run()
     assert stats.ticks == 50 and len(frozen) == 50  # the start sample is tick 0's
     assert all(frozen)
