@@ -26,6 +26,11 @@ unless said otherwise.
   sphere slip out sideways. A tip off the sphere's centre line by ``dy`` spends friction
   ``dy/ρ`` on the sideways squeeze, so an off-line grip holds less; beyond the friction
   cone (``dy/ρ > friction``) the tip slides off: moving the tips apart releases.
+- **Stacking.** The support is the substrate or the spheres under the held one
+  (``contacts.resting_height``): placing on a layer snaps in and stops there. Carried
+  sideways into another sphere (more than ``snap_range`` into it before any contact from
+  above), the held sphere is knocked out of the grip (lost). A freed sphere settles
+  (``contacts.settle``): onto the substrate, or into the pocket of the spheres under it.
 - **Release (iv)–(vi).** A tip sliding off the sphere lets go of it (its force jumps to 0);
   a freed tip within ``snap_range`` of the substrate snaps onto it and stays bent by the
   tip adhesion ``tip_adhesion`` (also each tip's adhesion to the sphere).
@@ -38,6 +43,7 @@ import math
 from supervisor.config import RigConfig
 
 from .config import SimConfig
+from .contacts import resting_height, settle
 
 __all__ = ["Grip"]
 
@@ -60,7 +66,8 @@ class Grip:
         self.snapped: set[str] = set()
         self.t = 0.0
         self.log: list[tuple[float, str]] = []
-        """Ground truth for tests: (time s, "grip" | "pulloff" | "snap" | "lost" | "release")."""
+        """Ground truth for tests: (time s, "grip" | "pulloff" | "snap" | "knocked" | "lost" |
+        "release")."""
 
     def holds(self, tip: str) -> bool:
         """True when the grip sets this tip's force (holding, parting or snapped)."""
@@ -87,7 +94,9 @@ class Grip:
         self.sphere = sphere
         self.log.append((self.t, "grip"))
         sphere.held, sphere.lost = True, False
-        self.attached = sphere.centre[2] - sphere.radius <= self.sim.adhesion.snap_range
+        support = resting_height(sphere.radius, sphere.centre[0], sphere.centre[1],
+                                 world.others(sphere))
+        self.attached = sphere.centre[2] - support <= self.sim.adhesion.snap_range
         self.pulled_off = False
         self.slid = 0.0
         self.tension = 0.0
@@ -126,7 +135,13 @@ class Grip:
         squeeze = 0.5 * grip.stiffness * overlap
         normal = squeeze * radius / rho_I + squeeze * radius / rho_II
         grip_I, grip_II = -squeeze * dz_I / rho_I, -squeeze * dz_II / rho_II
-        load = self._substrate(cz - oz - radius, sphere)
+        c = sphere.centre
+        x, y = (c[0], c[1]) if placed else (ix + rho_I - 0.5 * overlap - ox, cy - oy)
+        free_gap = cz - oz - resting_height(radius, x, y, world.others(sphere))
+        if not self.attached and free_gap < -self.sim.adhesion.snap_range:
+            self._knock(world)
+            return
+        load = self._substrate(free_gap, sphere)
         if not self.pulled_off:
             friction = math.sqrt(grip.friction ** 2 - sideways ** 2)
             held = friction * (normal + 2.0 * grip.tip_adhesion) - grip_I - grip_II
@@ -140,15 +155,15 @@ class Grip:
         world.force["II"] = grip_II - 0.5 * load
         if self.attached:
             cz -= load / self.k_tips
-        c = sphere.centre
-        if not placed:
-            c[0], c[1] = ix + rho_I - 0.5 * overlap - ox, cy - oy
-        c[2] = cz - oz
+        c[0], c[1], c[2] = x, y, cz - oz
 
     def _substrate(self, free_gap: float, sphere) -> float:
-        """Tension ``T`` (N, < 0 when pressed) the substrate puts on the held sphere.
+        """Tension ``T`` (N, < 0 when pressed) the support puts on the held sphere.
 
-        ``free_gap`` is the gap the sphere would have without any substrate force (m).
+        ``free_gap`` is the vertical gap the sphere would have to its support without any
+        support force (m): the substrate, or the spheres under it (``resting_height``); the
+        DMT contact is the same (a sphere placed on a layer snaps onto it and is pressed
+        back to ``F0`` there).
         Updates the slide, the pull-off and the snap-in.
         """
         adhesion = self.sim.adhesion
@@ -202,6 +217,12 @@ class Grip:
         c[1] = ty + side * (sphere.radius + self.sim.adhesion.snap_range)
         self._free(world)
 
+    def _knock(self, world) -> None:
+        """Carried sideways into another sphere (too low a transport): knocked out, lost."""
+        self.sphere.lost = True
+        self.log.append((self.t, "knocked"))
+        self._free(world)
+
     def _let_go(self, world) -> None:
         """The tips slide off or leave the sphere: a sphere not yet placed is lost."""
         if not (self.attached and self.pulled_off):
@@ -212,8 +233,7 @@ class Grip:
         sphere = self.sphere
         self.log.append((self.t, "lost" if sphere.lost else "release"))
         sphere.held = False
-        if not self.attached or sphere.lost:
-            sphere.centre[2] = sphere.radius
+        settle(sphere, world.others(sphere))
         self.sphere = None
         self.attached = False
         for tip in TIPS:

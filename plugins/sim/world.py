@@ -12,13 +12,14 @@ simulated operator sees only a microscope estimate; the run summary reads final 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from supervisor.config import RigConfig
 
 from .config import SimConfig
+from .contacts import separate
 from .grip import Grip
 from .stages import ClosedLoopStage, ManualStage, Piezotube
 
@@ -37,7 +38,6 @@ class Sphere:
     work: float
     held: bool = False
     lost: bool = False
-    resting_on: tuple[str, ...] = field(default_factory=tuple)
 
     def pull_off_force(self) -> float:
         """DMT pull-off from the substrate, 2πRW (N)."""
@@ -208,7 +208,8 @@ class World:
         A tapping tip nudges it by ``nudge`` (m) per step; an ``overlap`` (m) is cleared by
         rolling the sphere until the tip is on its surface, if the contact force (lateral
         stiffness × overlap, plus the tap) beats rolling resistance (a fraction of the
-        pull-off force).
+        pull-off force). The rolled sphere does not enter another: it slides along it
+        (``contacts.separate``; the other is held by its own adhesion).
         """
         resistance = self.sim.adhesion.rolling_resistance * sphere.pull_off_force()
         push = self.sim.grip.lateral_stiffness * (max(overlap, 0.0) + nudge)
@@ -224,4 +225,8 @@ class World:
         move = max(clear, 0.0) + nudge
         c[0] += move * dx / rho
         c[1] += move * dy / rho
-        sphere.resting_on = ()
+        separate(sphere, self.others(sphere), horizontal=True)
+
+    def others(self, sphere: Sphere) -> list[Sphere]:
+        """Every sphere but ``sphere`` (the obstacles and supports it may touch)."""
+        return [other for other in self.spheres if other is not sphere]
