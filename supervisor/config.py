@@ -162,6 +162,14 @@ class Safety(Model):
         gt=0, description="amplitude above the latched free amplitude A0 that faults, m")
 
 
+class Push(Model):
+    """Pushing a sphere along the substrate with Tip I (``push`` task)."""
+
+    back_off: Length = Field(0.8e-6, gt=0, description="Tip I backs off this far after a push, m")
+    overshoot: Length = Field(30e-9, ge=0,
+                              description="push this far past the target: seats it on a layer, m")
+
+
 class RigConfig(Model):
     """Everything the supervisor knows about the rig (`config/rig.yaml`)."""
 
@@ -172,6 +180,7 @@ class RigConfig(Model):
     guide: Guide
     alignment: Alignment
     pick_place: PickPlace
+    push: Push = Push()
     safety: Safety
     rate: Frequency = Field(gt=0, le=10_000, description="tick rate of the loop, Hz")
 

@@ -14,6 +14,7 @@ def dualtip_couplings():
     from .feel_z import FeelZ
     from .grasp_line_y import GraspLineY
     from .null import Null
+    from .push_x import PushX
 
     return {"null": Null, "amplitude_x": AmplitudeX, "grasp_line_y": GraspLineY,
-            "assist_z": AssistZ, "feel_z": FeelZ}
+            "assist_z": AssistZ, "feel_z": FeelZ, "push_x": PushX}

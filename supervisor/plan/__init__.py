@@ -57,7 +57,7 @@ GROUPS: dict[str, GroupSpec] = {}
 
 TASK_GROUPS: dict[str, tuple[str, ...]] = {
     "pick_place": ("coarse", "alignI", "alignII", "grasp", "pickplace", "release"),
-    "push": ("coarse", "alignI"),
+    "push": ("coarseI", "alignI", "push"),
 }
 
 
@@ -68,7 +68,7 @@ def group(spec: GroupSpec) -> GroupSpec:
 
 
 def _load_builtin() -> None:
-    from . import align, coarse, pickplace  # noqa: F401
+    from . import align, coarse, pickplace, push  # noqa: F401
 
 
 _load_builtin()

@@ -1,8 +1,27 @@
-"""Coarse positioning and the automatic substrate detection (SPEC §2 step 1)."""
+"""Coarse positioning and the automatic substrate detection (SPEC §2 step 1).
+
+``coarse`` places both tips beside the sphere and detects the substrate under each;
+``coarseI`` (push tasks) places only Tip I, on the −x side (it pushes towards +x), while
+the operator parks Tip II out of the way, and detects the substrate under Tip I.
+"""
 
 from __future__ import annotations
 
 from . import NEXT, GroupSpec, LeafSpec, group
+
+__all__ = ["COARSE", "COARSE_I"]
+
+
+def _substrate(tip: str, actuator: str) -> tuple[LeafSpec, LeafSpec]:
+    """Lower the tip until the substrate is detected, then retract it to h0."""
+    switches = {"actuator": actuator, "photodiode": tip, "tip": tip}
+    return (
+        LeafSpec(f"lower{tip}", f"detecting the substrate under Tip {tip}", automation="lower",
+                 detectors=("surface",), **switches),
+        LeafSpec(f"retract{tip}", f"retracting Tip {tip} to h0", automation="retract",
+                 **switches),
+    )
+
 
 COARSE = group(
     GroupSpec(
@@ -10,14 +29,8 @@ COARSE = group(
         leaves=(
             LeafSpec("place", "bring both tips beside sphere {sphere} under the microscope, "
                      "then confirm"),
-            LeafSpec("lowerI", "detecting the substrate under Tip I", actuator="motorized",
-                     photodiode="I", tip="I", automation="lower", detectors=("surface",)),
-            LeafSpec("retractI", "retracting Tip I to h0", actuator="motorized", photodiode="I",
-                     tip="I", automation="retract"),
-            LeafSpec("lowerII", "detecting the substrate under Tip II", actuator="piezotube",
-                     photodiode="II", tip="II", automation="lower", detectors=("surface",)),
-            LeafSpec("retractII", "retracting Tip II to h0", actuator="piezotube",
-                     photodiode="II", tip="II", automation="retract"),
+            *_substrate("I", "motorized"),
+            *_substrate("II", "piezotube"),
         ),
         transitions=(
             ("confirm", "place", "lowerI"),
@@ -25,6 +38,22 @@ COARSE = group(
             ("settled", "retractI", "lowerII"),
             ("surface", "lowerII", "retractII"),
             ("settled", "retractII", NEXT),
+        ),
+    )
+)
+
+COARSE_I = group(
+    GroupSpec(
+        name="coarseI",
+        leaves=(
+            LeafSpec("place", "bring Tip I to the −x side of sphere {sphere} under the "
+                     "microscope, park Tip II clear of the spheres, then confirm"),
+            *_substrate("I", "motorized"),
+        ),
+        transitions=(
+            ("confirm", "place", "lowerI"),
+            ("surface", "lowerI", "retractI"),
+            ("settled", "retractI", NEXT),
         ),
     )
 )

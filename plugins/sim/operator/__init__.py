@@ -15,4 +15,4 @@ __all__ = ["BEHAVIOURS", "Behaviour", "SimOperator", "behaviour", "register"]
 
 def register() -> None:
     """Import the built-in behaviours (each module registers itself)."""
-    from . import alignment, coarse, pickplace  # noqa: F401
+    from . import alignment, coarse, pickplace, push  # noqa: F401

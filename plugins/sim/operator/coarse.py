@@ -4,7 +4,12 @@ from __future__ import annotations
 
 from .core import Behaviour, SimOperator, behaviour
 
-__all__ = ["CoarsePlace"]
+__all__ = ["CoarsePlace", "CoarsePlaceI"]
+
+MOVE_TIME = 0.3
+"""s: the operator waits this long for a jog to finish before the next one."""
+CLEARANCE = 1e-6
+"""m: how far above the highest sphere top the operator carries the tips over the sample."""
 
 
 @behaviour("coarse.place")
@@ -13,8 +18,14 @@ class CoarsePlace(Behaviour):
 
     From the microscope's view of the sphere and of each tip the operator jogs the motorized
     stage (Tip I, to −x of the sphere) and turns the manual stage (Tip II, to +x), leaving a
-    clearance to the sphere's equator, at a height judged by focus.
+    clearance to the sphere's equator, at a height judged by focus. Other spheres may lie
+    between a tip and its destination, so each tip is first raised above every sphere
+    (two layers of the largest in the scene map, plus ``CLEARANCE``), carried over, then
+    lowered: a jog is a straight line and would roll any sphere in its way.
     """
+
+    tips = (("I", -1.0), ("II", 1.0))
+    parked = ()
 
     def start(self, op: SimOperator) -> None:
         super().start(op)
@@ -23,13 +34,34 @@ class CoarsePlace(Behaviour):
         sx, sy, _ = op.microscope.sphere(sphere_id)
         sim = op.controls.sim
         reach = radius + sim.coarse_clearance
-        for name, side in (("I", -1.0), ("II", 1.0)):
-            tx, ty, tz = op.microscope.tip(name)
-            move = (sx + side * reach - tx, sy - ty, sim.coarse_height - tz)
-            op.controls.move_tip(name, *move)
-        op.memory["coarse_done_at"] = op.elapsed + 0.3
+        over = 4.0 * max(s["radius"] for s in op.scene.values()) + CLEARANCE
+        self.jogs = []
+        for name, side in self.tips:
+            x, y = sx + side * reach, sy
+            self.jogs.append((name, None, None, over))
+            self.jogs.append((name, x, y, over))
+            self.jogs.append((name, x, y, sim.coarse_height))
+        self.jogs.extend((name, None, None, over) for name in self.parked)
+        self.next_at = 0.0
 
     def step(self, op: SimOperator, dt: float) -> None:
-        if op.elapsed >= op.memory.get("coarse_done_at", 0.0):
+        if op.elapsed < self.next_at:
+            return
+        if not self.jogs:
             op.press("confirm")
-            op.memory["coarse_done_at"] = float("inf")
+            self.next_at = float("inf")
+            return
+        name, x, y, z = self.jogs.pop(0)
+        tx, ty, tz = op.microscope.tip(name)
+        op.controls.move_tip(name, 0.0 if x is None else x - tx, 0.0 if y is None else y - ty,
+                             z - tz)
+        self.next_at = op.elapsed + MOVE_TIME
+
+
+@behaviour("coarseI.place")
+class CoarsePlaceI(CoarsePlace):
+    """Push task: Tip I beside the sphere on its −x side (it pushes towards +x); Tip II,
+    not needed, is raised above the spheres and left there."""
+
+    tips = (("I", -1.0),)
+    parked = ("II",)

@@ -1,0 +1,102 @@
+"""Detector and automation of the push task (``supervisor.plan.push``).
+
+Imported by ``supervisor.phase`` so that they register.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .automation import automation
+from .context import Command, RunContext
+from .detectors import detector
+from .plan import LeafSpec
+from .rig import Reading
+from .signals import NAN, Signals
+
+__all__ = ["LATCH", "BackOff", "pushed", "sphere_start"]
+
+LATCH = 10
+"""Samples averaged for the sphere's starting centre (2 nm amplitude noise → < 1 nm)."""
+
+
+def sphere_start(run: RunContext) -> tuple[float, float]:
+    """Where the current task's sphere starts (m, sample frame): its scene position, or the
+    target of the last earlier task that moved it."""
+    sphere = run.task.task.sphere
+    start = next(tuple(s.position[:2]) for s in run.scene.spheres if s.id == sphere)
+    for context in run.tasks[:run.current]:
+        if context.task.sphere == sphere:
+            start = tuple(context.task.target)
+    return start
+
+
+@detector("pushed")
+def pushed(spec: LeafSpec, run: RunContext):
+    """Fires ``pushed`` when the sphere has rolled the task's x displacement (+ overshoot).
+
+    The tapping amplitude is the gap ``A`` between the tip and the sphere, so while the tip
+    is near it the sphere's centre lies ``√((R + A)² − (R − h)²)`` ahead of the tip along
+    x (``R`` the scene's radius, ``h`` the tip's measured height above the substrate); the
+    tip is on the grasp line, so the lateral offset is left out. The centre is latched
+    (mean of ``LATCH`` samples) at the first contact of the leaf; the displacement since
+    then must reach ``target_x − start_x`` plus ``push.overshoot``. Noted: ``push_distance``
+    (m, the displacement measured when it fired).
+    """
+    task = run.task
+    radius = run.scene.radius(task.task.sphere)
+    below = radius - task.notes.get("tip_height_I", run.config.alignment.h0)
+    goal = task.task.target[0] - sphere_start(run)[0] + run.config.push.overshoot
+    touching = task.free_amplitude["I"] - run.config.alignment.detect_drop
+    latch = [0.0, 0, NAN]
+    """Sum of centre estimates, their count, the latched start (m, tip frame)."""
+
+    def check(reading: Reading, sig: Signals) -> str | None:
+        amplitude = sig.amplitude
+        if amplitude > touching:
+            return None
+        reach = radius + amplitude
+        centre = sig.tip_x + sig.approach * math.sqrt(max(reach * reach - below * below, 0.0))
+        if latch[2] != latch[2]:
+            latch[0] += centre
+            latch[1] += 1
+            if latch[1] >= LATCH:
+                latch[2] = latch[0] / latch[1]
+            return None
+        travelled = sig.approach * (centre - latch[2])
+        if travelled < goal:
+            return None
+        task.notes["push_distance"] = travelled
+        return "pushed"
+
+    return check
+
+
+@automation("back_off")
+class BackOff:
+    """Withdraw the tip by ``push.back_off`` against its approach, at the approach speed
+    (the nanostage moves the sample, so its set-point moves along the approach), settle,
+    mark the task ``pushed`` and report ``backed``."""
+
+    def __init__(self, spec: LeafSpec, run: RunContext, reading: Reading):
+        self.run = run
+        self.setpoint = list(run.setpoints[spec.actuator])
+        approach = 1.0 if spec.tip == "I" else -1.0
+        self.target = self.setpoint[0] + approach * run.config.push.back_off
+        self.speed = run.config.alignment.approach_speed
+        self.settle = run.config.alignment.settle_time
+        self.waited = 0.0
+
+    def __call__(self, reading: Reading, sig: Signals, cmd: Command, dt: float) -> str | None:
+        sp = self.setpoint
+        remaining = self.target - sp[0]
+        step = self.speed * dt
+        sp[0] = self.target if abs(remaining) <= step else sp[0] + math.copysign(step, remaining)
+        cmd.setpoint[:] = sp
+        if sp[0] != self.target:
+            return None
+        self.waited += dt
+        if self.waited < self.settle:
+            return None
+        self.run.task.outcome = "pushed"
+        return "backed"
