@@ -6,7 +6,7 @@ path and only does float arithmetic and direct calls.
 
 from __future__ import annotations
 
-from . import grasping, guidance, pickplace_events, pushing  # noqa: F401 - register detectors
+from . import centring, grasping, guidance, pickplace_events, pushing  # noqa: F401 - register
 from .automation import AUTOMATIONS
 from .context import Command, RunContext
 from .detectors import DETECTORS

@@ -2,7 +2,8 @@
 
 ``coarse`` places both tips beside the sphere and detects the substrate under each;
 ``coarseI`` (push tasks) places only Tip I, on the −x side (it pushes towards +x), while
-the operator parks Tip II out of the way, and detects the substrate under Tip I.
+the operator parks Tip II out of the way, and detects the substrate under Tip I. In both,
+the supervisor re-centres the piezotube during ``place`` (``supervisor.centring``).
 """
 
 from __future__ import annotations
@@ -10,6 +11,9 @@ from __future__ import annotations
 from . import NEXT, GroupSpec, LeafSpec, group
 
 __all__ = ["COARSE", "COARSE_I"]
+
+CENTRE = {"actuator": "piezotube", "tip": "II", "automation": "centre"}
+"""While the operator places the tips, the supervisor re-centres the piezotube."""
 
 
 def _substrate(tip: str, actuator: str) -> tuple[LeafSpec, LeafSpec]:
@@ -28,7 +32,7 @@ COARSE = group(
         name="coarse",
         leaves=(
             LeafSpec("place", "bring both tips beside sphere {sphere} under the microscope, "
-                     "then confirm"),
+                     "then confirm", **CENTRE),
             *_substrate("I", "motorized"),
             *_substrate("II", "piezotube"),
         ),
@@ -47,7 +51,7 @@ COARSE_I = group(
         name="coarseI",
         leaves=(
             LeafSpec("place", "bring Tip I to the −x side of sphere {sphere} under the "
-                     "microscope, park Tip II clear of the spheres, then confirm"),
+                     "microscope, park Tip II clear of the spheres, then confirm", **CENTRE),
             *_substrate("I", "motorized"),
         ),
         transitions=(
