@@ -69,7 +69,7 @@ pick_place:                # Table III events (F_ao = F_I + F_II against F0)
   release_speed: 2 um/s
 
 push:                      # push task: Tip I rolls the sphere along +x
-  back_off: 0.8 um         # Tip I backs off along −x once the target is reached
+  back_off: 1.5 um         # Tip I backs off along −x past the equator (R − contact radius + margin)
   overshoot: 30 nm         # push past the target by this: the residual amplitude (≈ 20 nm) reads
                            # as a gap while the tip touches, and it seats the sphere on a layer
 

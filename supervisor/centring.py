@@ -1,4 +1,4 @@
-"""Re-centring the open-loop piezotube between tasks (coarse positioning).
+"""Re-centring the piezotube and the nanostage's z between tasks (coarse positioning).
 
 Each alignment and grasp moves Tip II's piezotube by a few µm towards −x; over several
 tasks the command would run into its ±5 µm travel. While the operator positions the tips
@@ -17,7 +17,7 @@ from .plan import LeafSpec
 from .rig import Reading
 from .signals import Signals
 
-__all__ = ["Centre"]
+__all__ = ["Centre", "Level"]
 
 
 @automation("centre")
@@ -36,3 +36,30 @@ class Centre:
             sp[axis] = min(max(0.0, sp[axis] - step), sp[axis] + step)
         cmd.setpoint[:] = sp
         return None
+
+
+@automation("level")
+class Level:
+    """Bring the nanostage's z back to the centre of its travel, x–y held, then settle and
+    report ``levelled``.
+
+    Each placement ends with the stage a little lower than at the pick-up (the sphere hangs
+    ≈ 0.25 µm lower in the grip after the pull-off and is set down from there); over several
+    tasks this would eat the ±5 µm of z a lift needs. Run once the tips are placed at the
+    coarse height (the sample rises by that creep, far below the tips' clearance).
+    """
+
+    def __init__(self, spec: LeafSpec, run: RunContext, reading: Reading):
+        self.setpoint = list(run.setpoints[spec.actuator])
+        self.step_size = getattr(run.config.stages, spec.actuator).max_step
+        self.settle = run.config.alignment.settle_time
+        self.waited = 0.0
+
+    def __call__(self, reading: Reading, sig: Signals, cmd: Command, dt: float) -> str | None:
+        sp, step = self.setpoint, self.step_size
+        sp[2] = min(max(0.0, sp[2] - step), sp[2] + step)
+        cmd.setpoint[:] = sp
+        if sp[2] != 0.0:
+            return None
+        self.waited += dt
+        return "levelled" if self.waited >= self.settle else None

@@ -165,7 +165,7 @@ class Safety(Model):
 class Push(Model):
     """Pushing a sphere along the substrate with Tip I (``push`` task)."""
 
-    back_off: Length = Field(0.8e-6, gt=0, description="Tip I backs off this far after a push, m")
+    back_off: Length = Field(1.5e-6, gt=0, description="Tip I backs off this far after a push, m")
     overshoot: Length = Field(30e-9, ge=0,
                               description="push this far past the target: seats it on a layer, m")
 

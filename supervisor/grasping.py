@@ -6,11 +6,12 @@ import math
 
 from .automation import automation
 from .context import Command, RunContext
+from .layout import clearance, planned
 from .plan import LeafSpec
 from .rig import Reading
-from .signals import Signals
+from .signals import APPROACH, Signals
 
-__all__ = ["Part", "RecordGrip"]
+__all__ = ["Part", "RecordGrip", "release_direction"]
 
 
 @automation("record_grip")
@@ -45,9 +46,33 @@ class RecordGrip:
         return "recorded"
 
 
+def release_direction(run: RunContext, tip: str) -> float:
+    """±1: the y direction a tip parts along, away from the sphere's planned neighbours.
+
+    By default Tip I parts towards −y and Tip II towards +y. Seen from above, each tip sits
+    ``√(R² − (R − h)²)`` from the placed sphere's centre along x (its contact at height
+    ``h``); if the default path passes closer to a neighbour (``supervisor.layout``: where
+    the protocol has put the other spheres) than the opposite one, the tip parts the other
+    way (a sphere placed in a pocket has neighbours on both sides).
+    """
+    task = run.task
+    default = 1.0 if tip == "II" else -1.0
+    where = planned(run)
+    sphere = task.task.sphere
+    radius = where[sphere][2]
+    below = radius - task.notes.get(f"tip_height_{tip}", run.config.alignment.h0)
+    x, y = task.task.target
+    x -= APPROACH[tip] * math.sqrt(max(radius * radius - below * below, 0.0))
+    others = [place for name, place in where.items() if name != sphere]
+    distance = run.config.pick_place.release_distance
+    ahead = clearance(x, y, y + default * distance, others)
+    behind = clearance(x, y, y - default * distance, others)
+    return -default if behind > ahead else default
+
+
 @automation("part")
 class Part:
-    """Move the leaf's tip away from the sphere along y (Tip I −y, Tip II +y), then settle.
+    """Move the leaf's tip away from the sphere along y (``release_direction``), then settle.
 
     Fires ``parted`` ``settle_time`` after covering ``release_distance``; the last tip to
     part marks the task ``placed``.
@@ -57,7 +82,7 @@ class Part:
         self.run = run
         config = run.config.pick_place
         self.setpoint = list(run.setpoints[spec.actuator])
-        self.direction = 1.0 if spec.tip == "II" else -1.0
+        self.direction = release_direction(run, spec.tip)
         self.target = self.setpoint[1] + self.direction * config.release_distance
         self.speed = config.release_speed
         self.settle = run.config.alignment.settle_time

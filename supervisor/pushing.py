@@ -10,25 +10,15 @@ import math
 from .automation import automation
 from .context import Command, RunContext
 from .detectors import detector
+from .layout import sphere_start
 from .plan import LeafSpec
 from .rig import Reading
 from .signals import NAN, Signals
 
-__all__ = ["LATCH", "BackOff", "pushed", "sphere_start"]
+__all__ = ["LATCH", "BackOff", "pushed"]
 
 LATCH = 10
 """Samples averaged for the sphere's starting centre (2 nm amplitude noise → < 1 nm)."""
-
-
-def sphere_start(run: RunContext) -> tuple[float, float]:
-    """Where the current task's sphere starts (m, sample frame): its scene position, or the
-    target of the last earlier task that moved it."""
-    sphere = run.task.task.sphere
-    start = next(tuple(s.position[:2]) for s in run.scene.spheres if s.id == sphere)
-    for context in run.tasks[:run.current]:
-        if context.task.sphere == sphere:
-            start = tuple(context.task.target)
-    return start
 
 
 @detector("pushed")
@@ -66,7 +56,7 @@ def pushed(spec: LeafSpec, run: RunContext):
         travelled = sig.approach * (centre - latch[2])
         if travelled < goal:
             return None
-        task.notes["push_distance"] = travelled
+        task.notes["push_distance"] = float(travelled)
         return "pushed"
 
     return check

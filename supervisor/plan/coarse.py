@@ -3,7 +3,8 @@
 ``coarse`` places both tips beside the sphere and detects the substrate under each;
 ``coarseI`` (push tasks) places only Tip I, on the −x side (it pushes towards +x), while
 the operator parks Tip II out of the way, and detects the substrate under Tip I. In both,
-the supervisor re-centres the piezotube during ``place`` (``supervisor.centring``).
+the supervisor re-centres the piezotube during ``place`` and the nanostage's z in
+``level`` (``supervisor.centring``): each task gets the stages' full travel.
 """
 
 from __future__ import annotations
@@ -14,6 +15,9 @@ __all__ = ["COARSE", "COARSE_I"]
 
 CENTRE = {"actuator": "piezotube", "tip": "II", "automation": "centre"}
 """While the operator places the tips, the supervisor re-centres the piezotube."""
+LEVEL = LeafSpec("level", "re-centring the nanostage in z", actuator="nanostage",
+                 automation="level")
+"""Once they are placed, it brings the nanostage's z back to the centre of its travel."""
 
 
 def _substrate(tip: str, actuator: str) -> tuple[LeafSpec, LeafSpec]:
@@ -33,11 +37,13 @@ COARSE = group(
         leaves=(
             LeafSpec("place", "bring both tips beside sphere {sphere} under the microscope, "
                      "then confirm", **CENTRE),
+            LEVEL,
             *_substrate("I", "motorized"),
             *_substrate("II", "piezotube"),
         ),
         transitions=(
-            ("confirm", "place", "lowerI"),
+            ("confirm", "place", "level"),
+            ("levelled", "level", "lowerI"),
             ("surface", "lowerI", "retractI"),
             ("settled", "retractI", "lowerII"),
             ("surface", "lowerII", "retractII"),
@@ -52,10 +58,12 @@ COARSE_I = group(
         leaves=(
             LeafSpec("place", "bring Tip I to the −x side of sphere {sphere} under the "
                      "microscope, park Tip II clear of the spheres, then confirm", **CENTRE),
+            LEVEL,
             *_substrate("I", "motorized"),
         ),
         transitions=(
-            ("confirm", "place", "lowerI"),
+            ("confirm", "place", "level"),
+            ("levelled", "level", "lowerI"),
             ("surface", "lowerI", "retractI"),
             ("settled", "retractI", NEXT),
         ),
