@@ -9,8 +9,8 @@ import pytest
 from supervisor.run import RunOptions, prepare
 
 ROOT = Path(__file__).resolve().parent.parent
-COARSE = ["task1.coarse.place", "task1.coarse.lowerI", "task1.coarse.retractI",
-          "task1.coarse.lowerII", "task1.coarse.retractII"]
+COARSE = [f"task1.coarse.{leaf}" for leaf in ("place", "level", "lowerI", "retractI",
+                                              "lowerII", "retractII")]
 
 
 def run_until_aligning(seed: int):
@@ -32,7 +32,7 @@ def test_substrate_detection_leaves_both_tips_at_h0(seed):
     run = run_until_aligning(seed)
     world, h0 = run.setup.truth, run.loaded.rig.alignment.h0
     entered = [dest for _, _, _, dest in run.events]
-    assert entered[:5] == COARSE
+    assert entered[:len(COARSE)] == COARSE
     for tip in ("I", "II"):
         height = world.tip_in_sample(tip)[2]
         assert abs(height - h0) < 50e-9, f"Tip {tip} at {height * 1e9:.0f} nm"

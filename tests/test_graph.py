@@ -64,9 +64,9 @@ def test_dot_clusters_nest_and_edges_into_composites_name_the_cluster(two_tasks)
     text = render("p", load_protocol(two_tasks).protocol.tasks, "dot")
     assert text.startswith('digraph "p" {') and text.endswith("}")
     assert text.count("{") == text.count("}")
-    assert 'subgraph "cluster_task2.coarse" {' in text
+    assert 'subgraph "cluster_task2.coarseI" {' in text
     leaf, event = handover("pick_place")
-    assert (f'"task1.{leaf}" -> "task2.coarse.place" '
+    assert (f'"task1.{leaf}" -> "task2.coarseI.place" '
             f'[label="{event}" lhead="cluster_task2"];') in text
     assert '"task1.coarse.place" -> "failed" [label="abort" ltail="cluster_task1"];' in text
     _, edges = state_tree(load_protocol(two_tasks).protocol.tasks)

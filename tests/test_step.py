@@ -15,8 +15,8 @@ from supervisor.run import RunOptions, prepare
 
 ROOT = Path(__file__).resolve().parents[1]
 PROTOCOL = ROOT / "protocols" / "pick_place.yaml"
-COARSE = [f"task1.coarse.{leaf}" for leaf in ("place", "lowerI", "retractI", "lowerII",
-                                              "retractII")]
+COARSE = [f"task1.coarse.{leaf}" for leaf in ("place", "level", "lowerI", "retractI",
+                                              "lowerII", "retractII")]
 CODE = "import sys; from supervisor.cli import main; sys.exit(main(sys.argv[1:]))"
 
 
@@ -36,10 +36,10 @@ def step(commands: str, *args: str, stdin=None) -> subprocess.CompletedProcess:
 
 
 def test_piped_commands_stop_at_each_coarse_phase_in_order():
-    result = step("next\nnext\nnext\nnext\ncontinue\n", "--json")
+    result = step("next\nnext\nnext\nnext\nnext\ncontinue\n", "--json")
     assert result.returncode in (0, 1), result.stderr
     seen = phases(result.stdout)
-    assert seen[:5] == COARSE
+    assert seen[:len(COARSE)] == COARSE
     assert seen[-1] in TERMINAL
     summary = json.loads(result.stdout.splitlines()[-1])
     assert summary["final_state"] == seen[-1]
@@ -57,7 +57,7 @@ def test_quit_is_the_reason_in_the_summary():
 def test_each_stop_shows_switches_couplings_readings_and_prompt():
     result = step("quit\n")
     block = result.stdout.split("== task1.coarse.place")[1].split("step>")[0]
-    assert "actuator: none" in block and "photodiode: none" in block
+    assert "actuator: piezotube" in block and "photodiode: none" in block
     assert "couplings: none" in block
     assert "readings: A_I" in block and "F_II" in block and "tip (x,y,z)" in block
     assert "prompt: bring both tips beside sphere s1" in block
@@ -70,10 +70,10 @@ def run_in_process(commands: str, monkeypatch, capsys, *args: str) -> tuple[int,
 
 
 @pytest.mark.parametrize(("commands", "stops", "final"), [
-    ("next\nquit\n", COARSE[:2], "task1.coarse.lowerI"),
-    ("next\n", COARSE[:2], "task1.coarse.lowerI"),
+    ("next\nquit\n", COARSE[:2], "task1.coarse.level"),
+    ("next\n", COARSE[:2], "task1.coarse.level"),
     ("next\nabort\n", [*COARSE[:2], "failed"], "failed"),
-    ("\n\n", COARSE[:3], "task1.coarse.retractI"),
+    ("\n\n", COARSE[:3], "task1.coarse.lowerI"),
 ], ids=["quit", "end-of-input-quits", "abort", "empty-line-is-next"])
 def test_command_ends_the_run_where_expected(monkeypatch, capsys, commands, stops, final):
     status, out = run_in_process(commands, monkeypatch, capsys)
@@ -100,7 +100,7 @@ def test_again_is_fired_only_where_the_machine_has_it(monkeypatch, capsys):
 def test_continue_prints_one_line_per_phase_to_the_end(monkeypatch, capsys):
     _, out = run_in_process("continue\n", monkeypatch, capsys)
     seen = phases(out)
-    assert seen[:5] == COARSE and seen[-1] in TERMINAL
+    assert seen[:len(COARSE)] == COARSE and seen[-1] in TERMINAL
     assert out.count("readings:") == 1
 
 

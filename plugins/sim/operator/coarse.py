@@ -6,8 +6,9 @@ from .core import Behaviour, SimOperator, behaviour
 
 __all__ = ["CoarsePlace", "CoarsePlaceI"]
 
-MOVE_TIME = 0.3
-"""s: the operator waits this long for a jog to finish before the next one."""
+MOVE_TIME = 0.1
+"""s: the operator waits this long for a jog to finish (the motorized stage settles in
+50 ms) before the next one."""
 CLEARANCE = 1e-6
 """m: how far above the highest sphere top the operator carries the tips over the sample."""
 
@@ -19,9 +20,10 @@ class CoarsePlace(Behaviour):
     From the microscope's view of the sphere and of each tip the operator jogs the motorized
     stage (Tip I, to −x of the sphere) and turns the manual stage (Tip II, to +x), leaving a
     clearance to the sphere's equator, at a height judged by focus. Other spheres may lie
-    between a tip and its destination, so each tip is first raised above every sphere
+    between a tip and its destination, so the tips are first raised above every sphere
     (two layers of the largest in the scene map, plus ``CLEARANCE``), carried over, then
-    lowered: a jog is a straight line and would roll any sphere in its way.
+    lowered (three jogs, both tips at once): a jog is a straight line and would roll any
+    sphere in its way.
     """
 
     tips = (("I", -1.0), ("II", 1.0))
@@ -35,13 +37,13 @@ class CoarsePlace(Behaviour):
         sim = op.controls.sim
         reach = radius + sim.coarse_clearance
         over = 4.0 * max(s["radius"] for s in op.scene.values()) + CLEARANCE
-        self.jogs = []
-        for name, side in self.tips:
-            x, y = sx + side * reach, sy
-            self.jogs.append((name, None, None, over))
-            self.jogs.append((name, x, y, over))
-            self.jogs.append((name, x, y, sim.coarse_height))
-        self.jogs.extend((name, None, None, over) for name in self.parked)
+        placed = [(name, sx + side * reach, sy) for name, side in self.tips]
+        self.jogs = [
+            [(name, None, None, over) for name, _, _ in placed]
+            + [(name, None, None, over) for name in self.parked],
+            [(name, x, y, over) for name, x, y in placed],
+            [(name, x, y, sim.coarse_height) for name, x, y in placed],
+        ]
         self.next_at = 0.0
 
     def step(self, op: SimOperator, dt: float) -> None:
@@ -51,10 +53,10 @@ class CoarsePlace(Behaviour):
             op.press("confirm")
             self.next_at = float("inf")
             return
-        name, x, y, z = self.jogs.pop(0)
-        tx, ty, tz = op.microscope.tip(name)
-        op.controls.move_tip(name, 0.0 if x is None else x - tx, 0.0 if y is None else y - ty,
-                             z - tz)
+        for name, x, y, z in self.jogs.pop(0):
+            tx, ty, tz = op.microscope.tip(name)
+            op.controls.move_tip(name, 0.0 if x is None else x - tx,
+                                 0.0 if y is None else y - ty, z - tz)
         self.next_at = op.elapsed + MOVE_TIME
 
 
