@@ -17,6 +17,9 @@ __all__ = ["SETTLE_STEP", "resting_height", "separate", "settle"]
 SETTLE_STEP = 5e-9
 """m: the descent per iteration of ``settle`` (the tolerance of the resting height)."""
 _ITERATIONS = 20000
+_TOUCH = 1e-9
+"""m: a sphere this close to another counts as touching it (its contact constrains the
+way down)."""
 
 
 def resting_height(radius: float, x: float, y: float, others) -> float:
@@ -57,12 +60,13 @@ def separate(sphere, others, horizontal: bool = False) -> bool:
 
 
 def settle(sphere, others) -> None:
-    """Let a free sphere come to rest: descend, sliding over the spheres it touches, until
-    it sits on the substrate or can go no lower (a pocket of ``others``).
+    """Let a free sphere come to rest: it slides down over the spheres it touches until it
+    sits on the substrate or in a place it cannot leave downwards (a pocket of ``others``).
 
-    Projected descent: each iteration lowers the centre by ``SETTLE_STEP`` and projects it
-    out of the spheres it would penetrate (and above the substrate); it stops when an
-    iteration no longer lowers it.
+    Each iteration moves the centre by ``SETTLE_STEP`` along the steepest way down that the
+    contacts allow (straight down, along one sphere's surface, or along the groove of two),
+    then projects it out of any sphere it entered. It stops on the substrate, or when every
+    way down is blocked (three supports, or balanced on top of one).
     """
     c, radius = sphere.centre, sphere.radius
     separate(sphere, others)
@@ -71,12 +75,48 @@ def settle(sphere, others) -> None:
             c[2] = radius
             separate(sphere, others, horizontal=True)
             return
-        before = c[2]
-        c[2] -= SETTLE_STEP
+        way = _way_down(sphere, others)
+        if way is None:
+            return
+        for axis in range(3):
+            c[axis] += SETTLE_STEP * way[axis]
         for _ in range(4):
             if not separate(sphere, others):
                 break
-        if c[2] < radius:
-            c[2] = radius
-        if before - c[2] < 0.05 * SETTLE_STEP:
-            return
+
+
+def _way_down(sphere, others) -> list[float] | None:
+    """Unit direction of steepest descent tangent to the touching spheres, or None."""
+    c = sphere.centre
+    normals = []
+    for other in others:
+        o = other.centre
+        n = [c[0] - o[0], c[1] - o[1], c[2] - o[2]]
+        distance = math.sqrt(n[0] ** 2 + n[1] ** 2 + n[2] ** 2)
+        if 0.0 < distance <= sphere.radius + other.radius + _TOUCH:
+            normals.append([v / distance for v in n])
+    way = [0.0, 0.0, -1.0]
+    basis: list[list[float]] = []
+    for n in sorted(normals, key=lambda n: -n[2]):
+        if _dot(way, n) >= 0.0:
+            continue
+        for b in basis:
+            n = _minus(n, b, _dot(n, b))
+        size = math.sqrt(_dot(n, n))
+        if size < 1e-9:
+            return None
+        n = [v / size for v in n]
+        basis.append(n)
+        way = _minus(way, n, _dot(way, n))
+    size = math.sqrt(_dot(way, way))
+    if size < 1e-6 or way[2] > -1e-6 or any(_dot(way, n) < -1e-9 for n in normals):
+        return None
+    return [v / size for v in way]
+
+
+def _dot(a, b) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _minus(a, b, k: float) -> list[float]:
+    return [a[0] - k * b[0], a[1] - k * b[1], a[2] - k * b[2]]

@@ -2,11 +2,13 @@
 
 The operator squeezes Tip II onto the sphere until the screen shows the grip force, lifts
 (assist: pushes up gently and lets the repulsion help; feel: pulls up against the
-attraction), transports horizontally to the target, reading the displacement travelled on
-the screen (``op.display.tip_x/tip_y``, the supervisor's readback since grasp), lowers until
-the vertical stop and confirms the release. The target comes from the protocol
-(``op.task["target"]``), the start from the scene map, corrected by half of Tip II's travel
-while squeezing (the sphere rolls onto Tip I and centres between the tips).
+attraction), transports horizontally to the target (feel: at its transport height, or at
+its stacking height over the first layer when the task places onto spheres), reading the
+displacement travelled on the screen (``op.display.tip_x/tip_y``, the supervisor's readback
+since grasp), lowers until the vertical stop and confirms the release. The target comes
+from the protocol (``op.task["target"]``), the start from the scene map, corrected by half
+of Tip II's travel while squeezing (the sphere rolls onto Tip I and centres between the
+tips).
 """
 
 from __future__ import annotations
@@ -97,7 +99,9 @@ class PickPlace(Behaviour):
         if memory["placing"]:
             op.intent[2] -= op.habits.fine_speed * dt
         elif feel:
-            error = op.habits.transport_height - display.tip_z
+            stacking = op.task.get("place_on") == "spheres"
+            height = op.habits.stack_height if stacking else op.habits.transport_height
+            error = height - display.tip_z
             op.intent[2] += error / op.alpha_d * dt / SCREEN_TAU
         else:
             op.intent[2] = op.hand[2]

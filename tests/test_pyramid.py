@@ -1,0 +1,66 @@
+"""The Must-show of issue 5: ``dualtip run protocols/pyramid.yaml --json`` builds the pyramid."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+PROTOCOL = ROOT / "protocols" / "pyramid.yaml"
+CODE = "import sys; from supervisor.cli import main; sys.exit(main(sys.argv[1:]))"
+R = 2.5e-6
+
+
+def dualtip(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", CODE, *args], capture_output=True, text=True,
+                          timeout=300, cwd=ROOT,
+                          env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})
+
+
+@pytest.fixture(scope="module")
+def pyramid():
+    """One headless run of the pyramid: (exit status, summary)."""
+    result = dualtip("run", str(PROTOCOL), "--json")
+    return result.returncode, json.loads(result.stdout.strip().splitlines()[-1])
+
+
+def test_the_protocol_validates():
+    result = dualtip("validate", str(PROTOCOL))
+    assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_the_run_exits_0_in_done(pyramid):
+    status, summary = pyramid
+    assert status == 0
+    assert (summary["ok"], summary["final_state"]) == (True, "done")
+
+
+def test_every_sphere_is_placed_or_pushed_within_150_nm(pyramid):
+    _, summary = pyramid
+    outcomes = {t["sphere"]: (t["kind"], t["outcome"]) for t in summary["tasks"]}
+    assert outcomes == {"s1": ("pick_place", "placed"), "s2": ("pick_place", "placed"),
+                        "s3": ("push", "pushed"), "s4": ("pick_place", "placed")}
+    for task in summary["tasks"]:
+        x, y, _ = task["final_m"]
+        tx, ty = task["target_m"]
+        assert math.hypot(x - tx, y - ty) <= 150e-9, task["sphere"]
+        assert task["error_nm"] <= 150.0
+
+
+def test_the_first_layer_touches_and_the_top_sphere_rests_in_its_pocket(pyramid):
+    _, summary = pyramid
+    final = {t["sphere"]: t["final_m"] for t in summary["tasks"]}
+    layer = [final[s] for s in ("s1", "s2", "s3")]
+    for sphere in layer:
+        assert sphere[2] == pytest.approx(R, abs=1e-9)
+    for i in range(3):
+        for j in range(i):
+            assert 2 * R - 1e-9 <= math.dist(layer[i], layer[j]) <= 2 * R + 150e-9
+    top = final["s4"]
+    assert [math.dist(top, sphere) for sphere in layer] == pytest.approx([2 * R] * 3, abs=20e-9)
+    assert top[2] > 6.4e-6, "sphere 4 rests on the first layer"
