@@ -145,6 +145,8 @@ def _check_tasks(report: _Report, protocol, rig: RigConfig) -> None:
                            f"target is {shift * UM:+.3g} µm from where sphere {task.sphere!r} "
                            f"starts in {AXES[axis]}; the nanostage reaches "
                            f"±{half[axis] * UM:.3g} µm")
+        if task.kind == "push":
+            _check_push(report, index, task, start)
         others = [(c, r, name) for name, (c, r) in where.items() if name != task.sphere]
         z = radius
         if getattr(task, "place_on", "substrate") == "spheres":
@@ -162,6 +164,16 @@ def _check_tasks(report: _Report, protocol, rig: RigConfig) -> None:
                            f"sphere {task.sphere!r} at {_um(task.target)} would overlap "
                            f"sphere {name!r} by {-gap * UM:.3g} µm")
         where[task.sphere] = (final, radius)
+
+
+def _check_push(report: _Report, index: int, task, start) -> None:
+    """Tip I pushes from −x: a push moves its sphere towards +x, along its own y."""
+    dx, dy = task.target[0] - start[0], task.target[1] - start[1]
+    if dx <= 0.0 or abs(dy) > CONTACT_TOLERANCE:
+        report.add(("tasks", index, "target"),
+                   f"a push moves sphere {task.sphere!r} towards +x (Tip I pushes from −x): "
+                   f"the target must lie at +x of where it starts, at the same y; it is "
+                   f"{dx * UM:+.3g} µm in x and {dy * UM:+.3g} µm in y away")
 
 
 def _um(xy) -> str:

@@ -6,7 +6,9 @@ from pathlib import Path
 
 import pytest
 
+from supervisor.protocol import load_protocol
 from supervisor.run import RunOptions, prepare, summarise
+from supervisor.validate import PlanError
 
 ROOT = Path(__file__).resolve().parent.parent
 PROTOCOL = """\
@@ -20,14 +22,14 @@ scene:
 tasks:
   - kind: push
     sphere: s1
-    target: [{distance} um, 0 um]
+    target: [{target}]
 """
 
 
 def push_run(tmp_path, seed: int, distance: float):
     """Run a one-sphere push; returns the summary and (t, A, F_x, sphere x) while pushing."""
     path = tmp_path / "push.yaml"
-    path.write_text(PROTOCOL.format(root=ROOT, seed=seed, distance=distance))
+    path.write_text(PROTOCOL.format(root=ROOT, seed=seed, target=f"{distance} um, 0 um"))
     run = prepare(RunOptions(protocol=path, max_time=60.0))
     world, sup = run.setup.truth, run.supervisor
     samples = []
@@ -72,3 +74,11 @@ def test_the_push_stops_following_the_handle_at_the_target(tmp_path):
     stopped = samples[-1][3]
     assert abs(summary["tasks"][0]["final_m"][0] - stopped) < 20e-9, (
         "backing off leaves the sphere where the push stopped")
+
+
+@pytest.mark.parametrize("target", ["-2 um, 0 um", "2 um, 0.5 um"], ids=["backwards", "off-line"])
+def test_a_push_must_go_towards_plus_x_along_its_line(tmp_path, target):
+    path = tmp_path / "push.yaml"
+    path.write_text(PROTOCOL.format(root=ROOT, seed=1, target=target))
+    with pytest.raises(PlanError, match="a push moves sphere 's1' towards \\+x"):
+        load_protocol(path)
