@@ -34,7 +34,10 @@ from .plan.overrides import with_couplings
 from .rig import Console, Reading
 from .signals import Signals
 
-__all__ = ["TERMINAL", "Supervisor", "build_states"]
+__all__ = ["AWAITING_CONFIRM", "TERMINAL", "Supervisor", "build_states"]
+
+AWAITING_CONFIRM = "confirm to continue"
+"""How the console prompt ends while an automatic transition waits for the operator."""
 
 TERMINAL = ("done", "failed", "fault")
 """States a run may end in (``fault`` only once its hold has ramped the force to zero)."""
@@ -154,7 +157,12 @@ class Supervisor:
             self.notify(reading.t, "start", "", self.state)
 
     def fire(self, event: str, reading: Reading | None = None, handle=None) -> bool:
-        """Trigger ``event``; in confirm mode an automatic event waits for ``confirm``."""
+        """Trigger ``event``; in confirm mode an automatic event waits for ``confirm``.
+
+        While it waits the leaf's plan is replaced by a hold (actuators held, the haptic
+        force ramped to zero), so an automation does not go on past what it detected (a
+        tip lowered on past the substrate) while nobody has confirmed.
+        """
         if reading is not None:
             self.reading, self.handle = reading, handle
         if event == "fault":
@@ -164,7 +172,9 @@ class Supervisor:
         elif event not in ALWAYS_IMMEDIATE and self._waits_for_operator():
             if self.pending is None:
                 self.pending = event
-                self.console.show(self.state, f"{event}: confirm to continue", self.signals)
+                prompt = f"{event}: {AWAITING_CONFIRM}"
+                self.phase = Hold(self.state, prompt, self.run.config.safety.fault_ramp)
+                self.console.show(self.state, prompt, self.signals)
             return False
         return self.trigger(event)
 

@@ -9,6 +9,8 @@ from typing import Any
 
 import numpy as np
 
+from supervisor.machine import AWAITING_CONFIRM
+
 __all__ = ["BEHAVIOURS", "Behaviour", "SimOperator", "behaviour"]
 
 
@@ -24,6 +26,14 @@ class Behaviour:
 
     def step(self, op: SimOperator, dt: float) -> None:
         """Default: keep the hand where it is."""
+
+
+class Confirm(Behaviour):
+    """Keep the hand still and confirm the step the screen asks about."""
+
+    def start(self, op: SimOperator) -> None:
+        super().start(op)
+        op.press("confirm")
 
 
 BEHAVIOURS: dict[str, type[Behaviour]] = {}
@@ -90,7 +100,15 @@ class SimOperator:
     # -- console ----------------------------------------------------------------------------
 
     def show(self, state: str, prompt: str, display=None) -> None:
-        """The supervisor's screen changed: a new phase and what it asks for."""
+        """The supervisor's screen changed: a new phase and what it asks for.
+
+        Asked to confirm an automatic step of the same phase, the operator lets go of what
+        it was doing and confirms once it has read the prompt (its reaction time).
+        """
+        if state == self.state and prompt.endswith(AWAITING_CONFIRM):
+            self.prompt, self._behaviour = prompt, Confirm()
+            self.elapsed, self._started = 0.0, False
+            return
         self.state, self.prompt, self.display = state, prompt, display
         head, _, rest = state.partition(".")
         if head.startswith("task") and head[4:].isdigit():
