@@ -9,8 +9,8 @@ import pytest
 from supervisor.run import RunOptions, prepare
 
 ROOT = Path(__file__).resolve().parent.parent
-COARSE = [f"task1.coarse.{leaf}" for leaf in ("place", "level", "lowerI", "retractI",
-                                              "lowerII", "retractII")]
+COARSE = [f"task1.coarse.{leaf}" for leaf in ("place", "level", "lowerII", "retractII",
+                                              "lowerI", "retractI")]
 
 
 def run_until_aligning(seed: int):

@@ -15,8 +15,8 @@ from supervisor.run import RunOptions, prepare
 
 ROOT = Path(__file__).resolve().parents[1]
 PROTOCOL = ROOT / "protocols" / "pick_place.yaml"
-COARSE = [f"task1.coarse.{leaf}" for leaf in ("place", "level", "lowerI", "retractI",
-                                              "lowerII", "retractII")]
+COARSE = [f"task1.coarse.{leaf}" for leaf in ("place", "level", "lowerII", "retractII",
+                                              "lowerI", "retractI")]
 CODE = "import sys; from supervisor.cli import main; sys.exit(main(sys.argv[1:]))"
 
 
@@ -73,7 +73,7 @@ def run_in_process(commands: str, monkeypatch, capsys, *args: str) -> tuple[int,
     ("next\nquit\n", COARSE[:2], "task1.coarse.level"),
     ("next\n", COARSE[:2], "task1.coarse.level"),
     ("next\nabort\n", [*COARSE[:2], "failed"], "failed"),
-    ("\n\n", COARSE[:3], "task1.coarse.lowerI"),
+    ("\n\n", COARSE[:3], "task1.coarse.lowerII"),
 ], ids=["quit", "end-of-input-quits", "abort", "empty-line-is-next"])
 def test_command_ends_the_run_where_expected(monkeypatch, capsys, commands, stops, final):
     status, out = run_in_process(commands, monkeypatch, capsys)

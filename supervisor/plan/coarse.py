@@ -38,16 +38,16 @@ COARSE = group(
             LeafSpec("place", "bring both tips beside sphere {sphere} under the microscope, "
                      "then confirm", **CENTRE),
             LEVEL,
-            *_substrate("I", "motorized"),
             *_substrate("II", "piezotube"),
+            *_substrate("I", "motorized"),
         ),
         transitions=(
             ("confirm", "place", "level"),
-            ("levelled", "level", "lowerI"),
-            ("surface", "lowerI", "retractI"),
-            ("settled", "retractI", "lowerII"),
+            ("levelled", "level", "lowerII"),
             ("surface", "lowerII", "retractII"),
-            ("settled", "retractII", NEXT),
+            ("settled", "retractII", "lowerI"),
+            ("surface", "lowerI", "retractI"),
+            ("settled", "retractI", NEXT),
         ),
     )
 )
