@@ -15,7 +15,7 @@ from .plan import LeafSpec
 from .rig import Reading
 from .signals import Signals
 
-__all__ = ["AUTOMATIONS", "Lower", "Retract", "automation"]
+__all__ = ["AUTOMATIONS", "AxisMove", "Lower", "Retract", "automation"]
 
 AUTOMATIONS: dict[str, Callable[..., object]] = {}
 
@@ -136,3 +136,31 @@ class Retract:
         gap = notes[f"substrate_gap_{self.tip}"]
         if self.high_samples:
             notes[f"tip_height_{self.tip}"] = gap + self.z_high / self.high_samples - self.z_low
+
+
+class AxisMove:
+    """Move one axis of an actuator's set-point to ``target`` (m) at ``speed`` (m/s), then
+    wait ``settle`` (s); ``advance`` is True from the tick the wait is over.
+
+    The shared motion of the automations that end a task's contact with its sphere (the
+    tips parting on release, Tip I backing off after a push).
+    """
+
+    __slots__ = ("axis", "setpoint", "settle", "speed", "target", "waited")
+
+    def __init__(self, setpoint: list[float], axis: int, target: float, speed: float,
+                 settle: float):
+        self.setpoint, self.axis, self.target = setpoint, axis, target
+        self.speed, self.settle = speed, settle
+        self.waited = 0.0
+
+    def advance(self, cmd: Command, dt: float) -> bool:
+        sp, axis, target = self.setpoint, self.axis, self.target
+        remaining = target - sp[axis]
+        step = self.speed * dt
+        sp[axis] = target if abs(remaining) <= step else sp[axis] + math.copysign(step, remaining)
+        cmd.setpoint[:] = sp
+        if sp[axis] != target:
+            return False
+        self.waited += dt
+        return self.waited >= self.settle

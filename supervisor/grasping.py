@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from .automation import automation
+from .automation import AxisMove, automation
 from .context import Command, RunContext
 from .layout import clearance, planned
 from .plan import LeafSpec
@@ -81,24 +81,14 @@ class Part:
     def __init__(self, spec: LeafSpec, run: RunContext, reading: Reading):
         self.run = run
         config = run.config.pick_place
-        self.setpoint = list(run.setpoints[spec.actuator])
-        self.direction = release_direction(run, spec.tip)
-        self.target = self.setpoint[1] + self.direction * config.release_distance
-        self.speed = config.release_speed
-        self.settle = run.config.alignment.settle_time
+        setpoint = list(run.setpoints[spec.actuator])
+        target = setpoint[1] + release_direction(run, spec.tip) * config.release_distance
+        self.motion = AxisMove(setpoint, 1, target, config.release_speed,
+                               run.config.alignment.settle_time)
         self.marks = spec.tip == "I"
-        self.waited = 0.0
 
     def __call__(self, reading: Reading, sig: Signals, cmd: Command, dt: float) -> str | None:
-        sp = self.setpoint
-        remaining = self.target - sp[1]
-        step = self.speed * dt
-        sp[1] = self.target if abs(remaining) <= step else sp[1] + math.copysign(step, remaining)
-        cmd.setpoint[:] = sp
-        if sp[1] != self.target:
-            return None
-        self.waited += dt
-        if self.waited < self.settle:
+        if not self.motion.advance(cmd, dt):
             return None
         if self.marks:
             self.run.task.outcome = "placed"

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 
-from .automation import automation
+from .automation import AxisMove, automation
 from .context import Command, RunContext
 from .detectors import detector
 from .layout import sphere_start
@@ -70,23 +70,14 @@ class BackOff:
 
     def __init__(self, spec: LeafSpec, run: RunContext, reading: Reading):
         self.run = run
-        self.setpoint = list(run.setpoints[spec.actuator])
+        setpoint = list(run.setpoints[spec.actuator])
         approach = 1.0 if spec.tip == "I" else -1.0
-        self.target = self.setpoint[0] + approach * run.config.push.back_off
-        self.speed = run.config.alignment.approach_speed
-        self.settle = run.config.alignment.settle_time
-        self.waited = 0.0
+        alignment = run.config.alignment
+        self.motion = AxisMove(setpoint, 0, setpoint[0] + approach * run.config.push.back_off,
+                               alignment.approach_speed, alignment.settle_time)
 
     def __call__(self, reading: Reading, sig: Signals, cmd: Command, dt: float) -> str | None:
-        sp = self.setpoint
-        remaining = self.target - sp[0]
-        step = self.speed * dt
-        sp[0] = self.target if abs(remaining) <= step else sp[0] + math.copysign(step, remaining)
-        cmd.setpoint[:] = sp
-        if sp[0] != self.target:
-            return None
-        self.waited += dt
-        if self.waited < self.settle:
+        if not self.motion.advance(cmd, dt):
             return None
         self.run.task.outcome = "pushed"
         return "backed"
