@@ -28,7 +28,7 @@ def benchmark(name: str, help: str, configure: Configure):
 
 
 def _load_builtin() -> None:
-    from . import guide, loop  # noqa: F401
+    from . import guide, loop, pyramid  # noqa: F401
 
 
 def _configure(parser: argparse.ArgumentParser) -> None:

@@ -1,0 +1,343 @@
+"""``dualtip bench pyramid``: randomized two-layer pyramids (SPEC §5) on the simulated rig.
+
+Each trial generates one pyramid protocol from its seed (`pyramid_protocol`), validates it
+as ``dualtip validate`` does (``load_checked``) and runs it headless as ``dualtip run`` does,
+the trial seed also seeding the simulator (noise, the ±50 % spread of W, the microscope's
+bias, drift). The layout follows ``protocols/pyramid.yaml`` (its header derives it):
+
+- radii uniform in 2–3 µm, one per sphere;
+- the first layer a triangle of touching spheres (sides ``r_i + r_j + CLEARANCE``): sphere 3
+  level with sphere 2 at its −x side, sphere 1 above them; sphere 4's target the pocket
+  where a sphere of radius ``r4`` touches all three (`pocket`); the pocket at (0, 0);
+- sphere 1 starts at the shipped displacement from its target, sphere 2 ``APPROACH`` from
+  its target on the far side from sphere 1, each jittered by ±``JITTER`` in x and y;
+  sphere 3 starts ``PUSH`` at −x of its notch (pushed along +x); sphere 4 starts
+  ``APPROACH`` ± ``JITTER`` from the pocket on the line through the saddle between spheres
+  1 and 2 (the lowest pass into the pocket between them, `saddle`);
+- sphere 4's ``k_z`` from Eq. 10: the weakest adhesion of the spread, ``F_res =
+  residual_fraction·2π·r4·W·(1 − spread)``, puts its transport height (``z_D − z_PO =
+  α_f·F_res/k_z``) ``LIFT_BEYOND`` past half the nanostage's z travel: the stage clamps
+  every lift there.
+
+A trial that cannot be planned is a failure with its reason, not run: sphere 4's bottom
+must clear the highest point of its path over the first layer by ``MARGIN`` while hanging
+``HANG`` below its pick-up height at a lift of half the z travel; every task's
+displacement and their running sum within the nanostage's x–y travel.
+
+A trial succeeds when the run ends in ``done`` with every sphere ``placed``/``pushed`` within
+``TOLERANCE`` of its target in x–y (the simulator's truth). Reported: ``success_rate``,
+``failures`` (seed, reason), per-sphere median simulated time of its task (first event of
+the task to the first event after it), median simulated and wall time per trial, ``rtf``
+(total simulated / total wall time; ``rtf_median`` per trial), placement errors (x–y, nm:
+median over all spheres of all run trials, p95, per sphere).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from ..config import RigConfig, load_model
+from ..run import RunOptions, prepare, summarise
+from ..yamlio import InputError
+from . import benchmark
+
+__all__ = ["PlanRefused", "pocket", "pyramid_bench", "pyramid_protocol", "run_trial", "saddle"]
+
+ROOT = Path(__file__).resolve().parents[2]
+RIG = ROOT / "config" / "rig.yaml"
+SIM = ROOT / "config" / "sim.yaml"
+IDS = ("s1", "s2", "s3", "s4")
+CLEARANCE = 20e-9
+"""m: gap between neighbouring first-layer spheres (as in protocols/pyramid.yaml)."""
+PUSH = 2.5e-6
+"""m: how far sphere 3 is pushed along +x into its notch."""
+APPROACH = 12e-6
+"""m: distance of spheres 2 and 4 from their targets at the start."""
+S1_SHIFT = (-8e-6, 9.102e-6)
+"""m: sphere 1's start minus its target in the shipped protocol."""
+JITTER = 1e-6
+"""m: ± uniform jitter of the starts."""
+LIFT_BEYOND = 0.2e-6
+"""m: how far beyond half the nanostage's z travel sphere 4's ``k_z`` puts its transport
+height ``z_D − z_PO`` at the weakest adhesion: every sphere is lifted to the end of the
+travel (the stage clamps there)."""
+HANG = 0.25e-6
+"""m: how far a carried sphere hangs below its pick-up height after the pull-off and slide."""
+MARGIN = 50e-9
+"""m: least clearance of sphere 4's bottom over the first layer the plan accepts."""
+TOLERANCE = 150e-9
+"""m: x–y distance from its target within which a sphere counts as placed (SPEC §5's
+Must-show)."""
+MAX_TIME = 600.0
+"""s: simulated-time limit of a trial."""
+
+
+class PlanRefused(ValueError):
+    """A randomized pyramid that cannot be built within the rig's travel (the reason)."""
+
+
+def _triangle(r: tuple[float, ...]) -> np.ndarray:
+    """First-layer centres (x, y, z=r), rows s1, s2, s3: s3 level with s2 at its −x side,
+    s1 above; sides ``r_i + r_j + CLEARANCE``. Origin at s3."""
+    d12, d13, d23 = (r[0] + r[1] + CLEARANCE, r[0] + r[2] + CLEARANCE,
+                     r[1] + r[2] + CLEARANCE)
+    x1 = (d13**2 - d12**2 + d23**2) / (2.0 * d23)
+    y1 = math.sqrt(d13**2 - x1**2)
+    return np.array([[x1, y1, r[0]], [d23, 0.0, r[1]], [0.0, 0.0, r[2]]])
+
+
+def pocket(centres: np.ndarray, radii: tuple[float, ...], r4: float) -> np.ndarray:
+    """Centre (m) of a sphere of radius ``r4`` touching the three spheres at ``centres``
+    (radii ``radii``) from above: trilateration of distances ``r_i + r4``."""
+    p1, p2, p3 = centres
+    reach = [radius + r4 for radius in radii]
+    ex = (p2 - p1) / np.linalg.norm(p2 - p1)
+    i = float(ex @ (p3 - p1))
+    ey = p3 - p1 - i * ex
+    ey /= np.linalg.norm(ey)
+    ez = np.cross(ex, ey)
+    d = float(np.linalg.norm(p2 - p1))
+    j = float(ey @ (p3 - p1))
+    x = (reach[0]**2 - reach[1]**2 + d * d) / (2.0 * d)
+    y = (reach[0]**2 - reach[2]**2 + i * i + j * j) / (2.0 * j) - i * x / j
+    z = math.sqrt(reach[0]**2 - x * x - y * y)
+    candidates = [p1 + x * ex + y * ey + sign * z * ez for sign in (1.0, -1.0)]
+    return max(candidates, key=lambda c: c[2])
+
+
+def _resting(xy: np.ndarray, r4: float, centres: np.ndarray, radii) -> float:
+    """Centre height (m) a sphere of radius ``r4`` at x–y ``xy`` needs to clear ``centres``."""
+    z = r4
+    for centre, radius in zip(centres, radii, strict=True):
+        reach = radius + r4
+        horizontal = math.hypot(xy[0] - centre[0], xy[1] - centre[1])
+        if horizontal < reach:
+            z = max(z, centre[2] + math.sqrt(reach * reach - horizontal * horizontal))
+    return z
+
+
+def saddle(centres: np.ndarray, radii, r4: float, samples: int = 401) -> np.ndarray:
+    """x–y (m) of the lowest pass of a sphere of radius ``r4`` over the segment between
+    spheres 1 and 2 (``centres[:2]``)."""
+    points = np.linspace(centres[0, :2], centres[1, :2], samples)
+    heights = [_resting(p, r4, centres[:2], radii[:2]) for p in points]
+    return points[int(np.argmin(heights))]
+
+
+def _path_clearance(start, target, r4: float, centres, radii, samples: int = 801) -> float:
+    """Highest bottom height (m) sphere 4 needs along its straight path to the pocket."""
+    points = np.linspace(start, target, samples)[:-1]
+    return max(_resting(p, r4, centres, radii) for p in points) - r4
+
+
+def _travel_errors(starts: dict, targets: dict, half: float) -> list[str]:
+    stage = np.zeros(2)
+    errors = []
+    for sphere in IDS:
+        shift = np.asarray(targets[sphere]) - np.asarray(starts[sphere])
+        stage -= shift
+        for value, what in ((shift, "displacement"), (stage, "running nanostage position")):
+            if np.any(np.abs(value) > half):
+                errors.append(f"{sphere}: {what} {value * 1e6} µm beyond ±{half * 1e6:.3g} µm")
+    return errors
+
+
+def pyramid_protocol(seed: int, feedback: str = "assist", rig: RigConfig | None = None,
+                     sim=None) -> dict:
+    """The randomized pyramid of trial ``seed`` as a protocol document (deterministic per
+    seed); raises `PlanRefused` when it cannot be built. ``rig``/``sim``: the configurations
+    it is planned for (default: config/rig.yaml, config/sim.yaml)."""
+    from plugins.sim.config import SimConfig
+
+    rig = rig or load_model(RigConfig, RIG)
+    sim = sim or load_model(SimConfig, SIM)
+    rng = np.random.default_rng([seed, 5])
+    radii = tuple(float(r) for r in rng.uniform(2e-6, 3e-6, 4))
+    layer = _triangle(radii[:3])
+    top = pocket(layer, radii[:3], radii[3])
+    layer[:, :2] -= top[:2]
+    top[:2] = 0.0
+    targets = {sphere: layer[k, :2] for k, sphere in enumerate(IDS[:3])} | {"s4": top[:2]}
+    away = targets["s2"] - targets["s1"]
+    over = saddle(layer, radii, radii[3])
+    starts = {
+        "s1": targets["s1"] + S1_SHIFT + rng.uniform(-JITTER, JITTER, 2),
+        "s2": targets["s2"] + APPROACH * away / np.linalg.norm(away)
+              + rng.uniform(-JITTER, JITTER, 2),
+        "s3": targets["s3"] - (PUSH, 0.0),
+        "s4": (APPROACH + rng.uniform(-JITTER, JITTER)) * over / np.linalg.norm(over),
+    }
+    errors = _travel_errors(starts, targets, rig.stages.nanostage.travel[0] / 2.0)
+    needed = _path_clearance(starts["s4"], targets["s4"], radii[3], layer, radii[:3])
+    lift = rig.stages.nanostage.travel[2] / 2.0
+    if lift - HANG - needed < MARGIN:
+        errors.append(f"s4 (r = {radii[3] * 1e6:.3f} µm) must pass {needed * 1e6:.3f} µm above "
+                      f"the substrate over the first layer (r = "
+                      f"{', '.join(f'{r * 1e6:.3f}' for r in radii[:3])} µm); lifted "
+                      f"{lift * 1e6:.3g} µm (the nanostage's z travel) it hangs "
+                      f"{HANG * 1e6:.3g} µm lower: {(lift - HANG - needed) * 1e9:.0f} nm to "
+                      f"spare, {MARGIN * 1e9:.0f} nm needed")
+    if errors:
+        raise PlanRefused("; ".join(errors))
+    alpha_f = (rig.couplings.alpha_f_assist if feedback == "assist"
+               else rig.couplings.alpha_f_feel)
+    adhesion = sim.adhesion
+    weakest = (sim.grip.residual_fraction * 2.0 * math.pi * radii[3] * adhesion.work
+               * (1.0 - adhesion.spread))
+    k_z = alpha_f * weakest / (lift + LIFT_BEYOND)
+    tasks: list[dict] = [
+        {"kind": "pick_place", "sphere": "s1", "target": targets["s1"], "feedback": feedback},
+        {"kind": "pick_place", "sphere": "s2", "target": targets["s2"], "feedback": feedback},
+        {"kind": "push", "sphere": "s3", "target": targets["s3"]},
+        {"kind": "pick_place", "sphere": "s4", "target": targets["s4"], "feedback": feedback,
+         "place_on": "spheres", "k_z": k_z},
+    ]
+    for task in tasks:
+        task["target"] = [float(v) for v in task["target"]]
+    return {
+        "name": f"pyramid bench trial {seed}",
+        "rig": str(RIG),
+        "sim": str(SIM),
+        "seed": seed,
+        "scene": {"spheres": [{"id": sphere, "position": [float(v) for v in starts[sphere]],
+                               "radius": radius} for sphere, radius in zip(IDS, radii,
+                                                                           strict=True)]},
+        "tasks": tasks,
+    }
+
+
+def _task_times(events: list[tuple[float, str, str, str]], end: float) -> dict[str, float]:
+    """Sphere id → simulated time (s) from its task's first event to the next task's (or
+    the run's end)."""
+    starts: dict[int, float] = {}
+    for t, _, _, dest in events:
+        head = dest.partition(".")[0]
+        if head.startswith("task"):
+            starts.setdefault(int(head[4:]), t)
+    times = {}
+    for index, sphere in enumerate(IDS, start=1):
+        if index in starts:
+            times[sphere] = starts.get(index + 1, end) - starts[index]
+    return times
+
+
+def run_trial(seed: int, feedback: str, workdir: Path, max_time: float = MAX_TIME) -> dict:
+    """Plan, validate and run trial ``seed``: its outcome (``ok``, ``reason``, times, the
+    summary's per-sphere errors). The protocol stays in ``workdir`` as ``pyramid<seed>.yaml``."""
+    try:
+        document = pyramid_protocol(seed, feedback)
+    except PlanRefused as refused:
+        return {"seed": seed, "ok": False, "planned": False, "reason": f"unplannable: {refused}"}
+    path = workdir / f"pyramid{seed}.yaml"
+    path.write_text(yaml.safe_dump(document))
+    try:
+        run = prepare(RunOptions(protocol=path, max_time=max_time))
+    except InputError as error:
+        return {"seed": seed, "ok": False, "planned": False, "reason": f"invalid: {error}"}
+    run.loop.run()
+    summary = summarise(run)
+    errors = {t["sphere"]: t["error_nm"] for t in summary["tasks"]}
+    bad = [f"{t['sphere']} {t['outcome']}" + (f" {t['error_nm']:.0f} nm off"
+                                              if t["error_nm"] > TOLERANCE * 1e9 else "")
+           for t in summary["tasks"]
+           if t["outcome"] not in ("placed", "pushed") or t["error_nm"] > TOLERANCE * 1e9]
+    reason = []
+    if not summary["ok"]:
+        reason.append(f"final state {summary['final_state']}"
+                      + (f" ({summary.get('fault') or summary.get('reason')})"
+                         if summary.get("fault") or summary.get("reason") else ""))
+    reason.extend(bad)
+    return {"seed": seed, "ok": not reason, "planned": True, "reason": "; ".join(reason) or None,
+            "sim_time_s": summary["sim_time_s"], "wall_time_s": summary["wall_time_s"],
+            "task_times_s": _task_times(run.events, summary["sim_time_s"]),
+            "errors_nm": errors}
+
+
+def _median(values) -> float | None:
+    return float(np.median(values)) if len(values) else None
+
+
+def summarise_trials(trials: list[dict], feedback: str) -> dict:
+    """The bench's figures over ``trials`` (see the module's docstring)."""
+    run = [t for t in trials if t["planned"]]
+    errors = np.array([e for t in run for e in t["errors_nm"].values()])
+    sim_total = sum(t["sim_time_s"] for t in run)
+    wall_total = sum(t["wall_time_s"] for t in run)
+    return {
+        "feedback": feedback,
+        "trials": len(trials),
+        "success_rate": sum(t["ok"] for t in trials) / len(trials) if trials else None,
+        "failures": [{"seed": t["seed"], "reason": t["reason"]} for t in trials if not t["ok"]],
+        "per_sphere_sim_time_median_s": {
+            sphere: _median([t["task_times_s"][sphere] for t in run
+                             if sphere in t["task_times_s"]]) for sphere in IDS},
+        "sim_time_median_s": _median([t["sim_time_s"] for t in run]),
+        "wall_time_median_s": _median([t["wall_time_s"] for t in run]),
+        "rtf": sim_total / wall_total if wall_total > 0 else None,
+        "rtf_median": _median([t["sim_time_s"] / t["wall_time_s"] for t in run
+                               if t["wall_time_s"] > 0]),
+        "placement_error_median_nm": _median(errors),
+        "placement_error_p95_nm": float(np.percentile(errors, 95)) if len(errors) else None,
+        "placement_error_median_nm_per_sphere": {
+            sphere: _median([t["errors_nm"][sphere] for t in run]) for sphere in IDS},
+    }
+
+
+def pyramid_bench(*, trials: int, seed: int, feedback: str,
+                  keep: Path | None = None) -> dict:
+    """``trials`` randomized pyramids from ``seed`` (trial seeds ``seed·100000 + k``); the
+    generated protocols are written to ``keep`` when given (else a temporary directory)."""
+    with tempfile.TemporaryDirectory(prefix="dualtip-bench-pyramid-") as tmp:
+        workdir = keep or Path(tmp)
+        workdir.mkdir(parents=True, exist_ok=True)
+        results = [run_trial(seed * 100_000 + k, feedback, workdir) for k in range(trials)]
+    return summarise_trials(results, feedback) | {"seed": seed}
+
+
+def _configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--trials", type=int, default=20, help="pyramids (default 20)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--feedback", choices=("feel", "assist"), default="assist",
+                        help="pick-and-place feedback scheme (default assist)")
+    parser.add_argument("--keep", type=Path, metavar="DIR",
+                        help="write the generated protocols to DIR (pyramid<seed>.yaml)")
+    parser.add_argument("--json", action="store_true",
+                        help="print the results as one JSON object on the last line")
+
+
+def _print_table(result: dict) -> None:
+    print(f"{result['feedback']}: success {result['success_rate']:.2f} over "
+          f"{result['trials']} trials, rtf {result['rtf'] or 0:.1f}, simulated "
+          f"{result['sim_time_median_s'] or 0:.1f} s, wall {result['wall_time_median_s'] or 0:.2f}"
+          f" s per trial (median)")
+    print(f"{'sphere':>6} {'t_sim s':>8} {'error nm':>9}")
+    for sphere in IDS:
+        t = result["per_sphere_sim_time_median_s"][sphere]
+        e = result["placement_error_median_nm_per_sphere"][sphere]
+        print(f"{sphere:>6} {t if t is not None else math.nan:>8.1f} "
+              f"{e if e is not None else math.nan:>9.1f}")
+    print(f"placement error median {result['placement_error_median_nm'] or math.nan:.1f} nm, "
+          f"p95 {result['placement_error_p95_nm'] or math.nan:.1f} nm")
+    for failure in result["failures"]:
+        print(f"  seed {failure['seed']}: {failure['reason']}")
+
+
+@benchmark("pyramid", "randomized two-layer pyramids: success rate, time, error (SPEC §5)",
+           _configure)
+def pyramid_command(args: argparse.Namespace) -> int:
+    if args.trials < 1:
+        raise InputError("--trials", 0, "trials", f"expected at least 1, got {args.trials}")
+    result = pyramid_bench(trials=args.trials, seed=args.seed, feedback=args.feedback,
+                           keep=args.keep)
+    if not args.json:
+        _print_table(result)
+    else:
+        print(json.dumps(result))
+    return 0
