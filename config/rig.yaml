@@ -58,6 +58,7 @@ alignment:
   approach_speed: 2 um/s
   detect_drop: 40 nm
   settle_time: 20 ms
+  stack_level: 1.5 um      # before a place_on: spheres task: +1.5 µm of lift travel
 
 pick_place:                # Table III events (F_ao = F_I + F_II against F0)
   record_time: 20 ms       # F_I0, F_II0 and the pick-up position averaged at grasp

@@ -40,26 +40,40 @@ class Centre:
 
 @automation("level")
 class Level:
-    """Bring the nanostage's z back to the centre of its travel, x–y held, then settle and
-    report ``levelled``.
+    """Bring the nanostage's z to its level for the task, x–y held, then settle and report
+    ``levelled``.
 
-    Each placement ends with the stage a little lower than at the pick-up (the sphere hangs
-    ≈ 0.25 µm lower in the grip after the pull-off and is set down from there); over several
-    tasks this would eat the ±5 µm of z a lift needs. Run once the tips are placed at the
-    coarse height (the sample rises by that creep, far below the tips' clearance).
+    The level is the centre of the z travel, or ``alignment.stack_level`` above it for a
+    task that places onto spheres: lifting moves the stage down, so a stack's higher
+    transport gets that much more travel. Each placement also ends with the stage a little
+    lower than at the pick-up (the sphere hangs ≈ 0.25 µm lower in the grip after the
+    pull-off); levelling keeps that creep from eating the lift's travel. Run once the tips
+    are placed at the coarse height: raising the sample brings the substrate towards them,
+    so the rise stops early if either tip's amplitude drops ``alignment.detect_drop`` below
+    what it read when the level began (a surface within reach of its oscillation).
     """
 
     def __init__(self, spec: LeafSpec, run: RunContext, reading: Reading):
+        alignment = run.config.alignment
         self.setpoint = list(run.setpoints[spec.actuator])
         self.step_size = getattr(run.config.stages, spec.actuator).max_step
-        self.settle = run.config.alignment.settle_time
+        stacking = getattr(run.task.task, "place_on", "substrate") == "spheres"
+        self.level = alignment.stack_level if stacking else 0.0
+        self.drop = alignment.detect_drop
+        self.settle = alignment.settle_time
+        self.free: tuple[float, float] | None = None
         self.waited = 0.0
 
     def __call__(self, reading: Reading, sig: Signals, cmd: Command, dt: float) -> str | None:
-        sp, step = self.setpoint, self.step_size
-        sp[2] = min(max(0.0, sp[2] - step), sp[2] + step)
+        sp, step, level = self.setpoint, self.step_size, self.level
+        if self.free is None:
+            self.free = (sig.amplitude_I, sig.amplitude_II)
+        elif sp[2] < level and (sig.amplitude_I < self.free[0] - self.drop
+                                or sig.amplitude_II < self.free[1] - self.drop):
+            self.level = level = sp[2]
+        sp[2] = min(max(level, sp[2] - step), sp[2] + step)
         cmd.setpoint[:] = sp
-        if sp[2] != 0.0:
+        if sp[2] != level:
             return None
         self.waited += dt
         return "levelled" if self.waited >= self.settle else None

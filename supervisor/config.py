@@ -127,6 +127,10 @@ class Alignment(Model):
     approach_speed: LengthRate = Field(gt=0, description="lowering speed while searching, m/s")
     detect_drop: Length = Field(gt=0, description="amplitude drop below A0 that means surface, m")
     settle_time: Time = Field(ge=0, description="wait after the retract before alignment, s")
+    stack_level: Length = Field(
+        0.0, ge=0, description="nanostage z set before a task that places onto spheres, m: "
+        "the sample rises this much under the tips (stopping early if a tip senses a "
+        "surface), leaving the lift more of the z travel")
 
 
 class PickPlace(Model):

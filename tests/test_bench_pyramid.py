@@ -5,6 +5,7 @@ from __future__ import annotations
 import itertools
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,6 +19,9 @@ from supervisor.bench.pyramid import (
     pyramid_protocol,
 )
 from supervisor.cli import main
+from supervisor.config import RigConfig, load_model
+
+ROOT = Path(__file__).resolve().parent.parent
 
 SEEDS = (0, 1, 3, 4, 6)
 """Seeds whose pyramids can be planned."""
@@ -78,8 +82,12 @@ def test_the_generator_is_deterministic_per_seed():
 
 
 def test_a_pyramid_too_tall_for_the_z_travel_is_refused_with_its_reason():
+    rig = load_model(RigConfig, ROOT / "config" / "rig.yaml",
+                     {"alignment": {"stack_level": 0.0}})
     with pytest.raises(PlanRefused, match=r"s4 .* must pass"):
-        pyramid_protocol(2)
+        pyramid_protocol(2, rig=rig)
+    assert pyramid_protocol(2)["tasks"][3]["place_on"] == "spheres", (
+        "with the stack level the same pyramid fits the z travel")
 
 
 @pytest.mark.parametrize("seed", SEEDS, ids=[f"seed{s}" for s in SEEDS])

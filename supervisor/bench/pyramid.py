@@ -16,12 +16,13 @@ bias, drift). The layout follows ``protocols/pyramid.yaml`` (its header derives 
   1 and 2 (the lowest pass into the pocket between them, `saddle`);
 - sphere 4's ``k_z`` from Eq. 10: the weakest adhesion of the spread, ``F_res =
   residual_fraction·2π·r4·W·(1 − spread)``, puts its transport height (``z_D − z_PO =
-  α_f·F_res/k_z``) ``LIFT_BEYOND`` past half the nanostage's z travel: the stage clamps
+  α_f·F_res/k_z``) ``LIFT_BEYOND`` past the lift the z travel allows (half of it plus
+  ``alignment.stack_level``, the level a stacking task starts from): the stage clamps
   every lift there.
 
 A trial that cannot be planned is a failure with its reason, not run: sphere 4's bottom
 must clear the highest point of its path over the first layer by ``MARGIN`` while hanging
-``HANG`` below its pick-up height at a lift of half the z travel; every task's
+``HANG`` below its pick-up height at that lift; every task's
 displacement and their running sum within the nanostage's x–y travel.
 
 A trial succeeds when the run ends in ``done`` with every sphere ``placed``/``pushed`` within
@@ -65,7 +66,7 @@ S1_SHIFT = (-8e-6, 9.102e-6)
 JITTER = 1e-6
 """m: ± uniform jitter of the starts."""
 LIFT_BEYOND = 0.2e-6
-"""m: how far beyond half the nanostage's z travel sphere 4's ``k_z`` puts its transport
+"""m: how far beyond the lift the z travel allows sphere 4's ``k_z`` puts its transport
 height ``z_D − z_PO`` at the weakest adhesion: every sphere is lifted to the end of the
 travel (the stage clamps there)."""
 HANG = 0.25e-6
@@ -176,7 +177,7 @@ def pyramid_protocol(seed: int, feedback: str = "assist", rig: RigConfig | None 
     }
     errors = _travel_errors(starts, targets, rig.stages.nanostage.travel[0] / 2.0)
     needed = _path_clearance(starts["s4"], targets["s4"], radii[3], layer, radii[:3])
-    lift = rig.stages.nanostage.travel[2] / 2.0
+    lift = rig.stages.nanostage.travel[2] / 2.0 + rig.alignment.stack_level
     if lift - HANG - needed < MARGIN:
         errors.append(f"s4 (r = {radii[3] * 1e6:.3f} µm) must pass {needed * 1e6:.3f} µm above "
                       f"the substrate over the first layer (r = "
