@@ -49,8 +49,10 @@ class Level:
     lower than at the pick-up (the sphere hangs ≈ 0.25 µm lower in the grip after the
     pull-off); levelling keeps that creep from eating the lift's travel. Run once the tips
     are placed at the coarse height: raising the sample brings the substrate towards them,
-    so the rise stops early if either tip's amplitude drops ``alignment.detect_drop`` below
-    what it read when the level began (a surface within reach of its oscillation).
+    so if either tip's amplitude drops ``alignment.detect_drop`` below what it read when the
+    level began (a surface within reach of its oscillation) the rise is given up and the
+    sample goes back down by ``2·h0``, clear of the tip, before the substrate detection
+    measures the free amplitudes.
     """
 
     def __init__(self, spec: LeafSpec, run: RunContext, reading: Reading):
@@ -60,6 +62,7 @@ class Level:
         stacking = getattr(run.task.task, "place_on", "substrate") == "spheres"
         self.level = alignment.stack_level if stacking else 0.0
         self.drop = alignment.detect_drop
+        self.retreat = 2.0 * alignment.h0
         self.settle = alignment.settle_time
         self.free: tuple[float, float] | None = None
         self.waited = 0.0
@@ -70,7 +73,7 @@ class Level:
             self.free = (sig.amplitude_I, sig.amplitude_II)
         elif sp[2] < level and (sig.amplitude_I < self.free[0] - self.drop
                                 or sig.amplitude_II < self.free[1] - self.drop):
-            self.level = level = sp[2]
+            self.level = level = max(0.0, sp[2] - self.retreat)
         sp[2] = min(max(level, sp[2] - step), sp[2] + step)
         cmd.setpoint[:] = sp
         if sp[2] != level:

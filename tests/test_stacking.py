@@ -112,10 +112,14 @@ def test_the_released_sphere_rests_in_the_pocket(tmp_path):
     assert z == pytest.approx(POCKET, abs=20e-9)
 
 
-def test_too_low_a_transport_knocks_the_sphere_out(tmp_path):
-    run, stop = place_on_layer(tmp_path, 1, None, "pickplace.lost", 90.0)
-    assert stop, "the default k_z holds the sphere below the first layer: it is lost"
+def test_too_low_a_transport_drags_the_first_layer_apart(tmp_path):
+    """The default k_z carries the sphere below the first layer's tops: it rolls the layer
+    spheres it meets aside (the grip holds far more than they resist) and the pocket is gone."""
+    run, stop = place_on_layer(tmp_path, 1, None, "pickplace.DE", 90.0)
+    assert stop, "the transport reached the placing step"
     log = [what for _, what in run.setup.truth.grip.log]
-    assert "knocked" in log
-    assert run.supervisor.run.task.outcome == "lost"
-    assert not run.setup.truth.sphere("s4").held
+    assert "shoved" in log and "knocked" not in log
+    moved = [math.dist(sphere.centre[:2], place) for sphere, place in
+             zip(run.setup.truth.spheres[:3], LAYER, strict=True)]
+    assert max(moved) > 0.5e-6
+    assert run.setup.truth.sphere("s4").held

@@ -28,8 +28,9 @@ unless said otherwise.
   cone (``dy/ρ > friction``) the tip slides off: moving the tips apart releases.
 - **Stacking.** The support is the substrate or the spheres under the held one
   (``contacts.support``): placing on a layer snaps in and stops there. Carried
-  sideways into another sphere (more than ``snap_range`` into it before any contact from
-  above, or touching it more than 60° from its top), the held sphere is knocked out of the
+  sideways into a free sphere (touching it more than 60° from its top), the held sphere
+  rolls it aside (a transport too low drags a first layer apart); pressed more than
+  ``snap_range`` into a sphere that cannot move (another held one), it is knocked out of the
   grip (lost). A freed sphere settles
   (``contacts.settle``): onto the substrate, or into the pocket of the spheres under it.
 - **Release (iv)–(vi).** A tip sliding off the sphere lets go of it (its force jumps to 0);
@@ -51,7 +52,7 @@ __all__ = ["Grip"]
 TIPS = ("I", "II")
 SIDE_CONTACT = 0.5
 """A carried sphere meeting another whose contact normal is more than 60° from the vertical
-(its z below this) hits it from the side: knocked out, not set down on it."""
+(its z below this) meets it from the side: it rolls the other aside, not sets down on it."""
 
 
 class Grip:
@@ -141,11 +142,12 @@ class Grip:
         grip_I, grip_II = -squeeze * dz_I / rho_I, -squeeze * dz_II / rho_II
         c = sphere.centre
         x, y = (c[0], c[1]) if placed else (ix + rho_I - 0.5 * overlap - ox, cy - oy)
-        rest, normal_z = support(radius, x, y, world.others(sphere))
+        others = world.others(sphere)
+        if not self.attached and self._shove(sphere, x, y, cz - oz, others):
+            self.log.append((self.t, "shoved"))
+        rest, _ = support(radius, x, y, others)
         free_gap = cz - oz - rest
-        snap = self.sim.adhesion.snap_range
-        if not self.attached and (free_gap < -snap
-                                  or (free_gap <= snap and normal_z < SIDE_CONTACT)):
+        if not self.attached and free_gap < -self.sim.adhesion.snap_range:
             self._knock(world)
             return
         load = self._substrate(free_gap, sphere)
@@ -224,8 +226,35 @@ class Grip:
         c[1] = ty + side * (sphere.radius + self.sim.adhesion.snap_range)
         self._free(world)
 
+    def _shove(self, sphere, x: float, y: float, z: float, others) -> bool:
+        """Roll the free spheres the carried one meets from the side out of its way.
+
+        A contact more than 60° from the other sphere's top (``SIDE_CONTACT``) is a push,
+        not a place to set the sphere down: the other sphere rolls along the line of
+        centres (rolling resistance, ≈ 1 % of a pull-off, is far below what the grip holds)
+        to clear the carried one by twice the snap range, then settles among the rest.
+        True if any sphere moved.
+        """
+        clear = 2.0 * self.sim.adhesion.snap_range
+        moved = False
+        for other in others:
+            o = other.centre
+            reach = sphere.radius + other.radius
+            rise = z - o[2]
+            if other.held or rise >= SIDE_CONTACT * reach or -rise >= reach + clear:
+                continue
+            need = math.sqrt((reach + clear) ** 2 - rise * rise)
+            dx, dy = o[0] - x, o[1] - y
+            distance = math.hypot(dx, dy)
+            if distance >= need or distance == 0.0:
+                continue
+            o[0], o[1] = x + dx * need / distance, y + dy * need / distance
+            settle(other, [s for s in others if s is not other])
+            moved = True
+        return moved
+
     def _knock(self, world) -> None:
-        """Carried sideways into another sphere (too low a transport): knocked out, lost."""
+        """Pressed into a sphere that cannot make way: knocked out of the grip, lost."""
         self.sphere.lost = True
         self.log.append((self.t, "knocked"))
         self._free(world)
