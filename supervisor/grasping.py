@@ -6,12 +6,17 @@ import math
 
 from .automation import AxisMove, automation
 from .context import Command, RunContext
-from .layout import clearance, planned
+from .layout import clearance, planned, resting_height
 from .plan import LeafSpec
 from .rig import Reading
 from .signals import APPROACH, Signals
 
-__all__ = ["Part", "RecordGrip", "release_direction"]
+__all__ = ["PART_MARGIN", "Part", "RecordGrip", "release_path"]
+
+PART_MARGIN = 50e-9
+"""m: the least clearance a parting tip keeps to a neighbouring sphere."""
+PART_STEP = 20e-9
+"""m: the step at which a parting path is checked against the neighbours."""
 
 
 @automation("record_grip")
@@ -46,14 +51,18 @@ class RecordGrip:
         return "recorded"
 
 
-def release_direction(run: RunContext, tip: str) -> float:
-    """±1: the y direction a tip parts along, away from the sphere's planned neighbours.
+def release_path(run: RunContext, tip: str) -> tuple[float, float]:
+    """``(direction ±1, distance m)``: how a tip parts along y from the placed sphere.
 
-    By default Tip I parts towards −y and Tip II towards +y. Seen from above, each tip sits
-    ``√(R² − (R − h)²)`` from the placed sphere's centre along x (its contact at height
-    ``h``); if the default path passes closer to a neighbour (``supervisor.layout``: where
-    the protocol has put the other spheres) than the opposite one, the tip parts the other
-    way (a sphere placed in a pocket has neighbours on both sides).
+    By default Tip I parts towards −y and Tip II towards +y. Each tip sits
+    ``ρ = √(R² − (R − h)²)`` from the placed sphere's centre along x and ``R − h`` below it
+    (its contact at height ``h`` above the sphere's bottom), the sphere resting on the
+    substrate or on its neighbours (``supervisor.layout``: where the protocol has put the
+    other spheres). If the default path passes closer to a neighbour than the opposite one,
+    the tip parts the other way (a sphere placed in a pocket has neighbours on both sides,
+    and its tips pass over their flanks). It goes ``release_distance``, or less where a
+    neighbour comes within ``PART_MARGIN`` of the path, but always at least ``ρ`` plus that
+    margin: by then the tip has left the sphere's section at its height.
     """
     task = run.task
     default = 1.0 if tip == "II" else -1.0
@@ -61,28 +70,39 @@ def release_direction(run: RunContext, tip: str) -> float:
     sphere = task.task.sphere
     radius = where[sphere][2]
     below = radius - task.notes.get(f"tip_height_{tip}", run.config.alignment.h0)
+    rho = math.sqrt(max(radius * radius - below * below, 0.0))
     x, y = task.task.target
-    x -= APPROACH[tip] * math.sqrt(max(radius * radius - below * below, 0.0))
+    x -= APPROACH[tip] * rho
     others = [place for name, place in where.items() if name != sphere]
+    z = resting_height(*task.task.target, radius, others) - below
     distance = run.config.pick_place.release_distance
-    ahead = clearance(x, y, y + default * distance, others)
-    behind = clearance(x, y, y - default * distance, others)
-    return -default if behind > ahead else default
+    ahead = clearance(x, y, y + default * distance, z, others)
+    behind = clearance(x, y, y - default * distance, z, others)
+    direction = -default if behind > ahead else default
+    free = distance
+    steps = max(1, math.ceil(distance / PART_STEP))
+    for step in range(1, steps + 1):
+        along = distance * step / steps
+        if clearance(x, y + direction * along, y + direction * along, z, others) < PART_MARGIN:
+            free = along - PART_STEP
+            break
+    return direction, max(rho + PART_MARGIN, min(distance, free))
 
 
 @automation("part")
 class Part:
-    """Move the leaf's tip away from the sphere along y (``release_direction``), then settle.
+    """Move the leaf's tip away from the sphere along y (``release_path``), then settle.
 
-    Fires ``parted`` ``settle_time`` after covering ``release_distance``; the last tip to
-    part marks the task ``placed``.
+    Fires ``parted`` ``settle_time`` after covering the path; the last tip to part marks
+    the task ``placed``.
     """
 
     def __init__(self, spec: LeafSpec, run: RunContext, reading: Reading):
         self.run = run
         config = run.config.pick_place
         setpoint = list(run.setpoints[spec.actuator])
-        target = setpoint[1] + release_direction(run, spec.tip) * config.release_distance
+        direction, distance = release_path(run, spec.tip)
+        target = setpoint[1] + direction * distance
         self.motion = AxisMove(setpoint, 1, target, config.release_speed,
                                run.config.alignment.settle_time)
         self.marks = spec.tip == "I"

@@ -10,7 +10,7 @@ import math
 
 from .context import RunContext
 
-__all__ = ["clearance", "planned", "sphere_start"]
+__all__ = ["clearance", "planned", "resting_height", "sphere_start"]
 
 
 def planned(run: RunContext) -> dict[str, tuple[float, float, float]]:
@@ -28,12 +28,23 @@ def sphere_start(run: RunContext) -> tuple[float, float]:
     return x, y
 
 
-def clearance(x: float, y0: float, y1: float, others) -> float:
-    """Least x–y distance (m) from the segment ``x, y0 → y1`` to the surfaces of ``others``
-    (``(x, y, radius)`` each), as seen from above; +inf without others."""
+def resting_height(x: float, y: float, radius: float, others) -> float:
+    """Centre height (m) of a sphere of ``radius`` set down at ``(x, y)`` on the substrate or
+    on ``others`` (``(x, y, radius)`` each, resting on the substrate)."""
+    height = radius
+    for ox, oy, other in others:
+        reach2 = (radius + other) ** 2 - (x - ox) ** 2 - (y - oy) ** 2
+        if reach2 > 0.0:
+            height = max(height, other + math.sqrt(reach2))
+    return height
+
+
+def clearance(x: float, y0: float, y1: float, z: float, others) -> float:
+    """Least distance (m) from the segment ``(x, y0, z) → (x, y1, z)`` to the surfaces of
+    ``others`` (``(x, y, radius)`` each, resting on the substrate); +inf without others."""
     low, high = min(y0, y1), max(y0, y1)
     least = math.inf
     for ox, oy, radius in others:
         dy = oy - min(max(oy, low), high)
-        least = min(least, math.hypot(ox - x, dy) - radius)
+        least = min(least, math.sqrt((ox - x) ** 2 + dy * dy + (radius - z) ** 2) - radius)
     return least
