@@ -48,8 +48,7 @@ operator:
   fine_speed: 1 mm/s       # lifting and placing: 0.5 µm/s at the nanostage
   grip_force: 1.2 uN       # |F_I + F_II| the operator squeezes to
   transport_height: 1.2 um # feel: the height kept above the pick-up height
-  stack_height: 4.8 um     # feel, placing onto spheres: over the first layer, within the
-                           # nanostage's 5 µm of z
+  stack_clearance: 0.4 um  # feel, placing onto spheres: kept above the tallest sphere
   settle: 0.2 s
 
 coarse_height: 2.5 um

@@ -82,8 +82,9 @@ class Operator(Model):
     fine_speed: LengthRate = Field(gt=0, description="hand speed lifting and placing, m/s")
     grip_force: Force = Field(gt=0, description="summed tip force the operator squeezes to, N")
     transport_height: Length = Field(gt=0, description="sphere height kept in feel, m")
-    stack_height: Length = Field(4.8e-6, gt=0,
-                                 description="feel: the height kept to place onto spheres, m")
+    stack_clearance: Length = Field(
+        0.4e-6, gt=0, description="feel, placing onto spheres: how far the carried sphere is "
+        "kept above the tallest other sphere of the scene (as the protocol gives them), m")
     settle: Time = Field(gt=0, description="how long the hand waits for the display to settle, s")
 
 

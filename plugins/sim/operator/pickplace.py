@@ -100,7 +100,7 @@ class PickPlace(Behaviour):
             op.intent[2] -= op.habits.fine_speed * dt
         elif feel:
             stacking = op.task.get("place_on") == "spheres"
-            height = op.habits.stack_height if stacking else op.habits.transport_height
+            height = _stack_height(op) if stacking else op.habits.transport_height
             error = height - display.tip_z
             op.intent[2] += error / op.alpha_d * dt / SCREEN_TAU
         else:
@@ -127,3 +127,13 @@ class Lost(Behaviour):
     def start(self, op: SimOperator) -> None:
         super().start(op)
         op.press("again")
+
+
+def _stack_height(op: SimOperator) -> float:
+    """Feel, placing onto spheres: the lift (m) that carries the sphere's bottom
+    ``stack_clearance`` over the tallest other sphere, from the radii the protocol gives (the
+    stage's z travel may cap it)."""
+    carried = op.task["sphere"]
+    tallest = max((2.0 * s["radius"] for name, s in op.scene.items() if name != carried),
+                  default=0.0)
+    return tallest + op.habits.stack_clearance
