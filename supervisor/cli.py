@@ -29,6 +29,34 @@ def command(name: str, help: str, configure: Configure):
     return register
 
 
+def positive(kind: type = float):
+    """An argparse type: a number of ``kind`` greater than zero (else a usage error, exit 2)."""
+
+    def convert(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a {kind.__name__}, got {text!r}") from None
+        if not value > 0:
+            raise argparse.ArgumentTypeError(f"must be greater than 0, got {text!r}")
+        return value
+
+    return convert
+
+
+def length(text: str) -> float:
+    """An argparse type: a length with its unit (``0.3 um``), in m (else exit 2)."""
+    from .units import parse_quantity
+
+    try:
+        value = parse_quantity(text, "m")
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"{exc} (e.g. '0.3 um')") from None
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be a positive length, got {text!r}")
+    return value
+
+
 def _run_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("protocol", type=Path, help="assembly protocol (YAML)")
     parser.add_argument("--config", type=Path, help="rig configuration replacing the protocol's")
@@ -40,7 +68,7 @@ def _run_options(parser: argparse.ArgumentParser) -> None:
                         help="load one more plugin module (repeatable)")
     parser.add_argument("--feedback", choices=("feel", "assist"),
                         help="pick-and-place feedback scheme, overriding the protocol")
-    parser.add_argument("--max-time", type=float, default=900.0,
+    parser.add_argument("--max-time", type=positive(float), default=900.0,
                         help="simulated-time limit, s (default 900)")
     parser.add_argument("--json", action="store_true",
                         help="print the summary as one JSON object on the last line")
@@ -181,7 +209,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``dualtip`` console script; returns the exit status."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse: usage error (2) or --help (0), already printed
+        return int(exc.code or 0)
     _, _, function = COMMANDS[args.command]
     try:
         return function(args)

@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parent.parent
 PROTOCOL = ROOT / "protocols" / "pick_place.yaml"
 
@@ -38,4 +40,18 @@ def test_missing_protocol_exits_2():
     done = dualtip("run", "no/such/protocol.yaml")
     assert done.returncode == 2
     assert "no/such/protocol.yaml: cannot read file" in done.stderr
+    assert "Traceback" not in done.stderr
+
+
+@pytest.mark.parametrize("args,message", [
+    (["run", str(PROTOCOL), "--max-time", "-1"], "--max-time: must be greater than 0"),
+    (["bench", "guide", "--d", "0.3"], "--d: '0.3' is not in a unit of m"),
+    (["bench", "guide", "--d", "banana"], "cannot read 'banana' as a quantity in m"),
+    (["bench", "loop", "--seconds", "0"], "--seconds: must be greater than 0"),
+    (["bench", "pyramid", "--trials", "two"], "--trials: expected a int"),
+], ids=["max-time", "d-unitless", "d-nonsense", "seconds", "trials"])
+def test_bad_options_exit_2_with_a_usage_message(args, message):
+    done = dualtip(*args)
+    assert done.returncode == 2
+    assert message in done.stderr
     assert "Traceback" not in done.stderr

@@ -35,9 +35,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from ..cli import length, positive
 from ..guide import ESTIMATORS, crlb_y0
 from ..run import RunOptions, prepare
-from ..units import parse_quantity
 from . import benchmark
 
 __all__ = ["Trial", "guide_bench", "run_trial", "summarise_trials"]
@@ -188,9 +188,10 @@ def guide_bench(*, tips: tuple[str, ...], n: int, d: float, trials: int,
 
 def _configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--tip", choices=("I", "II", "both"), default="both")
-    parser.add_argument("--n", type=int, default=12, help="contact points before the fit")
-    parser.add_argument("--d", default="0.3 um", help="minimum spacing (with units)")
-    parser.add_argument("--trials", type=int, default=None,
+    parser.add_argument("--n", type=positive(int), default=12,
+                        help="contact points before the fit (at least 4)")
+    parser.add_argument("--d", type=length, default="0.3 um", help="minimum spacing (with units)")
+    parser.add_argument("--trials", type=positive(int), default=None,
                         help="trials per estimator (default 8; 5 per cell with --grid)")
     parser.add_argument("--estimator", default="all", help="estimator NAME or all")
     parser.add_argument("--seed", type=int, default=0)
@@ -237,7 +238,9 @@ def _print_table(rows: list[dict]) -> None:
 def guide_command(args: argparse.Namespace) -> int:
     from ..yamlio import InputError
 
-    d = parse_quantity(args.d, "m")
+    d = args.d
+    if args.n < 4:
+        raise InputError("--n", None, "", f"needs at least 4 contact points, got {args.n}")
     tips = TIPS if args.tip == "both" else (args.tip,)
     names = tuple(sorted(ESTIMATORS)) if args.estimator == "all" else (args.estimator,)
     for name in names:

@@ -42,6 +42,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from ..cli import positive
 from ..loop import WallClock
 from ..run import Run, RunOptions, prepare
 from . import benchmark
@@ -253,8 +254,9 @@ def loop_bench(*, rig: str, rate: float, seconds: float) -> dict:
 
 
 def _configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--rate", type=float, default=1000.0, help="tick rate, Hz (default 1000)")
-    parser.add_argument("--seconds", type=float, default=5.0,
+    parser.add_argument("--rate", type=positive(float), default=1000.0,
+                        help="tick rate, Hz (default 1000)")
+    parser.add_argument("--seconds", type=positive(float), default=5.0,
                         help="wall-clock run length, s (default 5)")
     parser.add_argument("--rig", choices=("null", "sim"), default="null")
     parser.add_argument("--json", action="store_true",

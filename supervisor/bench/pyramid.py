@@ -44,6 +44,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from ..cli import positive
 from ..config import RigConfig, load_model
 from ..run import RunOptions, prepare, summarise
 from ..yamlio import InputError
@@ -303,7 +304,7 @@ def pyramid_bench(*, trials: int, seed: int, feedback: str,
 
 
 def _configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--trials", type=int, default=20, help="pyramids (default 20)")
+    parser.add_argument("--trials", type=positive(int), default=20, help="pyramids (default 20)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--feedback", choices=("feel", "assist"), default="assist",
                         help="pick-and-place feedback scheme (default assist)")
