@@ -121,6 +121,8 @@ def run_protocol(args: argparse.Namespace, drive: Callable[..., str | None]) -> 
 
     run = prepare(run_options(args))
     recorder = _recorder(run, args)
+    hook = run.registry.manager.hook
+    hook.dualtip_run_started(protocol=run.loaded.protocol, config=run.loaded.rig)
     reason = None
     try:
         reason = drive(run)
@@ -130,6 +132,7 @@ def run_protocol(args: argparse.Namespace, drive: Callable[..., str | None]) -> 
             summary["reason"] = reason
         if recorder is not None:
             recorder.close(summary)
+        hook.dualtip_run_finished(summary=summary)
     _print_summary(summary, as_json=args.json)
     return EXIT_OK if summary["ok"] else EXIT_FAILED
 

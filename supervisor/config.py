@@ -43,7 +43,6 @@ __all__ = [
 
 ActuatorName = Literal["motorized", "manual", "piezotube", "nanostage"]
 Vec3 = tuple[Length, Length, Length]
-PositiveLength = tuple[float, float, float]
 
 
 class Model(BaseModel):

@@ -91,3 +91,39 @@ def test_imported_packages_are_this_projects():
     for package in (supervisor, plugins):
         assert Path(package.__file__).resolve().parent.parent == ROOT, textwrap.shorten(
             f"{package.__name__} imported from {package.__file__}", 200)
+
+
+OBSERVER = '''
+from supervisor.hookspecs import hookimpl
+
+SEEN = []
+
+@hookimpl
+def dualtip_run_started(protocol, config):
+    SEEN.append(("started", protocol.name, config.rate))
+
+@hookimpl
+def dualtip_state_entered(state, event, t):
+    SEEN.append(("entered", state, event))
+
+@hookimpl
+def dualtip_run_finished(summary):
+    SEEN.append(("finished", summary["final_state"], summary["ok"]))
+'''
+
+
+def test_an_observer_plugin_sees_the_run_start_every_phase_and_the_end(tmp_path, monkeypatch,
+                                                                        capsys):
+    (tmp_path / "lab_observer.py").write_text(OBSERVER)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    status = main(["run", str(ROOT / "protocols" / "pick_place.yaml"), "--plugin",
+                   "lab_observer", "--max-time", "1"])
+    capsys.readouterr()
+    import lab_observer
+
+    seen = lab_observer.SEEN
+    assert status == 1
+    assert seen[0] == ("started", "pick and place one sphere", 1000.0)
+    assert seen[1] == ("entered", "task1.coarse.place", "start")
+    assert ("entered", "task1.coarse.level", "confirm") in seen
+    assert seen[-1] == ("finished", seen[-2][1], False)

@@ -24,7 +24,7 @@ class ClosedLoopStage:
     set-point (m); ``readback_noise`` is the rms noise of the position readback (m).
     """
 
-    __slots__ = ("_alpha", "_noise", "_rng", "_tau", "position", "resolution", "setpoint")
+    __slots__ = ("_noise", "_rng", "_tau", "position", "resolution", "setpoint")
 
     def __init__(self, start, *, resolution: float, settle_time: float, readback_noise: float,
                  rng: np.random.Generator):
@@ -34,7 +34,6 @@ class ClosedLoopStage:
         self._tau = settle_time / 4.0
         self._noise = readback_noise
         self._rng = rng
-        self._alpha = 0.0
 
     def command(self, x: float, y: float, z: float) -> None:
         step = self.resolution
