@@ -202,7 +202,9 @@ def _print_summary(summary: dict, *, as_json: bool) -> None:
 def build_parser() -> argparse.ArgumentParser:
     from . import bench, commands  # noqa: F401 - register bench, validate, step, plugins, graph
 
-    parser = argparse.ArgumentParser(prog="dualtip", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="dualtip", description="Supervisor for haptic teleoperated 3D microassembly with a "
+        "dual-tip AFM gripper, on a simulated rig or real hardware.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, (help, configure, _) in COMMANDS.items():
         configure(sub.add_parser(name, help=help, description=help))
