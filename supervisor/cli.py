@@ -11,22 +11,41 @@ from pathlib import Path
 from .registry import PluginError
 from .yamlio import InputError
 
-__all__ = ["COMMANDS", "main"]
+__all__ = ["COMMANDS", "CommandTable", "main"]
 
 EXIT_OK, EXIT_FAILED, EXIT_INPUT = 0, 1, 2
 
 Configure = Callable[[argparse.ArgumentParser], None]
-COMMANDS: dict[str, tuple[str, Configure, Callable[[argparse.Namespace], int]]] = {}
 
 
-def command(name: str, help: str, configure: Configure):
-    """Register a sub-command: ``configure(parser)`` adds its options; the function runs it."""
+class CommandTable:
+    """Sub-commands by name: each with its help, ``configure(parser)`` adding its options,
+    and the function that runs it (``dualtip COMMAND`` here, ``dualtip bench NAME`` too)."""
 
-    def register(function):
-        COMMANDS[name] = (help, configure, function)
-        return function
+    def __init__(self):
+        self.entries: dict[str, tuple[str, Configure, Callable[[argparse.Namespace], int]]] = {}
 
-    return register
+    def register(self, name: str, help: str, configure: Configure):
+        """Decorator registering the function that runs sub-command ``name``."""
+
+        def register(function):
+            self.entries[name] = (help, configure, function)
+            return function
+
+        return register
+
+    def add_to(self, parser: argparse.ArgumentParser, dest: str, metavar: str) -> None:
+        """One sub-parser per registered name, its options added by its ``configure``."""
+        sub = parser.add_subparsers(dest=dest, required=True, metavar=metavar)
+        for name, (help, configure, _) in self.entries.items():
+            configure(sub.add_parser(name, help=help, description=help))
+
+    def run(self, name: str, args: argparse.Namespace) -> int:
+        return self.entries[name][2](args)
+
+
+COMMANDS = CommandTable()
+command = COMMANDS.register
 
 
 def positive(kind: type = float):
@@ -205,9 +224,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="dualtip", description="Supervisor for haptic teleoperated 3D microassembly with a "
         "dual-tip AFM gripper, on a simulated rig or real hardware.")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for name, (help, configure, _) in COMMANDS.items():
-        configure(sub.add_parser(name, help=help, description=help))
+    COMMANDS.add_to(parser, "command", "COMMAND")
     return parser
 
 
@@ -218,9 +235,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse: usage error (2) or --help (0), already printed
         return int(exc.code or 0)
-    _, _, function = COMMANDS[args.command]
     try:
-        return function(args)
+        return COMMANDS.run(args.command, args)
     except (InputError, PluginError) as exc:
         for line in str(exc).splitlines():
             print(f"dualtip: error: {line}", file=sys.stderr)
