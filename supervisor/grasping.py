@@ -6,7 +6,7 @@ import math
 
 from .automation import AxisMove, automation
 from .context import Command, RunContext
-from .layout import clearance, planned, resting_height
+from .layout import clearance, planned, support_height
 from .plan import LeafSpec
 from .rig import Reading
 from .signals import APPROACH, Signals
@@ -74,7 +74,9 @@ def release_path(run: RunContext, tip: str) -> tuple[float, float]:
     x, y = task.task.target
     x -= APPROACH[tip] * rho
     others = [place for name, place in where.items() if name != sphere]
-    z = resting_height(*task.task.target, radius, others) - below
+    on_spheres = support_height(*task.task.target, radius,
+                                [((ox, oy, r), r) for ox, oy, r in others])
+    z = (radius if on_spheres is None else max(radius, on_spheres)) - below
     distance = run.config.pick_place.release_distance
     ahead = clearance(x, y, y + default * distance, z, others)
     behind = clearance(x, y, y - default * distance, z, others)

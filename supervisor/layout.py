@@ -10,7 +10,7 @@ import math
 
 from .context import RunContext
 
-__all__ = ["clearance", "planned", "resting_height", "sphere_start"]
+__all__ = ["clearance", "planned", "sphere_start", "support_height"]
 
 
 def planned(run: RunContext) -> dict[str, tuple[float, float, float]]:
@@ -28,15 +28,17 @@ def sphere_start(run: RunContext) -> tuple[float, float]:
     return x, y
 
 
-def resting_height(x: float, y: float, radius: float, others) -> float:
-    """Centre height (m) of a sphere of ``radius`` set down at ``(x, y)`` on the substrate or
-    on ``others`` (``(x, y, radius)`` each, resting on the substrate)."""
-    height = radius
-    for ox, oy, other in others:
-        reach2 = (radius + other) ** 2 - (x - ox) ** 2 - (y - oy) ** 2
-        if reach2 > 0.0:
-            height = max(height, other + math.sqrt(reach2))
-    return height
+def support_height(x: float, y: float, radius: float, others) -> float | None:
+    """Centre height (m) of a sphere of ``radius`` set down at ``(x, y)`` on top of
+    ``others`` (``((cx, cy, cz), radius)`` each), or None when none of them lies under it."""
+    best = None
+    for centre, other in others:
+        reach = radius + other
+        horizontal = math.hypot(x - centre[0], y - centre[1])
+        if horizontal < reach:
+            z = centre[2] + math.sqrt(reach * reach - horizontal * horizontal)
+            best = z if best is None else max(best, z)
+    return best
 
 
 def clearance(x: float, y0: float, y1: float, z: float, others) -> float:

@@ -21,6 +21,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from .config import RigConfig
+from .layout import support_height
 from .plan import GROUPS, TASK_GROUPS
 from .yamlio import InputError, LineMap, locate
 
@@ -114,18 +115,6 @@ def _check_resting(report: _Report, index: int, sphere, centre, spheres) -> None
                     "rests on no other sphere")
 
 
-def _resting_height(target, radius: float, others) -> float | None:
-    """Centre height of a sphere put down at ``target`` on top of ``others``, or None."""
-    best = None
-    for centre, other_radius in others:
-        reach = radius + other_radius
-        horizontal = math.hypot(target[0] - centre[0], target[1] - centre[1])
-        if horizontal < reach:
-            z = centre[2] + math.sqrt(reach * reach - horizontal * horizontal)
-            best = z if best is None else max(best, z)
-    return best
-
-
 def _check_tasks(report: _Report, protocol, rig: RigConfig) -> None:
     scene = protocol.scene
     where = {s.id: (_centre(s), s.radius) for s in scene.spheres}
@@ -150,7 +139,7 @@ def _check_tasks(report: _Report, protocol, rig: RigConfig) -> None:
         others = [(c, r, name) for name, (c, r) in where.items() if name != task.sphere]
         z = radius
         if getattr(task, "place_on", "substrate") == "spheres":
-            z = _resting_height(task.target, radius, [(c, r) for c, r, _ in others])
+            z = support_height(*task.target, radius, [(c, r) for c, r, _ in others])
             if z is None:
                 report.add(("tasks", index, "place_on"),
                            f"no sphere lies under target {_um(task.target)} to place "
