@@ -28,8 +28,43 @@ def dualtip_couplings() -> Mapping[str, Callable[..., Any]]:
     """Feedback laws by name.
 
     Each factory is called as ``factory(params, axis)`` with the rig's coupling parameters
-    (``supervisor.config.Couplings``, possibly overridden per task) and returns a coupling:
+    (``dualtip.supervisor.inputs.rig_config.Couplings``, possibly overridden per task) and returns
+    a coupling:
     a callable ``coupling(signals, dt) -> float`` (force on ``axis``, N) with ``reset()``.
+    """
+
+
+@hookspec
+def dualtip_detectors() -> Mapping[str, Callable[..., Any]]:
+    """Event sources by name, as a leaf's ``detectors`` name them.
+
+    Each factory is called as ``factory(spec, run)`` when the leaf is entered (``spec`` a
+    ``dualtip.supervisor.machine.groups.LeafSpec``, ``run`` the
+    ``dualtip.supervisor.tick.context.RunContext``) and returns ``check(reading, signals)``,
+    called every tick of that leaf: the name of the event to fire, or None. Example: a
+    capacitive contact sensor that fires ``contact``.
+    """
+
+
+@hookspec
+def dualtip_automations() -> Mapping[str, Callable[..., Any]]:
+    """Motions the supervisor performs itself, by name (a leaf's ``automation``).
+
+    Each factory is called as ``factory(spec, run, reading)`` when the leaf is entered and
+    returns ``automation(reading, signals, command, dt)``, called every tick: it writes the
+    leaf actuator's set-point (m) into ``command.setpoint`` and returns an event name or
+    None. Shared motions: ``dualtip.supervisor.tick.motion``.
+    """
+
+
+@hookspec
+def dualtip_phase_groups() -> Mapping[str, Any]:
+    """Phase groups by name: ``dualtip.supervisor.machine.groups.GroupSpec`` values.
+
+    A task kind expands to a sequence of group names (``TASK_GROUPS``: ``pick_place`` is
+    coarse → alignI → alignII → grasp → pickplace → release); each group's leaves name the
+    actuator, photodiode, couplings, detectors and automation of that state. To replace a
+    built-in group, disable the built-in plugin ``phases`` and provide every group.
     """
 
 
@@ -38,8 +73,8 @@ def dualtip_rig_adapters() -> Mapping[str, Callable[..., Any]]:
     """Rig adapters by name (``--rig NAME[:ARG]``).
 
     Each factory is called as ``factory(rig_config, request)`` with a
-    ``supervisor.registry.SetupRequest`` and returns a ``supervisor.rig.Setup``. A factory
-    may have a ``validate(rig_config, request)`` attribute that checks the request without
+    ``dualtip.supervisor.registry.SetupRequest`` and returns a ``dualtip.supervisor.rig.Setup``. A
+    factory may have a ``validate(rig_config, request)`` attribute that checks the request without
     building anything (no hardware touched) and raises ``InputError``; ``dualtip validate``
     and ``dualtip run`` call it first (the ``sim`` adapter validates ``sim.yaml`` there).
     """

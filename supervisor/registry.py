@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import importlib
+import importlib.metadata
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import pluggy
-
-from . import hookspecs
+from dualtip.supervisor import hookspecs
 
 __all__ = ["PluginError", "Registry", "SetupRequest", "build_registry"]
 
@@ -39,9 +39,10 @@ class Provided:
 
 
 class Registry:
-    """Named couplings, rig adapters and estimators, merged from every plugin."""
+    """What every plugin provides, by kind and name (one hook ``dualtip_<kind>`` a kind)."""
 
-    KINDS = ("couplings", "rig_adapters", "estimators")
+    KINDS = ("couplings", "detectors", "automations", "phase_groups", "rig_adapters",
+             "estimators")
 
     def __init__(self, manager: pluggy.PluginManager):
         self.manager = manager
@@ -74,14 +75,36 @@ class Registry:
     def names(self, kind: str) -> list[str]:
         return sorted(self.provided[kind])
 
+    def table(self, kind: str) -> dict[str, Any]:
+        """Every provided ``name: factory`` of ``kind``."""
+        return {name: provided.factory for name, provided in self.provided[kind].items()}
 
-def build_registry(extra_modules: Iterable[str] = (), *, entry_points: bool = True) -> Registry:
-    """Load the ``dualtip`` entry-point plugins and the modules named by ``--plugin``."""
+
+def build_registry(extra_modules: Iterable[str] = (), *, entry_points: bool = True,
+                   disable: Iterable[str] = ()) -> Registry:
+    """Load the ``dualtip`` entry-point plugins and the modules named by ``--plugin``.
+
+    A plugin named in ``disable`` (an entry-point name such as ``couplings`` or ``sim``, or
+    a ``--plugin`` module name) is blocked: none of what it provides is registered, so a
+    plugin of one's own may provide the same names instead. Naming no known plugin is an
+    error that lists the known ones.
+    """
     manager = pluggy.PluginManager(hookspecs.PROJECT)
     manager.add_hookspecs(hookspecs)
+    extra_modules, disable = tuple(extra_modules), tuple(disable)
+    for name in disable:
+        manager.set_blocked(name)
+    known = set(extra_modules)
     if entry_points:
+        known.update(ep.name for ep in importlib.metadata.entry_points(group=hookspecs.PROJECT))
         manager.load_setuptools_entrypoints(hookspecs.PROJECT)
+    unknown = [name for name in disable if name not in known]
+    if unknown:
+        raise PluginError(f"cannot disable plugin {unknown[0]!r}: no such plugin; known: "
+                          f"{', '.join(sorted(known)) or 'none'}")
     for name in extra_modules:
+        if manager.is_blocked(name):
+            continue
         try:
             module = importlib.import_module(name)
         except ImportError as exc:

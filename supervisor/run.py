@@ -9,16 +9,21 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .config import OverridesAt, RigConfig
-from .context import RunContext
-from .hysteresis import compensated
-from .loop import Loop
-from .machine import Supervisor, new_task_contexts
-from .protocol import Loaded, load_protocol
-from .registry import PluginError, Registry, SetupRequest, build_registry
-from .rig import Clock, Console, Haptic, Rig, Setup
-from .signals import Signals
-from .validate import PlanError, check_request, coupling_errors, plugin_errors
+from dualtip.supervisor.estimation.hysteresis import compensated
+from dualtip.supervisor.inputs.protocol import Loaded, load_protocol
+from dualtip.supervisor.inputs.rig_config import OverridesAt, RigConfig
+from dualtip.supervisor.inputs.validate import (
+    PlanError,
+    check_request,
+    coupling_errors,
+    plugin_errors,
+)
+from dualtip.supervisor.machine.hierarchy import Supervisor, new_task_contexts
+from dualtip.supervisor.registry import PluginError, Registry, SetupRequest, build_registry
+from dualtip.supervisor.rig import Clock, Console, Haptic, Rig, Setup
+from dualtip.supervisor.tick.context import RunContext
+from dualtip.supervisor.tick.loop import Loop
+from dualtip.supervisor.tick.signals import Signals
 
 __all__ = ["Run", "RunOptions", "load_checked", "prepare", "setup_request", "summarise"]
 
@@ -33,6 +38,7 @@ class RunOptions:
     seed: int | None = None
     rig: str = "sim"
     plugins: tuple[str, ...] = ()
+    disabled: tuple[str, ...] = ()
     feedback: str | None = None
     max_time: float = 900.0
     extra: dict[str, Any] = field(default_factory=dict)
@@ -87,7 +93,8 @@ def load_checked(options: RunOptions) -> tuple[Loaded, Registry]:
     missing = plugin_errors(loaded)
     if missing:
         raise PlanError(missing)
-    registry = build_registry((*protocol.plugins, *options.plugins))
+    registry = build_registry((*protocol.plugin_modules, *options.plugins),
+                              disable=(*protocol.disabled_plugins, *options.disabled))
     errors = coupling_errors(loaded, registry)
     if errors:
         raise PlanError(errors)

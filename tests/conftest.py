@@ -5,10 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-
-from plugins.sim.config import SimConfig
-from plugins.sim.world import Sphere, World
-from supervisor.config import RigConfig, load_model
+from dualtip.plugins.sim.config import SimConfig
+from dualtip.plugins.sim.world import Sphere, World
+from dualtip.supervisor.inputs.rig_config import RigConfig, load_model
 
 ROOT = Path(__file__).resolve().parent.parent
 

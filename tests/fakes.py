@@ -12,14 +12,14 @@ from collections import deque
 from functools import cache
 from pathlib import Path
 
-from supervisor.context import RunContext
-from supervisor.loop import Loop
-from supervisor.machine import Supervisor, new_task_contexts
-from supervisor.plan import GROUPS, TASK_GROUPS, GroupSpec, LeafSpec
-from supervisor.protocol import load_protocol
-from supervisor.registry import Provided, build_registry
-from supervisor.rig import Reading, Setup
-from supervisor.signals import Signals
+from dualtip.supervisor.inputs.protocol import load_protocol
+from dualtip.supervisor.machine.groups import TASK_GROUPS, GroupSpec, LeafSpec
+from dualtip.supervisor.machine.hierarchy import Supervisor, new_task_contexts
+from dualtip.supervisor.registry import Provided, build_registry
+from dualtip.supervisor.rig import Reading, Setup
+from dualtip.supervisor.tick.context import RunContext
+from dualtip.supervisor.tick.loop import Loop
+from dualtip.supervisor.tick.signals import Signals
 
 ROOT = Path(__file__).resolve().parents[1]
 PROTOCOL = ROOT / "protocols" / "pick_place.yaml"
@@ -135,7 +135,8 @@ def spy_plan(monkeypatch) -> None:
                          tip="I", couplings=(("x", "spy"), ("y", "spy"), ("z", "spy"))),),
         transitions=(),
     )
-    monkeypatch.setitem(GROUPS, "spy", spec)
+    _, registry = _loaded()
+    monkeypatch.setitem(registry.provided["phase_groups"], "spy", Provided(spec, "tests"))
     monkeypatch.setitem(TASK_GROUPS, "pick_place", ("spy",))
 
 

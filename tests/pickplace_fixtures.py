@@ -9,9 +9,9 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from plugins.sim.config import SimConfig
-from plugins.sim.world import Sphere, World
-from supervisor.config import RigConfig, load_model
+from dualtip.plugins.sim.config import SimConfig
+from dualtip.plugins.sim.world import Sphere, World
+from dualtip.supervisor.inputs.rig_config import RigConfig, load_model
 
 ROOT = Path(__file__).resolve().parents[1]
 RIG = ROOT / "config" / "rig.yaml"
@@ -83,20 +83,12 @@ tasks:
 
 def aligned_run(tmp_path, monkeypatch, *, feedback: str = "assist", seed: int = 1,
                 sim_overrides: dict | None = None, k_z: float | None = None):
-    """A prepared run whose machine starts at ``grasp``, the tips placed as alignment leaves them.
-
-    Until alignment is available its group is a stub, so ``again`` has somewhere to go.
-    """
+    """A prepared run whose machine starts at ``grasp``, the tips placed as alignment leaves
+    them."""
     import json
 
-    from supervisor import plan
-    from supervisor.run import RunOptions, prepare
+    from dualtip.supervisor.run import RunOptions, prepare
 
-    if "alignI" not in plan.GROUPS:
-        monkeypatch.setitem(plan.GROUPS, "alignI", plan.GroupSpec(
-            "alignI", (plan.LeafSpec("explore", "stub"),), ()))
-        monkeypatch.setitem(plan.TASK_GROUPS, "pick_place",
-                            ("alignI", "grasp", "pickplace", "release"))
     tmp_path.mkdir(parents=True, exist_ok=True)
     protocol = tmp_path / "pick.yaml"
     protocol.write_text(PROTOCOL.format(

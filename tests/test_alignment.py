@@ -3,8 +3,7 @@
 from pathlib import Path
 
 import pytest
-
-from supervisor.run import RunOptions, prepare, summarise
+from dualtip.supervisor.run import RunOptions, prepare, summarise
 
 PROTOCOL = Path(__file__).resolve().parents[1] / "protocols" / "pick_place.yaml"
 ALIGN_STATES = [f"task1.align{tip}.{leaf}" for tip in ("I", "II")

@@ -1,9 +1,8 @@
 """Eq. 3: the x feedback of alignment (plugins/couplings/amplitude_x.py)."""
 
 import pytest
-
-from plugins.couplings.amplitude_x import AmplitudeX
-from supervisor.signals import Signals
+from dualtip.plugins.couplings.amplitude_x import AmplitudeX
+from dualtip.supervisor.tick.signals import Signals
 
 
 class Params:

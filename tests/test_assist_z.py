@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import pytest
+from dualtip.plugins.couplings.assist_z import AssistZ
+from dualtip.supervisor.tick.signals import NAN, Signals
 from pickplace_fixtures import configs
-
-from plugins.couplings.assist_z import AssistZ
-from supervisor.signals import NAN, Signals
 
 F0 = -1.0e-6
 Z_PO = 0.4e-6

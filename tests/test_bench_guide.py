@@ -3,8 +3,7 @@
 import json
 
 import pytest
-
-from supervisor.cli import main
+from dualtip.supervisor.cli.main import main
 
 FIELDS = {"tip", "name", "rms_nm", "median_abs_nm", "p95_nm", "bias_nm", "crlb_nm",
           "crlb_ratio", "time_to_localise_s", "failures"}

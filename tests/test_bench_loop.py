@@ -3,11 +3,10 @@
 import json
 
 import pytest
-
-from supervisor.bench.loop import NULL_PHASES, NULL_TICKS
-from supervisor.cli import main
-from supervisor.registry import SetupRequest, build_registry
-from supervisor.rig import Clock, Console, Haptic, Rig
+from dualtip.supervisor.bench.loop import NULL_PHASES, NULL_TICKS
+from dualtip.supervisor.cli.main import main
+from dualtip.supervisor.registry import SetupRequest, build_registry
+from dualtip.supervisor.rig import Clock, Console, Haptic, Rig
 
 FIELDS = {"rig", "rate_hz", "seconds", "ticks", "tick_p50_us", "tick_p99_us", "tick_max_us",
           "period_p99_us", "overruns", "max_rate_hz", "phases", "wall_ticks"}

@@ -10,16 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-
-from supervisor.bench.pyramid import (
-    CLEARANCE,
-    PUSH,
-    PlanRefused,
-    pocket,
-    pyramid_protocol,
-)
-from supervisor.cli import main
-from supervisor.config import RigConfig, load_model
+from dualtip.supervisor.bench.pyramid import CLEARANCE, PUSH, PlanRefused, pocket, pyramid_protocol
+from dualtip.supervisor.cli.main import main
+from dualtip.supervisor.inputs.rig_config import RigConfig, load_model
 
 ROOT = Path(__file__).resolve().parent.parent
 

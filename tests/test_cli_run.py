@@ -14,7 +14,7 @@ PROTOCOL = ROOT / "protocols" / "pick_place.yaml"
 
 
 def dualtip(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "supervisor.cli", *args], cwd=ROOT,
+    return subprocess.run([sys.executable, "-m", "dualtip.supervisor.cli.main", *args], cwd=ROOT,
                           capture_output=True, text=True, timeout=300)
 
 

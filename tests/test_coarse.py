@@ -5,8 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-
-from supervisor.run import RunOptions, prepare
+from dualtip.supervisor.run import RunOptions, prepare
 
 ROOT = Path(__file__).resolve().parent.parent
 COARSE = [f"task1.coarse.{leaf}" for leaf in ("place", "level", "lowerII", "retractII",

@@ -5,10 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-
-from supervisor.cli import main
-from supervisor.config import RigConfig, load_model
-from supervisor.yamlio import InputError
+from dualtip.supervisor.cli.main import main
+from dualtip.supervisor.inputs.rig_config import RigConfig, load_model
+from dualtip.supervisor.inputs.yaml_lines import InputError
 
 ROOT = Path(__file__).resolve().parent.parent
 RIG = (ROOT / "config" / "rig.yaml").read_text()

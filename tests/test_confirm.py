@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from supervisor.machine import AWAITING_CONFIRM
-from supervisor.run import RunOptions, prepare, summarise
+from dualtip.supervisor.machine.hierarchy import AWAITING_CONFIRM
+from dualtip.supervisor.run import RunOptions, prepare, summarise
 
 ROOT = Path(__file__).resolve().parent.parent
 

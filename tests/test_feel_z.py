@@ -5,10 +5,9 @@ from __future__ import annotations
 import math
 
 import pytest
+from dualtip.plugins.couplings.feel_z import FeelZ
+from dualtip.supervisor.tick.signals import Signals
 from pickplace_fixtures import configs
-
-from plugins.couplings.feel_z import FeelZ
-from supervisor.signals import Signals
 
 F0 = -1.0e-6
 

@@ -4,14 +4,15 @@ from pathlib import Path
 
 import pytest
 import yaml
-
-from supervisor.cli import main
-from supervisor.graph import render, state_tree
-from supervisor.plan import GROUPS, NEXT, TASK_GROUPS
-from supervisor.protocol import load_protocol
+from dualtip.supervisor.cli.main import main
+from dualtip.supervisor.inputs.protocol import load_protocol
+from dualtip.supervisor.machine.graph import render, state_tree
+from dualtip.supervisor.machine.groups import NEXT, TASK_GROUPS
+from dualtip.supervisor.registry import build_registry
 
 ROOT = Path(__file__).resolve().parents[1]
 PICK_PLACE = ROOT / "protocols" / "pick_place.yaml"
+GROUPS = build_registry().table("phase_groups")
 
 
 @pytest.fixture
@@ -42,8 +43,8 @@ def leaves(nodes):
 def test_mermaid_has_every_state_and_transition(protocol, two_tasks):
     path = PICK_PLACE if protocol == "one" else two_tasks
     tasks = load_protocol(path).protocol.tasks
-    text = render("p", tasks, "mermaid")
-    roots, edges = state_tree(tasks)
+    text = render("p", tasks, "mermaid", GROUPS)
+    roots, edges = state_tree(tasks, GROUPS)
     assert text.splitlines()[3] == "stateDiagram-v2"
     for leaf in leaves(roots):
         assert f'state "{leaf.label}" as {leaf.path.replace(".", "_")}' in text
@@ -53,7 +54,7 @@ def test_mermaid_has_every_state_and_transition(protocol, two_tasks):
 
 
 def test_mermaid_names_the_composite_a_task_hands_over_to(two_tasks):
-    text = render("p", load_protocol(two_tasks).protocol.tasks, "mermaid")
+    text = render("p", load_protocol(two_tasks).protocol.tasks, "mermaid", GROUPS)
     (leaf1, event1), (leaf2, event2) = handover("pick_place"), handover("push")
     assert f"task1_{leaf1.replace('.', '_')} --> task2 : {event1}" in text
     assert f"task2_{leaf2.replace('.', '_')} --> done : {event2}" in text
@@ -61,7 +62,7 @@ def test_mermaid_names_the_composite_a_task_hands_over_to(two_tasks):
 
 
 def test_dot_clusters_nest_and_edges_into_composites_name_the_cluster(two_tasks):
-    text = render("p", load_protocol(two_tasks).protocol.tasks, "dot")
+    text = render("p", load_protocol(two_tasks).protocol.tasks, "dot", GROUPS)
     assert text.startswith('digraph "p" {') and text.endswith("}")
     assert text.count("{") == text.count("}")
     assert 'subgraph "cluster_task2.coarseI" {' in text
@@ -69,7 +70,7 @@ def test_dot_clusters_nest_and_edges_into_composites_name_the_cluster(two_tasks)
     assert (f'"task1.{leaf}" -> "task2.coarseI.place" '
             f'[label="{event}" lhead="cluster_task2"];') in text
     assert '"task1.coarse.place" -> "failed" [label="abort" ltail="cluster_task1"];' in text
-    _, edges = state_tree(load_protocol(two_tasks).protocol.tasks)
+    _, edges = state_tree(load_protocol(two_tasks).protocol.tasks, GROUPS)
     assert text.count(" -> ") == len(edges) + 1  # and the initial arrow
 
 

@@ -3,9 +3,8 @@
 import math
 
 import pytest
-
-from plugins.couplings.grasp_line_y import GraspLineY
-from supervisor.signals import Signals
+from dualtip.plugins.couplings.grasp_line_y import GraspLineY
+from dualtip.supervisor.tick.signals import Signals
 
 
 class Params:

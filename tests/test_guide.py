@@ -4,10 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
-
-from supervisor.guide import (
+from dualtip.supervisor.estimation.sphere_fit import (
     ESTIMATORS,
     ContactPointCollector,
     FitRefused,
@@ -16,6 +13,8 @@ from supervisor.guide import (
     crlb_y0,
     crlb_y0_unknown_radius,
 )
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 A0 = 0.4e-6  # free amplitude, m
 H0 = 0.55e-6  # tip height above the substrate, m

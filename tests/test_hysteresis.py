@@ -1,14 +1,13 @@
-"""The piezotube's hysteresis compensation (`supervisor.hysteresis`): the inverse play
-cancels the tube's play operator for a command history, and the rig wrapper uses it."""
+"""The piezotube's hysteresis compensation (`dualtip.supervisor.estimation.hysteresis`): the
+inverse play cancels the tube's play operator for a command history, and the rig wrapper uses it."""
 
 from pathlib import Path
 
 import numpy as np
 import pytest
-
-from plugins.sim.stages import Piezotube
-from supervisor.config import RigConfig, load_model
-from supervisor.hysteresis import CompensatedRig, PlayInverse, compensated
+from dualtip.plugins.sim.stages import Piezotube
+from dualtip.supervisor.estimation.hysteresis import CompensatedRig, PlayInverse, compensated
+from dualtip.supervisor.inputs.rig_config import RigConfig, load_model
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -3,7 +3,7 @@
 import gc
 from pathlib import Path
 
-from supervisor.run import RunOptions, prepare
+from dualtip.supervisor.run import RunOptions, prepare
 
 PROTOCOL = Path(__file__).resolve().parents[1] / "protocols" / "pick_place.yaml"
 

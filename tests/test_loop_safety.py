@@ -4,9 +4,8 @@ import itertools
 import math
 
 import pytest
+from dualtip.supervisor.rig import Setup
 from fakes import DRIVE, FakeClock, FakeConsole, FakeHaptic, FakeRig, finite, make_loop, spy_plan
-
-from supervisor.rig import Setup
 
 NAN, INF = math.nan, math.inf
 RAMP_TICKS = 50  # safety.fault_ramp 50 ms at 1 kHz

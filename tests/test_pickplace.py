@@ -11,9 +11,8 @@ from collections import defaultdict
 
 import numpy as np
 import pytest
+from dualtip.supervisor.run import summarise
 from pickplace_fixtures import aligned_run
-
-from supervisor.run import summarise
 
 
 def run_recorded(tmp_path, monkeypatch, **options):
@@ -127,9 +126,8 @@ def test_dualtip_run_places_the_sphere(feedback, capsys):
     """End to end from coarse positioning: ``dualtip run protocols/pick_place.yaml --json``."""
     import json
 
+    from dualtip.supervisor.cli.main import main
     from pickplace_fixtures import ROOT
-
-    from supervisor.cli import main
 
     status = main(["run", str(ROOT / "protocols" / "pick_place.yaml"), "--json",
                    "--feedback", feedback])

@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from supervisor.plot import FIGURES, render
-from supervisor.recording import TICK_COLUMNS, Recorder
+from dualtip.supervisor.records.figures import FIGURES, render
+from dualtip.supervisor.records.hdf5 import TICK_COLUMNS, Recorder
 
 A0 = 0.4e-6  # free amplitude, m
 A_RESIDUAL = 20e-9  # amplitude at touch, m

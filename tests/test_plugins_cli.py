@@ -9,14 +9,13 @@ import tomllib
 from pathlib import Path
 
 import pytest
-
-from supervisor.cli import main
-from supervisor.signals import Signals
+from dualtip.supervisor.cli.main import main
+from dualtip.supervisor.tick.signals import Signals
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "damped_x"
 PROTOCOL = EXAMPLE / "protocol.yaml"
-CODE = "import sys; from supervisor.cli import main; sys.exit(main(sys.argv[1:]))"
+CODE = "import sys; from dualtip.supervisor.cli.main import main; sys.exit(main(sys.argv[1:]))"
 
 
 def listed(capsys, *args: str) -> list[dict]:
@@ -32,7 +31,7 @@ def test_builtins_are_listed_with_their_entry_points(capsys):
     rows = listed(capsys)
     assert row(rows, "couplings", "null")["plugin"] == "couplings"
     sim = row(rows, "rig_adapters", "sim")
-    assert (sim["module"], sim["distribution"].split()[0]) == ("plugins.sim", "dualtip")
+    assert (sim["module"], sim["distribution"].split()[0]) == ("dualtip.plugins.sim", "dualtip")
 
 
 def test_table_has_a_header_and_one_line_per_name(capsys):

@@ -8,12 +8,11 @@ from pathlib import Path
 
 import pytest
 import yaml
+from dualtip.supervisor.cli.main import main
+from dualtip.supervisor.inputs.protocol import load_protocol
+from dualtip.supervisor.inputs.yaml_lines import InputError
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
-from supervisor.cli import main
-from supervisor.protocol import load_protocol
-from supervisor.yamlio import InputError
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = yaml.safe_load((ROOT / "protocols" / "pick_place.yaml").read_text(encoding="utf-8"))

@@ -10,8 +10,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-
-from supervisor.cli import main
+from dualtip.supervisor.cli.main import main
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -215,7 +214,7 @@ def test_random_mutations_exit_0_or_2_with_location(tmp_path, capsys, index):
                          ids=lambda v: v if isinstance(v, str) and "." not in v else "")
 def test_invalid_protocol_in_a_subprocess(tmp_path, name, mutation, key):
     path = write(tmp_path, name, mutated(mutation))
-    code = "import sys; from supervisor.cli import main; sys.exit(main(sys.argv[1:]))"
+    code = "import sys; from dualtip.supervisor.cli.main import main; sys.exit(main(sys.argv[1:]))"
     result = subprocess.run([sys.executable, "-c", code, "run", str(path)], cwd=ROOT,
                             capture_output=True, text=True, timeout=60,
                             env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})

@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from dualtip.supervisor.events.jump import JumpDetector
 from pickplace_fixtures import aligned_world, configs, lift, squeeze
-
-from supervisor.pull_off import JumpDetector
 
 NOISE = 2 ** 0.5 * 1e-9
 """Summed-force noise, N: two photodiodes at 1 nN rms each."""

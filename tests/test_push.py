@@ -5,10 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-
-from supervisor.protocol import load_protocol
-from supervisor.run import RunOptions, prepare, summarise
-from supervisor.validate import PlanError
+from dualtip.supervisor.inputs.protocol import load_protocol
+from dualtip.supervisor.inputs.validate import PlanError
+from dualtip.supervisor.run import RunOptions, prepare, summarise
 
 ROOT = Path(__file__).resolve().parent.parent
 PROTOCOL = """\

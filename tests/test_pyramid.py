@@ -12,7 +12,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 PROTOCOL = ROOT / "protocols" / "pyramid.yaml"
-CODE = "import sys; from supervisor.cli import main; sys.exit(main(sys.argv[1:]))"
+CODE = "import sys; from dualtip.supervisor.cli.main import main; sys.exit(main(sys.argv[1:]))"
 R = 2.5e-6
 
 

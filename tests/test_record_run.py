@@ -10,9 +10,8 @@ import sys
 from pathlib import Path
 
 import h5py
-
-from supervisor.cli import main
-from supervisor.recording import TICK_COLUMNS, load
+from dualtip.supervisor.cli.main import main
+from dualtip.supervisor.records.hdf5 import TICK_COLUMNS, load
 
 ROOT = Path(__file__).resolve().parent.parent
 PROTOCOL = str(ROOT / "protocols" / "pick_place.yaml")
@@ -52,8 +51,8 @@ def test_an_existing_recording_is_kept_unless_forced(tmp_path, capsys):
 KEEP_TICKING = """
 import sys
 from pathlib import Path
-from supervisor.record_run import RunRecorder
-from supervisor.run import RunOptions, prepare
+from dualtip.supervisor.records.run_recorder import RunRecorder
+from dualtip.supervisor.run import RunOptions, prepare
 
 run = prepare(RunOptions(protocol=Path(sys.argv[1])))
 recorder = RunRecorder(run, sys.argv[2])

@@ -11,8 +11,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-
-from supervisor.recording import (
+from dualtip.supervisor.records.hdf5 import (
     TICK_COLUMNS,
     TICK_DTYPE,
     Recorder,
@@ -240,7 +239,7 @@ def test_a_live_recording_is_readable_between_flushes(tmp_path, clock):
 # until it is killed.
 _WRITER = """
 import sys
-from supervisor.recording import Recorder
+from dualtip.supervisor.records.hdf5 import Recorder
 
 path, threshold = sys.argv[1], int(sys.argv[2])
 now = [0.0]

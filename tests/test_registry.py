@@ -6,14 +6,13 @@ import textwrap
 from pathlib import Path
 
 import pytest
-
-from supervisor.cli import main
-from supervisor.registry import PluginError, build_registry
+from dualtip.supervisor.cli.main import main
+from dualtip.supervisor.registry import PluginError, build_registry
 
 ROOT = Path(__file__).resolve().parent.parent
 
 PLUGIN = '''
-from supervisor.hookspecs import hookimpl
+from dualtip.supervisor.hookspecs import hookimpl
 
 class Stiff:
     def __init__(self, params, axis):
@@ -85,16 +84,17 @@ def test_cli_reports_plugin_errors_with_status_2(capsys, args, message):
 
 
 def test_imported_packages_are_this_projects():
-    import plugins
-    import supervisor
+    import dualtip.plugins
+    import dualtip.supervisor
 
-    for package in (supervisor, plugins):
-        assert Path(package.__file__).resolve().parent.parent == ROOT, textwrap.shorten(
-            f"{package.__name__} imported from {package.__file__}", 200)
+    for package, folder in ((dualtip.supervisor, "supervisor"), (dualtip.plugins, "plugins")):
+        paths = [Path(p).resolve() for p in package.__path__]
+        assert paths[0] == ROOT / folder, textwrap.shorten(
+            f"{package.__name__} imported from {paths}", 200)
 
 
 OBSERVER = '''
-from supervisor.hookspecs import hookimpl
+from dualtip.supervisor.hookspecs import hookimpl
 
 SEEN = []
 

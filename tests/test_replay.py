@@ -7,10 +7,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from supervisor.cli import main
-from supervisor.plot import FIGURES
-from supervisor.recording import load
+from dualtip.supervisor.cli.main import main
+from dualtip.supervisor.records.figures import FIGURES
+from dualtip.supervisor.records.hdf5 import load
 
 ROOT = Path(__file__).resolve().parent.parent
 PROTOCOL = str(ROOT / "protocols" / "pick_place.yaml")

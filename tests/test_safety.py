@@ -5,10 +5,9 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
-
-from supervisor.config import RigConfig, load_model
-from supervisor.context import Command
-from supervisor.safety import Safety
+from dualtip.supervisor.inputs.rig_config import RigConfig, load_model
+from dualtip.supervisor.tick.context import Command
+from dualtip.supervisor.tick.safety import Safety
 
 RIG = load_model(RigConfig, "config/rig.yaml")
 STEP = RIG.stages.nanostage.max_step  # 50 nm

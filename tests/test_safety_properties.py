@@ -6,14 +6,13 @@ import math
 
 import numpy as np
 import pytest
+from dualtip.supervisor.inputs.rig_config import RigConfig, load_model
+from dualtip.supervisor.rig import ACTUATORS, Setup
+from dualtip.supervisor.tick.context import Command
+from dualtip.supervisor.tick.safety import HARD_FORCE_LIMIT, Safety
 from fakes import FakeClock, FakeConsole, FakeHaptic, FakeRig, finite, make_loop, spy_plan
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
-from supervisor.config import RigConfig, load_model
-from supervisor.context import Command
-from supervisor.rig import ACTUATORS, Setup
-from supervisor.safety import HARD_FORCE_LIMIT, Safety
 
 RIG = load_model(RigConfig, "config/rig.yaml")
 LIMIT = min(RIG.safety.force_limit, HARD_FORCE_LIMIT)

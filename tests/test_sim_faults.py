@@ -6,10 +6,9 @@ import sys
 from pathlib import Path
 
 import pytest
-
-from plugins.sim.faults import FAULTS, inject
-from plugins.sim.rig import SimRig
-from supervisor.run import RunOptions, prepare, summarise
+from dualtip.plugins.sim.faults import FAULTS, inject
+from dualtip.plugins.sim.rig import SimRig
+from dualtip.supervisor.run import RunOptions, prepare, summarise
 
 ROOT = Path(__file__).resolve().parents[1]
 PROTOCOL = ROOT / "protocols" / "pick_place.yaml"
@@ -97,7 +96,7 @@ def test_every_kind_is_documented():
 
 
 def dualtip(*args):
-    return subprocess.run([sys.executable, "-m", "supervisor.cli", *args], cwd=ROOT,
+    return subprocess.run([sys.executable, "-m", "dualtip.supervisor.cli.main", *args], cwd=ROOT,
                           capture_output=True, text=True, timeout=120, check=False)
 
 

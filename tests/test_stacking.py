@@ -7,10 +7,9 @@ import math
 from pathlib import Path
 
 import pytest
-
-from plugins.sim.contacts import SETTLE_STEP, resting_height, settle
-from plugins.sim.world import Sphere
-from supervisor.run import RunOptions, prepare
+from dualtip.plugins.sim.contacts import SETTLE_STEP, resting_height, settle
+from dualtip.plugins.sim.world import Sphere
+from dualtip.supervisor.run import RunOptions, prepare
 
 ROOT = Path(__file__).resolve().parent.parent
 R = 2.5e-6

@@ -8,16 +8,15 @@ import sys
 from pathlib import Path
 
 import pytest
-
-from supervisor.cli import main
-from supervisor.machine import TERMINAL
-from supervisor.run import RunOptions, prepare
+from dualtip.supervisor.cli.main import main
+from dualtip.supervisor.machine.hierarchy import TERMINAL
+from dualtip.supervisor.run import RunOptions, prepare
 
 ROOT = Path(__file__).resolve().parents[1]
 PROTOCOL = ROOT / "protocols" / "pick_place.yaml"
 COARSE = [f"task1.coarse.{leaf}" for leaf in ("place", "level", "lowerII", "retractII",
                                               "lowerI", "retractI")]
-CODE = "import sys; from supervisor.cli import main; sys.exit(main(sys.argv[1:]))"
+CODE = "import sys; from dualtip.supervisor.cli.main import main; sys.exit(main(sys.argv[1:]))"
 
 
 def phases(output: str) -> list[str]:

@@ -1,16 +1,15 @@
-"""Plan checks (``supervisor.validate``) and ``dualtip validate``: possible plans pass,
-impossible ones are refused with the file, line and key of the offending entry."""
+"""Plan checks (``dualtip.supervisor.inputs.validate``) and ``dualtip validate``: possible plans
+pass, impossible ones are refused with the file, line and key of the offending entry."""
 
 import math
 from pathlib import Path
 
 import pytest
 import yaml
-
-from supervisor.cli import main
-from supervisor.protocol import load_protocol
-from supervisor.validate import CONTACT_TOLERANCE, PlanError, check_request
-from supervisor.yamlio import InputError
+from dualtip.supervisor.cli.main import main
+from dualtip.supervisor.inputs.protocol import load_protocol
+from dualtip.supervisor.inputs.validate import CONTACT_TOLERANCE, PlanError, check_request
+from dualtip.supervisor.inputs.yaml_lines import InputError
 
 ROOT = Path(__file__).resolve().parents[1]
 R = 2.5e-6  # sphere radius, m

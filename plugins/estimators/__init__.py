@@ -1,14 +1,15 @@
-"""Built-in guide estimators (`supervisor.guide`), registered like any third-party plugin."""
+"""Built-in guide estimators (`dualtip.supervisor.estimation.sphere_fit`), registered like any
+third-party plugin."""
 
 from __future__ import annotations
 
-from supervisor.hookspecs import hookimpl
+from dualtip.supervisor.hookspecs import hookimpl
 
 __all__ = ["dualtip_estimators"]
 
 
 @hookimpl
 def dualtip_estimators():
-    from supervisor.guide import ESTIMATORS
+    from dualtip.supervisor.estimation.sphere_fit import ESTIMATORS
 
     return dict(ESTIMATORS)

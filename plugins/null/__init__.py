@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-from supervisor.hookspecs import hookimpl
+from dualtip.supervisor.hookspecs import hookimpl
 
 __all__ = ["dualtip_rig_adapters"]
 
 
 @hookimpl
 def dualtip_rig_adapters():
-    from .adapter import make_setup
+    from dualtip.plugins.null.adapter import make_setup
 
     return {"null": make_setup}

@@ -15,9 +15,9 @@ from __future__ import annotations
 
 import math
 
-from supervisor.config import RigConfig
-from supervisor.registry import SetupRequest
-from supervisor.rig import Reading, Setup
+from dualtip.supervisor.inputs.rig_config import RigConfig
+from dualtip.supervisor.registry import SetupRequest
+from dualtip.supervisor.rig import Reading, Setup
 
 __all__ = ["FREE_AMPLITUDE", "NullClock", "NullConsole", "NullHandle", "NullRig", "make_setup"]
 
@@ -30,7 +30,7 @@ CIRCLE_PERIOD = 5.0
 
 
 class NullClock:
-    """Implements ``supervisor.rig.Clock``: virtual time that jumps to each deadline (s)."""
+    """Implements ``dualtip.supervisor.rig.Clock``: virtual time that jumps to each deadline (s)."""
 
     realtime = False
 
@@ -46,7 +46,7 @@ class NullClock:
 
 
 class NullRig:
-    """Implements ``supervisor.rig.Rig``: the same ``sample`` every call, stamped with the
+    """Implements ``dualtip.supervisor.rig.Rig``: the same ``sample`` every call, stamped with the
     clock's time; set-points are counted (``moves``), not applied."""
 
     def __init__(self, rig: RigConfig, clock: NullClock):
@@ -69,7 +69,7 @@ class NullRig:
 
 
 class NullHandle:
-    """Implements ``supervisor.rig.Haptic``: a hand tracing a slow circle in x–y (m); the
+    """Implements ``dualtip.supervisor.rig.Haptic``: a hand tracing a slow circle in x–y (m); the
     last force rendered is kept in ``force`` (N)."""
 
     __slots__ = ("_clock", "_omega", "force")
@@ -89,7 +89,7 @@ class NullHandle:
 
 
 class NullConsole:
-    """Implements ``supervisor.rig.Console``: nobody watches, nobody commands."""
+    """Implements ``dualtip.supervisor.rig.Console``: nobody watches, nobody commands."""
 
     def show(self, state: str, prompt: str, display=None) -> None:
         """Nothing is displayed."""

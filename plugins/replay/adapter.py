@@ -13,11 +13,10 @@ from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
-
-from supervisor.config import RigConfig
-from supervisor.recording import load
-from supervisor.registry import PluginError, SetupRequest
-from supervisor.rig import Reading, Setup
+from dualtip.supervisor.inputs.rig_config import RigConfig
+from dualtip.supervisor.records.hdf5 import load
+from dualtip.supervisor.registry import PluginError, SetupRequest
+from dualtip.supervisor.rig import Reading, Setup
 
 __all__ = ["ReplayClock", "ReplayConsole", "ReplayHaptic", "ReplayRig", "make_setup"]
 
@@ -41,7 +40,7 @@ class ReplayClock:
 
 
 class ReplayRig:
-    """Implements ``supervisor.rig.Rig`` from recorded columns; records what it is sent."""
+    """Implements ``dualtip.supervisor.rig.Rig`` from recorded columns; records what it is sent."""
 
     def __init__(self, ticks: dict[str, np.ndarray], rig: RigConfig, clock: ReplayClock):
         self._clock = clock
@@ -75,7 +74,8 @@ class ReplayRig:
 
 
 class ReplayHaptic:
-    """Implements ``supervisor.rig.Haptic``: the recorded handle; forces kept per tick (N)."""
+    """Implements ``dualtip.supervisor.rig.Haptic``: the recorded handle; forces kept per tick
+    (N)."""
 
     def __init__(self, ticks: dict[str, np.ndarray], clock: ReplayClock):
         self._clock = clock
@@ -91,7 +91,7 @@ class ReplayHaptic:
 
 
 class ReplayConsole:
-    """Implements ``supervisor.rig.Console``: the operator's recorded commands, on time."""
+    """Implements ``dualtip.supervisor.rig.Console``: the operator's recorded commands, on time."""
 
     def __init__(self, events: list[dict], rig: ReplayRig):
         self._rig = rig

@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-from pydantic import Field
-
-from supervisor.config import Model
-from supervisor.units import (
+from dualtip.supervisor.inputs.rig_config import Model
+from dualtip.supervisor.inputs.units import (
     Damping,
     Dimensionless,
     Force,
@@ -16,6 +14,7 @@ from supervisor.units import (
     SurfaceEnergy,
     Time,
 )
+from pydantic import Field
 
 __all__ = ["SimConfig"]
 
@@ -89,7 +88,7 @@ class Operator(Model):
 
 
 class Faults(Model):
-    """Sizes of the faults ``--sim-fault`` injects (``plugins.sim.faults``)."""
+    """Sizes of the faults ``--sim-fault`` injects (``dualtip.plugins.sim.faults``)."""
 
     drift_rate: LengthRate = Field(gt=0, description="growth of the amplitude offset, m/s")
     spike_force: Force = Field(gt=0, description="deflection spike on Tip I, N")

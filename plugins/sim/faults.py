@@ -10,8 +10,8 @@ and in the table of docs/faults.md.
 
 from __future__ import annotations
 
-from .rig import SimRig
-from .world import World
+from dualtip.plugins.sim.rig import SimRig
+from dualtip.plugins.sim.world import World
 
 __all__ = ["FAULTS", "SimFault", "inject"]
 

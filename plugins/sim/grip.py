@@ -42,10 +42,9 @@ from __future__ import annotations
 
 import math
 
-from supervisor.config import RigConfig
-
-from .config import SimConfig
-from .contacts import settle, support
+from dualtip.plugins.sim.config import SimConfig
+from dualtip.plugins.sim.contacts import settle, support
+from dualtip.supervisor.inputs.rig_config import RigConfig
 
 __all__ = ["Grip"]
 

@@ -6,7 +6,7 @@ __all__ = ["SimHandle"]
 
 
 class SimHandle:
-    """Implements ``supervisor.rig.Haptic``.
+    """Implements ``dualtip.supervisor.rig.Haptic``.
 
     ``mass`` (kg) and ``damping`` (N·s/m) are the device's; ``workspace`` is the half-range
     per axis (m); ``force_limit`` (N) is the device's own saturation. The hand's force is

@@ -7,16 +7,14 @@ knobs are prefixed ``sim_``.
 from __future__ import annotations
 
 import numpy as np
-
-from supervisor.rig import Reading
-
-from .world import World
+from dualtip.plugins.sim.world import World
+from dualtip.supervisor.rig import Reading
 
 __all__ = ["Controls", "SimRig", "VirtualClock"]
 
 
 class SimRig:
-    """Implements ``supervisor.rig.Rig`` on a ``World``."""
+    """Implements ``dualtip.supervisor.rig.Rig`` on a ``World``."""
 
     def __init__(self, world: World):
         self.world = world
@@ -81,7 +79,7 @@ class Controls:
 
 
 class VirtualClock:
-    """Implements ``supervisor.rig.Clock``: simulated time advanced in steps of ``dt`` (s).
+    """Implements ``dualtip.supervisor.rig.Clock``: simulated time advanced in steps of ``dt`` (s).
 
     Waiting steps the operator (and so the handle) and the world, so the simulation runs
     as fast as the computer allows.

@@ -4,18 +4,17 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from supervisor.config import RigConfig, load_model
-from supervisor.registry import SetupRequest
-from supervisor.rig import Setup
-from supervisor.yamlio import InputError
-
-from .config import SimConfig
-from .faults import FAULTS, inject
-from .handle import SimHandle
-from .microscope import Microscope
-from .operator import SimOperator, register
-from .rig import Controls, SimRig, VirtualClock, seeded
-from .world import Sphere, World
+from dualtip.plugins.sim.config import SimConfig
+from dualtip.plugins.sim.faults import FAULTS, inject
+from dualtip.plugins.sim.handle import SimHandle
+from dualtip.plugins.sim.microscope import Microscope
+from dualtip.plugins.sim.operator import SimOperator, register
+from dualtip.plugins.sim.rig import Controls, SimRig, VirtualClock, seeded
+from dualtip.plugins.sim.world import Sphere, World
+from dualtip.supervisor.inputs.rig_config import RigConfig, load_model
+from dualtip.supervisor.inputs.yaml_lines import InputError
+from dualtip.supervisor.registry import SetupRequest
+from dualtip.supervisor.rig import Setup
 
 __all__ = ["make_setup", "sim_config", "spheres_from_scene"]
 
@@ -53,7 +52,7 @@ def make_setup(rig: RigConfig, request: SetupRequest) -> Setup:
     """The ``sim`` rig adapter: a seeded world, its operator and a virtual clock.
 
     ``request.options["sim_faults"]``: ``(kind, at)`` pairs armed with
-    ``plugins.sim.faults.inject`` (``dualtip run --sim-fault KIND@TIME``).
+    ``dualtip.plugins.sim.faults.inject`` (``dualtip run --sim-fault KIND@TIME``).
     """
     sim = sim_config(request)
     seed = request.seed

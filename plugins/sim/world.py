@@ -15,13 +15,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-
-from supervisor.config import RigConfig
-
-from .config import SimConfig
-from .contacts import separate
-from .grip import Grip
-from .stages import ClosedLoopStage, ManualStage, Piezotube
+from dualtip.plugins.sim.config import SimConfig
+from dualtip.plugins.sim.contacts import separate
+from dualtip.plugins.sim.grip import Grip
+from dualtip.plugins.sim.stages import ClosedLoopStage, ManualStage, Piezotube
+from dualtip.supervisor.inputs.rig_config import RigConfig
 
 __all__ = ["Sphere", "World"]
 

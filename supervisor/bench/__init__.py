@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..cli import CommandTable, command
+from dualtip.supervisor.cli.main import CommandTable, command
 
 __all__ = ["BENCHES", "benchmark"]
 
@@ -17,7 +17,7 @@ benchmark = BENCHES.register
 
 
 def _load_builtin() -> None:
-    from . import guide, loop, pyramid  # noqa: F401
+    from dualtip.supervisor.bench import guide, loop, pyramid  # noqa: F401
 
 
 def _configure(parser: argparse.ArgumentParser) -> None:

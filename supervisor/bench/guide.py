@@ -10,7 +10,8 @@ has its guide. The bench, unlike the loop, reads the simulator's truth to score:
   coordinate its points are recorded in (Tip I: minus the nanostage readback; Tip II: the
   piezotube command, which has no readback, so the hysteresis and creep accumulated while
   exploring are part of the error).
-- ``crlb``: the Cramér–Rao bound on ``y0`` (`supervisor.guide.crlb_y0`) from the trial's own
+- ``crlb``: the Cramér–Rao bound on ``y0`` (`dualtip.supervisor.estimation.sphere_fit.crlb_y0`)
+from the trial's own
   kept points, placed at the tip's true positions, for the true centre, radius and tip
   height and the amplitude noise alone (``tapping.noise``); aggregated as the rms of the
   per-trial bounds; ``crlb_ratio`` = ``rms_nm / crlb_nm``.
@@ -34,11 +35,10 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-
-from ..cli import length, positive
-from ..guide import ESTIMATORS, crlb_y0
-from ..run import RunOptions, prepare
-from . import benchmark
+from dualtip.supervisor.bench import benchmark
+from dualtip.supervisor.cli.main import length, positive
+from dualtip.supervisor.estimation.sphere_fit import ESTIMATORS, crlb_y0
+from dualtip.supervisor.run import RunOptions, prepare
 
 __all__ = ["Trial", "guide_bench", "run_trial", "summarise_trials"]
 
@@ -208,7 +208,7 @@ def _configure(parser: argparse.ArgumentParser) -> None:
 
 def _sim_overrides(items: list[str]) -> dict:
     """``["a.b=1 nm", ...]`` as a nested ``sim_overrides`` block (values parsed as YAML)."""
-    from ..yamlio import InputError
+    from dualtip.supervisor.inputs.yaml_lines import InputError
 
     overrides: dict = {}
     for item in items:
@@ -236,7 +236,7 @@ def _print_table(rows: list[dict]) -> None:
 
 @benchmark("guide", "Monte Carlo localisation of the grasp line (SPEC §3)", _configure)
 def guide_command(args: argparse.Namespace) -> int:
-    from ..yamlio import InputError
+    from dualtip.supervisor.inputs.yaml_lines import InputError
 
     d = args.d
     if args.n < 4:

@@ -10,7 +10,7 @@ Two measurements, both on the real supervisor and loop (``dualtip run``'s wiring
    interlocks, sensing, the phase (couplings, detectors, automation), safety, and — on the
    ticks where an event fires — the machine's transition and the new leaf's plan.
 
-   - ``--rig null`` (``plugins.null``: fixed readings, a slowly circling handle): the
+   - ``--rig null`` (``dualtip.plugins.null``: fixed readings, a slowly circling handle): the
      machine is put straight into each of ``NULL_PHASES`` and ticked ``NULL_TICKS`` times
      there (no event fires: the readings hold the phase).
    - ``--rig sim``: the real protocol (``protocols/pick_place.yaml``) from start to
@@ -19,7 +19,8 @@ Two measurements, both on the real supervisor and loop (``dualtip run``'s wiring
      ticks) is timed apart and reported as ``sim_step_*``; it is not in ``tick_*``.
 
    ``max_rate_hz``: the highest rate whose period is at least twice the p99 tick.
-2. **Period error** on the wall clock (``supervisor.loop.WallClock``: sleep to just before
+2. **Period error** on the wall clock (``dualtip.supervisor.tick.loop.WallClock``: sleep to just
+before
    the deadline, then spin) for ``--seconds``: ``Loop.run`` itself (gc frozen, overruns
    counted as it counts them, but its fault on consecutive overruns disabled so that the
    run lasts ``--seconds``) on the same rig, its clock wrapped so each wait records how
@@ -41,11 +42,10 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-
-from ..cli import positive
-from ..loop import WallClock
-from ..run import Run, RunOptions, prepare
-from . import benchmark
+from dualtip.supervisor.bench import benchmark
+from dualtip.supervisor.cli.main import positive
+from dualtip.supervisor.run import Run, RunOptions, prepare
+from dualtip.supervisor.tick.loop import WallClock
 
 __all__ = ["NULL_PHASES", "NULL_TICKS", "PacedClock", "compute_time", "loop_bench",
            "wall_clock"]
@@ -281,7 +281,7 @@ def _print_table(result: dict) -> None:
 
 @benchmark("loop", "per-tick compute time and wall-clock period error of the loop", _configure)
 def loop_command(args: argparse.Namespace) -> int:
-    from ..yamlio import InputError
+    from dualtip.supervisor.inputs.yaml_lines import InputError
 
     if not 0.0 < args.rate <= 100_000.0:
         raise InputError("--rate", 0, "rate", f"expected a rate in (0, 100000] Hz, got {args.rate}")

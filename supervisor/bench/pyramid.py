@@ -43,12 +43,11 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-
-from ..cli import positive
-from ..config import RigConfig, load_model
-from ..run import RunOptions, prepare, summarise
-from ..yamlio import InputError
-from . import benchmark
+from dualtip.supervisor.bench import benchmark
+from dualtip.supervisor.cli.main import positive
+from dualtip.supervisor.inputs.rig_config import RigConfig, load_model
+from dualtip.supervisor.inputs.yaml_lines import InputError
+from dualtip.supervisor.run import RunOptions, prepare, summarise
 
 __all__ = ["PlanRefused", "pocket", "pyramid_bench", "pyramid_protocol", "run_trial", "saddle"]
 
@@ -156,7 +155,7 @@ def pyramid_protocol(seed: int, feedback: str = "assist", rig: RigConfig | None 
     """The randomized pyramid of trial ``seed`` as a protocol document (deterministic per
     seed); raises `PlanRefused` when it cannot be built. ``rig``/``sim``: the configurations
     it is planned for (default: config/rig.yaml, config/sim.yaml)."""
-    from plugins.sim.config import SimConfig
+    from dualtip.plugins.sim.config import SimConfig
 
     rig = rig or load_model(RigConfig, RIG)
     sim = sim or load_model(SimConfig, SIM)

@@ -8,11 +8,11 @@ Behaviours are registered per phase (the leaf state's name without its task pref
 
 from __future__ import annotations
 
-from .core import BEHAVIOURS, Behaviour, SimOperator, behaviour
+from dualtip.plugins.sim.operator.core import BEHAVIOURS, Behaviour, SimOperator, behaviour
 
 __all__ = ["BEHAVIOURS", "Behaviour", "SimOperator", "behaviour", "register"]
 
 
 def register() -> None:
     """Import the built-in behaviours (each module registers itself)."""
-    from . import alignment, coarse, pickplace, push  # noqa: F401
+    from dualtip.plugins.sim.operator import alignment, coarse, pickplace, push  # noqa: F401

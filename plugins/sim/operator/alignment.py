@@ -10,7 +10,7 @@ picture comes from the force they feel on the handle.
 
 from __future__ import annotations
 
-from .core import Behaviour, SimOperator, behaviour
+from dualtip.plugins.sim.operator.core import Behaviour, SimOperator, behaviour
 
 __all__ = ["Contact", "Explore", "Guided"]
 

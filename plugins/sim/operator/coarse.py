@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .core import Behaviour, SimOperator, behaviour
+from dualtip.plugins.sim.operator.core import Behaviour, SimOperator, behaviour
 
 __all__ = ["CoarsePlace", "CoarsePlaceI"]
 

@@ -8,8 +8,7 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
-
-from supervisor.machine import AWAITING_CONFIRM
+from dualtip.supervisor.machine.hierarchy import AWAITING_CONFIRM
 
 __all__ = ["BEHAVIOURS", "Behaviour", "SimOperator", "behaviour"]
 
@@ -51,7 +50,7 @@ def behaviour(*phases: str):
 
 
 class SimOperator:
-    """Implements ``supervisor.rig.Console`` and moves the simulated handle.
+    """Implements ``dualtip.supervisor.rig.Console`` and moves the simulated handle.
 
     ``tasks`` and ``scene`` are the protocol as the researcher wrote it (their plan and their
     map of the sample); ``microscope`` and ``controls`` are the rig's optics and knobs;

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 
-from .core import Behaviour, SimOperator, behaviour
+from dualtip.plugins.sim.operator.core import Behaviour, SimOperator, behaviour
 
 __all__ = ["Lost", "PickPlace", "Squeeze"]
 

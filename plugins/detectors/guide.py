@@ -1,0 +1,112 @@
+"""Detectors of tip alignment: the virtual guide (Eq. 5–7) and full contact (Eq. 3's A_CP).
+
+Imported by ``dualtip.supervisor.tick.phase`` so that they register in ``DETECTORS``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from dualtip.supervisor.estimation.sphere_fit import ContactPointCollector, FitRefused
+from dualtip.supervisor.machine.groups import LeafSpec
+from dualtip.supervisor.rig import Reading
+from dualtip.supervisor.tick.context import RunContext
+from dualtip.supervisor.tick.signals import APPROACH, Signals
+
+__all__ = ["CLEARANCE", "STEADY", "estimator_name", "full_contact", "guide"]
+
+CLEARANCE = 0.1e-6
+"""How far behind the nearest kept contact point (m, along the approach) the tip must be
+before the guide switches on."""
+STEADY = 20
+"""Consecutive samples (20 ms at 1 kHz) on the grasp line and at full contact before
+``contact`` fires."""
+
+
+def estimator_name(run: RunContext) -> str:
+    """The task's guide estimator: the protocol's ``estimator``, else the rig's default."""
+    return getattr(run.task.task, "estimator", None) or run.config.guide.estimator
+
+
+def _collector(spec: LeafSpec, run: RunContext) -> ContactPointCollector:
+    """The task's collector for the leaf's tip, created on first use from the rig's ``guide``
+    parameters and the tip's free amplitude ``A0`` (measured before its descent)."""
+    task, tip = run.task, spec.tip
+    if tip not in task.collectors:
+        guide = run.config.guide
+        low, high = guide.window
+        task.collectors[tip] = ContactPointCollector(
+            task.free_amplitude[tip], guide.points, guide.spacing, low, high)
+    return task.collectors[tip]
+
+
+def guide(spec: LeafSpec, run: RunContext):
+    """Offers every tick's tip position and amplitude to the tip's collector (the position
+    is the nanostage readback for Tip I, the piezotube command for Tip II, which has no
+    readback; both in the frame of ``tip_x``/``tip_y``); once it holds
+    ``n`` points, fits the configured estimator after each newly kept point.
+
+    An accepted fit stores the grasp line ``y0`` (m, the tip's frame), the fit and its points
+    in the task context; ``guided`` fires once the tip is next clear of the surface (free
+    amplitude, and ``CLEARANCE`` behind every kept point along its approach), so that the
+    guide's spring never drags the tip across the sphere (which would push it). A refused
+    fit (``FitRefused``) keeps the exploration going. ``known_radius`` is given the scene's
+    radius of the task's sphere and the tip's measured height (``h0`` if not measured).
+    """
+    task, tip = run.task, spec.tip
+    collector = _collector(spec, run)
+    name = estimator_name(run)
+    fit = run.registry.get("estimators", name)
+    known = {
+        "nominal_radius": run.scene.radius(task.task.sphere),
+        "tip_height": task.notes.get(f"tip_height_{tip}", run.config.alignment.h0),
+    }
+
+    measured = spec.actuator == "nanostage"
+    free = task.free_amplitude[tip] - run.config.alignment.detect_drop
+    approach = APPROACH[tip]
+    front = [math.inf]
+    """Smallest ``approach·x`` of the kept points, m: the contact nearest the tip's side."""
+
+    def check(reading: Reading, sig: Signals) -> str | None:
+        if front[0] < math.inf:
+            clear = approach * sig.tip_x < front[0] - CLEARANCE and sig.amplitude > free
+            return "guided" if clear else None
+        if measured:
+            x, y = -reading.nanostage[0], -reading.nanostage[1]
+        else:
+            x, y = sig.tip_x, sig.tip_y
+        if not collector.offer(x, y, sig.amplitude) or not collector.ready:
+            return None
+        points, amplitudes = collector.points, collector.amplitudes
+        try:
+            result = fit(points, amplitudes, **known)
+        except FitRefused as refusal:
+            task.notes[f"refusals_{tip}"] = task.notes.get(f"refusals_{tip}", 0) + 1
+            task.notes[f"last_refusal_{tip}"] = str(refusal)
+            return None
+        task.grasp_line[tip] = result.y0
+        task.fits[tip] = result
+        task.contact_points[tip] = (points, amplitudes)
+        task.notes[f"localised_at_{tip}"] = sig.t
+        front[0] = float((approach * points[:, 0]).min())
+        return None
+
+    return check
+
+
+def full_contact(spec: LeafSpec, run: RunContext):
+    """Fires ``contact`` once, on the grasp line (``|y − y0| ≤ guide.on_line``), the
+    amplitude stays at or below ``A_CP`` for ``STEADY`` samples. Off the line, or crossing
+    it for a few ticks while the guide pulls the tip over, it does not fire: touching the
+    flank is not the contact Eq. 3 latches ``x_CP`` on."""
+    threshold = run.task.couplings.A_CP
+    tolerance = run.config.guide.on_line
+    below = [0]
+
+    def check(reading: Reading, sig: Signals) -> str | None:
+        on_line = abs(sig.tip_y - sig.grasp_line) <= tolerance
+        below[0] = below[0] + 1 if on_line and sig.amplitude <= threshold else 0
+        return "contact" if below[0] >= STEADY else None
+
+    return check

@@ -1,0 +1,148 @@
+"""Event sources of grasp, pick-and-place and release (SPEC §2 steps 4–6, Table III).
+
+Each factory builds a ``check(reading, signals) -> event | None`` on leaf entry; the
+thresholds are the rig configuration's ``pick_place`` section. ``signals.force`` is
+``F_ao = F_I + F_II`` (Eq. 8), ``signals.grip_offset`` is ``F0`` and ``signals.tip_*`` the
+sphere's displacement since grasp (m).
+"""
+
+from __future__ import annotations
+
+import math
+
+from dualtip.supervisor.events.jump import JumpDetector
+from dualtip.supervisor.machine.groups import LeafSpec
+from dualtip.supervisor.rig import Reading
+from dualtip.supervisor.tick.context import RunContext
+from dualtip.supervisor.tick.signals import NAN, Signals
+
+__all__ = ["Level"]
+
+
+class Level:
+    """True after ``samples`` consecutive True conditions (debounces a noisy threshold)."""
+
+    __slots__ = ("_count", "samples")
+
+    def __init__(self, samples: int):
+        self.samples = samples
+        self._count = 0
+
+    def __call__(self, condition: bool) -> bool:
+        self._count = self._count + 1 if condition else 0
+        return self._count >= self.samples
+
+
+def _level(run: RunContext) -> Level:
+    return Level(run.config.pick_place.samples)
+
+
+def lift(spec: LeafSpec, run: RunContext):
+    """A → AB: the pull has begun, ``F_ao`` is ``lift_force`` below ``F0``."""
+    margin, level = run.config.pick_place.lift_force, _level(run)
+
+    def check(reading: Reading, sig: Signals) -> str | None:
+        return "lift" if level(sig.force < sig.grip_offset - margin) else None
+
+    return check
+
+
+def pulloff(spec: LeafSpec, run: RunContext):
+    """AB → BC: ``F_ao`` jumps up; ``z_PO`` is latched (task and signals) at that sample."""
+    config = run.config.pick_place
+    jump = JumpDetector(config.pull_off_jump, round(config.pull_off_window / run.dt))
+    task = run.task
+
+    def check(reading: Reading, sig: Signals) -> str | None:
+        if not jump(sig.force):
+            return None
+        task.pull_off_height = sig.pull_off_height = sig.tip_z
+        return "pulloff"
+
+    return check
+
+
+def detached(spec: LeafSpec, run: RunContext):
+    """BC → CD: the sphere is ``detach_margin`` above ``z_PO``."""
+    margin = run.config.pick_place.detach_margin
+
+    def check(reading: Reading, sig: Signals) -> str | None:
+        return "detached" if sig.tip_z > sig.pull_off_height + margin else None
+
+    return check
+
+
+def transport(spec: LeafSpec, run: RunContext):
+    """CD → D: the sphere has travelled ``transport_start`` horizontally since leaf entry."""
+    distance = run.config.pick_place.transport_start
+    start = [NAN, NAN]
+
+    def check(reading: Reading, sig: Signals) -> str | None:
+        if start[0] != start[0]:
+            start[0], start[1] = sig.tip_x, sig.tip_y
+        travelled = math.hypot(sig.tip_x - start[0], sig.tip_y - start[1])
+        return "transport" if travelled > distance else None
+
+    return check
+
+
+def placing(spec: LeafSpec, run: RunContext):
+    """D → DE: the sphere is ``place_drop`` below the highest point of the transport."""
+    drop = run.config.pick_place.place_drop
+    top = [-math.inf]
+
+    def check(reading: Reading, sig: Signals) -> str | None:
+        z = sig.tip_z
+        if z > top[0]:
+            top[0] = z
+        return "placing" if z < top[0] - drop else None
+
+    return check
+
+
+def back(spec: LeafSpec, run: RunContext):
+    """DE → E: the sphere is back at ``z_PO``."""
+
+    def check(reading: Reading, sig: Signals) -> str | None:
+        return "back" if sig.tip_z <= sig.pull_off_height else None
+
+    return check
+
+
+def descend(spec: LeafSpec, run: RunContext):
+    """E → EF: the sphere goes on down, ``detach_margin`` below ``z_PO``."""
+    margin = run.config.pick_place.detach_margin
+
+    def check(reading: Reading, sig: Signals) -> str | None:
+        return "descend" if sig.tip_z < sig.pull_off_height - margin else None
+
+    return check
+
+
+def placed(spec: LeafSpec, run: RunContext):
+    """→ F: on the substrate the force is back at ``F0`` (within ``contact_tolerance``)."""
+    tolerance, level = run.config.pick_place.contact_tolerance, _level(run)
+
+    def check(reading: Reading, sig: Signals) -> str | None:
+        return "placed" if level(sig.force >= sig.grip_offset - tolerance) else None
+
+    return check
+
+
+def lost(spec: LeafSpec, run: RunContext):
+    """Both tip forces back at ≈ 0: the sphere slipped out (A … D).
+
+    Marks the task ``lost`` and forgets the pick-up position, so that re-alignment runs in
+    the nanostage's own frame again.
+    """
+    limit, level = run.config.pick_place.lost_force, _level(run)
+    task = run.task
+
+    def check(reading: Reading, sig: Signals) -> str | None:
+        if not level(abs(sig.force_I) < limit and abs(sig.force_II) < limit):
+            return None
+        task.outcome = "lost"
+        task.pickup = None
+        return "lost"
+
+    return check

@@ -1,0 +1,1 @@
+"""The command line: ``dualtip`` and its commands, the phase stepper."""

@@ -1,0 +1,264 @@
+"""The ``dualtip`` command line. Bad input exits 2 with a one-line message, never a traceback."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from dualtip.supervisor.inputs.yaml_lines import InputError
+from dualtip.supervisor.registry import PluginError
+
+__all__ = ["COMMANDS", "CommandTable", "main"]
+
+EXIT_OK, EXIT_FAILED, EXIT_INPUT = 0, 1, 2
+
+Configure = Callable[[argparse.ArgumentParser], None]
+
+
+class CommandTable:
+    """Sub-commands by name: each with its help, ``configure(parser)`` adding its options,
+    and the function that runs it (``dualtip COMMAND`` here, ``dualtip bench NAME`` too)."""
+
+    def __init__(self):
+        self.entries: dict[str, tuple[str, Configure, Callable[[argparse.Namespace], int]]] = {}
+
+    def register(self, name: str, help: str, configure: Configure):
+        """Decorator registering the function that runs sub-command ``name``."""
+
+        def register(function):
+            self.entries[name] = (help, configure, function)
+            return function
+
+        return register
+
+    def add_to(self, parser: argparse.ArgumentParser, dest: str, metavar: str) -> None:
+        """One sub-parser per registered name, its options added by its ``configure``."""
+        sub = parser.add_subparsers(dest=dest, required=True, metavar=metavar)
+        for name, (help, configure, _) in self.entries.items():
+            configure(sub.add_parser(name, help=help, description=help))
+
+    def run(self, name: str, args: argparse.Namespace) -> int:
+        return self.entries[name][2](args)
+
+
+COMMANDS = CommandTable()
+command = COMMANDS.register
+
+
+def positive(kind: type = float):
+    """An argparse type: a number of ``kind`` greater than zero (else a usage error, exit 2)."""
+
+    def convert(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a {kind.__name__}, got {text!r}") from None
+        if not value > 0:
+            raise argparse.ArgumentTypeError(f"must be greater than 0, got {text!r}")
+        return value
+
+    return convert
+
+
+def length(text: str) -> float:
+    """An argparse type: a length with its unit (``0.3 um``), in m (else exit 2)."""
+    from dualtip.supervisor.inputs.units import parse_quantity
+
+    try:
+        value = parse_quantity(text, "m")
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"{exc} (e.g. '0.3 um')") from None
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be a positive length, got {text!r}")
+    return value
+
+
+def _run_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("protocol", type=Path, help="assembly protocol (YAML)")
+    parser.add_argument("--config", type=Path, help="rig configuration replacing the protocol's")
+    parser.add_argument("--sim", type=Path,
+                        help="simulation configuration replacing the protocol's")
+    parser.add_argument("--seed", type=int, help="seed of the simulated rig's noise")
+    parser.add_argument("--rig", default="sim", help="rig adapter NAME[:ARG] (default: sim)")
+    plugin_options(parser)
+    parser.add_argument("--feedback", choices=("feel", "assist"),
+                        help="pick-and-place feedback scheme, overriding the protocol")
+    parser.add_argument("--max-time", type=positive(float), default=900.0,
+                        help="simulated-time limit, s (default 900)")
+    parser.add_argument("--json", action="store_true",
+                        help="print the summary as one JSON object on the last line")
+    parser.add_argument("--record", type=Path, metavar="PATH.h5",
+                        help="record every tick and event to an HDF5 file")
+    parser.add_argument("--force", action="store_true",
+                        help="overwrite an existing recording")
+    parser.add_argument("--sim-fault", action="append", default=[], type=sim_fault,
+                        metavar="KIND@TIME",
+                        help="inject a fault in the simulated rig at TIME, e.g. "
+                             "photodiode_dropout@1.5s (repeatable; docs/faults.md)")
+
+
+def plugin_options(parser: argparse.ArgumentParser) -> None:
+    """``--plugin MODULE`` and ``--disable-plugin NAME``: every command that loads plugins."""
+    parser.add_argument("--plugin", action="append", default=[], metavar="MODULE",
+                        help="load one more plugin module (repeatable)")
+    parser.add_argument("--disable-plugin", action="append", default=[], metavar="NAME",
+                        dest="disable_plugin",
+                        help="block a plugin by name, built-in or not (repeatable; "
+                             "`dualtip plugins` lists the names)")
+
+
+def sim_fault(text: str) -> tuple[str, float]:
+    """``KIND@TIME`` → ``(kind, seconds)``; TIME may carry a unit (``1.5s``, ``200 ms``)."""
+    from dualtip.supervisor.inputs.units import parse_quantity
+
+    kind, at, when = text.partition("@")
+    if not at or not kind.strip() or not when.strip():
+        raise argparse.ArgumentTypeError(f"expected KIND@TIME (e.g. photodiode_dropout@1.5s), "
+                                         f"got {text!r}")
+    try:
+        seconds = parse_quantity(when.strip(), "s")
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"{text!r}: {exc}") from None
+    if not 0.0 <= seconds < float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r}: TIME must be a finite time ≥ 0 s")
+    return kind.strip(), seconds
+
+
+def run_options(args: argparse.Namespace):
+    """``RunOptions`` from the options ``_run_options`` defines (``run`` and ``step``)."""
+    from dualtip.supervisor.run import RunOptions
+
+    if args.sim_fault and args.rig.partition(":")[0] != "sim":
+        raise InputError("--sim-fault", None, "", f"needs the sim rig, not {args.rig!r}")
+    return RunOptions(protocol=args.protocol, config=args.config, sim=args.sim,
+                      seed=args.seed, rig=args.rig, plugins=tuple(args.plugin),
+                      disabled=tuple(args.disable_plugin),
+                      feedback=args.feedback, max_time=args.max_time,
+                      extra={"sim_faults": tuple(args.sim_fault)})
+
+
+def run_protocol(args: argparse.Namespace, drive: Callable[..., str | None]) -> int:
+    """Prepare a run, record it if asked, let ``drive(run)`` tick it, print the summary.
+
+    ``drive`` returns a reason to put in the summary (e.g. the operator quit) or None. The
+    recording is closed with the summary whatever happens, so nothing ticked is lost.
+    """
+    from dualtip.supervisor.run import prepare, summarise
+
+    run = prepare(run_options(args))
+    recorder = _recorder(run, args)
+    hook = run.registry.manager.hook
+    hook.dualtip_run_started(protocol=run.loaded.protocol, config=run.loaded.rig)
+    reason = None
+    try:
+        reason = drive(run)
+    finally:
+        summary = summarise(run)
+        if reason is not None:
+            summary["reason"] = reason
+        if recorder is not None:
+            recorder.close(summary)
+        hook.dualtip_run_finished(summary=summary)
+    _print_summary(summary, as_json=args.json)
+    return EXIT_OK if summary["ok"] else EXIT_FAILED
+
+
+@command("run", "run a protocol (on the simulated rig by default)", _run_options)
+def run_command(args: argparse.Namespace) -> int:
+    return run_protocol(args, lambda run: run.loop.run() and None)
+
+
+def _recorder(run, args: argparse.Namespace):
+    """The run's recorder when ``--record`` was given; an existing file is bad input."""
+    if args.record is None:
+        return None
+    from dualtip.supervisor.records.hdf5 import RecordingExists
+    from dualtip.supervisor.records.run_recorder import RunRecorder
+
+    try:
+        return RunRecorder(run, args.record, force=args.force)
+    except RecordingExists:
+        raise InputError(args.record, None, "--record",
+                         "the recording already exists; pass --force to overwrite it") from None
+    except OSError as exc:
+        raise InputError(args.record, None, "", f"cannot write recording ({exc})") from None
+
+
+def _plot_options(parser: argparse.ArgumentParser) -> None:
+    from dualtip.supervisor.records.figures import FIGURES
+
+    parser.add_argument("recording", type=Path, help="a recording made with --record")
+    parser.add_argument("--figure", required=True, choices=sorted(FIGURES),
+                        help="which figure to draw")
+    parser.add_argument("-o", "--output", type=Path, help="PNG to write (default: next to "
+                        "the recording, named after the figure)")
+
+
+@command("plot", "draw a standard figure from a recording", _plot_options)
+def plot_command(args: argparse.Namespace) -> int:
+    from dualtip.supervisor.records.figures import render
+
+    if not args.recording.is_file():
+        raise InputError(args.recording, None, "", "no such recording")
+    out = args.output or args.recording.with_name(f"{args.recording.stem}-{args.figure}.png")
+    try:
+        path = render(args.recording, args.figure, out)
+    except (ValueError, OSError) as exc:
+        raise InputError(args.recording, None, args.figure, str(exc)) from None
+    print(path)
+    return EXIT_OK
+
+
+def _print_summary(summary: dict, *, as_json: bool) -> None:
+    if as_json:
+        print(json.dumps(summary))
+        return
+    state = "ok" if summary["ok"] else "FAILED"
+    print(f"{summary['protocol']}: {state}, final state {summary['final_state']}, "
+          f"{summary['sim_time_s']:.3f} s simulated in {summary['wall_time_s']:.2f} s "
+          f"({summary['ticks']} ticks)")
+    for task in summary["tasks"]:
+        error = task.get("error_nm")
+        detail = f", error {error:.0f} nm" if isinstance(error, int | float) else ""
+        print(f"  {task['kind']} {task['sphere']}: {task['outcome']}{detail}")
+    if "fault" in summary:
+        print(f"  fault: {summary['fault']}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    # register the sub-commands: bench; validate, step, plugins, graph
+    from dualtip.supervisor import bench  # noqa: F401
+    from dualtip.supervisor.cli import commands  # noqa: F401
+
+    parser = argparse.ArgumentParser(
+        prog="dualtip", description="Supervisor for haptic teleoperated 3D microassembly with a "
+        "dual-tip AFM gripper, on a simulated rig or real hardware.")
+    COMMANDS.add_to(parser, "command", "COMMAND")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``dualtip`` console script; returns the exit status."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse: usage error (2) or --help (0), already printed
+        return int(exc.code or 0)
+    try:
+        return COMMANDS.run(args.command, args)
+    except (InputError, PluginError) as exc:
+        for line in str(exc).splitlines():
+            print(f"dualtip: error: {line}", file=sys.stderr)
+        return EXIT_INPUT
+    except KeyboardInterrupt:
+        print("dualtip: interrupted", file=sys.stderr)
+        return EXIT_FAILED
+
+
+if __name__ == "__main__":
+    from dualtip.supervisor.cli.main import main as package_main  # where commands register
+
+    sys.exit(package_main())

@@ -1,0 +1,1 @@
+"""What the supervisor estimates from measurements: guide fits, hysteresis, the scene layout."""

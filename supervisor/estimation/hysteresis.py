@@ -1,0 +1,121 @@
+"""Compensation of the piezotube's hysteresis: the set-point is pre-shaped so the tube lands
+where the supervisor meant it to (SPEC §3 item 6: Tip II has no readback).
+
+The tube's calibrated behaviour (rig config ``piezotube_model``) is one play operator of
+half-width ``r = span/2`` weighing ``w`` against the command ``c``::
+
+    p ← clamp(p, c − r, c + r)          (the play's state, m)
+    tube = (1 − w)·c + w·p              (m)
+
+so after a long excursion the tube lags its command by ``w·r`` and a reversal sweeps the lag
+across ``±w·r`` over one span. `PlayInverse` keeps its own copy of ``p`` from the commands it
+has actually sent and, for an intended position ``y``, sends the command the model maps onto
+``y`` (the inverse of this Prandtl–Ishlinskii operator is piecewise linear): inside the play
+``c = (y − w·p)/(1 − w)``; on its upper edge ``c = y + w·r``; on its lower edge
+``c = y − w·r``. The compensated command is kept within the stage's travel and maximum step
+per tick (`Safety` checks the intended set-point; this keeps the command the tube receives
+within the same limits), and the state follows what was really sent, so a clamped tick
+costs accuracy only until the model has caught up.
+
+What no model of commands can cancel stays: creep (the tube's slow drift), a wrong
+calibration, and the play's state before the first command (assumed at rest at zero, as the
+tube is powered up; an excursion over one span settles it whatever it was).
+"""
+
+from __future__ import annotations
+
+from dualtip.supervisor.inputs.rig_config import PiezotubeModel, RigConfig, Stage
+from dualtip.supervisor.rig import Reading, Rig
+
+__all__ = ["CompensatedRig", "PlayInverse", "compensated"]
+
+
+class PlayInverse:
+    """Per-axis inverse of the piezotube's play hysteresis (see the module docstring).
+
+    ``width`` is the play's weight ``w`` (0 ≤ w < 1), ``span`` its full width (m);
+    ``travel`` the per-axis half-range (m) and ``max_step`` the largest command change per
+    call (m) the result is kept within. `command` fills ``out`` with the command (m) that
+    puts the tube at the intended ``(x, y, z)`` (m); plain floats, no allocation.
+    """
+
+    __slots__ = ("_half", "_last", "_max_step", "_play", "_travel", "_width")
+
+    def __init__(self, *, width: float, span: float, travel: tuple[float, float, float],
+                 max_step: float):
+        if not 0.0 <= width < 1.0 or span < 0.0 or max_step <= 0.0:
+            raise ValueError(f"need 0 <= width < 1, span >= 0, max_step > 0; got "
+                             f"{width=}, {span=}, {max_step=}")
+        self._width = width
+        self._half = span / 2.0
+        self._travel = tuple(travel)
+        self._max_step = max_step
+        self._play = [0.0, 0.0, 0.0]
+        self._last = [0.0, 0.0, 0.0]
+
+    def command(self, x: float, y: float, z: float, out: list[float]) -> None:
+        """The command (m) for the intended tube position ``(x, y, z)`` (m), into ``out``."""
+        out[0] = self._axis(0, x)
+        out[1] = self._axis(1, y)
+        out[2] = self._axis(2, z)
+
+    def _axis(self, axis: int, target: float) -> float:
+        width, half, play = self._width, self._half, self._play[axis]
+        command = (target - width * play) / (1.0 - width)
+        if command > play + half:
+            command = target + width * half
+        elif command < play - half:
+            command = target - width * half
+        last, step, bound = self._last[axis], self._max_step, self._travel[axis]
+        command = min(max(command, last - step, -bound), last + step, bound)
+        self._last[axis] = command
+        self._play[axis] = min(max(play, command - half), command + half)
+        return command
+
+    def position(self, axis: int) -> float:
+        """Where the model puts the tube on ``axis`` after the last command, m."""
+        command = self._last[axis]
+        return command + self._width * (self._play[axis] - command)
+
+
+class CompensatedRig:
+    """A rig adapter whose piezotube commands go through a `PlayInverse`.
+
+    Every other call, and any adapter-specific attribute, is the wrapped adapter's
+    (``adapter``).
+    """
+
+    __slots__ = ("_out", "adapter", "inverse")
+
+    def __init__(self, adapter: Rig, inverse: PlayInverse):
+        self.adapter = adapter
+        self.inverse = inverse
+        self._out = [0.0, 0.0, 0.0]
+
+    def read(self) -> Reading:
+        return self.adapter.read()
+
+    def move(self, actuator: str, x: float, y: float, z: float) -> None:
+        if actuator == "piezotube":
+            out = self._out
+            self.inverse.command(x, y, z, out)
+            x, y, z = out[0], out[1], out[2]
+        self.adapter.move(actuator, x, y, z)
+
+    def stop(self) -> None:
+        self.adapter.stop()
+
+    def __getattr__(self, name: str):
+        return getattr(self.adapter, name)
+
+
+def compensated(adapter: Rig, config: RigConfig) -> Rig:
+    """``adapter`` with the piezotube's hysteresis compensated per ``config.piezotube_model``;
+    ``adapter`` itself when the model is off or has no hysteresis."""
+    model: PiezotubeModel = config.piezotube_model
+    if not model.compensate or model.hysteresis == 0.0:
+        return adapter
+    stage: Stage = config.stages.piezotube
+    inverse = PlayInverse(width=model.hysteresis, span=model.hysteresis_span,
+                          travel=tuple(t / 2.0 for t in stage.travel), max_step=stage.max_step)
+    return CompensatedRig(adapter, inverse)

@@ -1,0 +1,1 @@
+"""Shared parts of event sources (detectors): jump detection on a measured force."""

@@ -1,0 +1,2 @@
+"""What the researcher writes: the rig configuration, the protocol, units, YAML lines,
+validation."""

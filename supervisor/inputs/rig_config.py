@@ -1,0 +1,302 @@
+"""The rig configuration: the published constants of the rig, validated at the edge.
+
+`config/rig.yaml` holds the values of the method (SPEC §1, §3). Everything is SI floats
+once loaded; YAML may write units ("0.3 um", "2.8 N/m").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal, TypeVar
+
+from dualtip.supervisor.inputs.units import (
+    Dimensionless,
+    Force,
+    Frequency,
+    Length,
+    LengthPerVolt,
+    LengthRate,
+    Stiffness,
+    Time,
+)
+from dualtip.supervisor.inputs.yaml_lines import InputError, LineMap, load_yaml, locate
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+__all__ = [
+    "ActuatorName",
+    "Cantilever",
+    "Couplings",
+    "Guide",
+    "Haptic",
+    "Model",
+    "OverridesAt",
+    "PickPlace",
+    "PiezotubeModel",
+    "RigConfig",
+    "Safety",
+    "Stage",
+    "load_model",
+    "validate_model",
+]
+
+ActuatorName = Literal["motorized", "manual", "piezotube", "nanostage"]
+Vec3 = tuple[Length, Length, Length]
+
+
+class Model(BaseModel):
+    """Base of every configuration model: unknown keys are errors, values are frozen."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Stage(Model):
+    """One positioning stage; positions run over ``±travel/2`` about its centre (m)."""
+
+    travel: Vec3 = Field(description="full travel per axis, m")
+    resolution: Length = Field(gt=0, description="smallest step, m")
+    closed_loop: bool = Field(description="True when the stage reports its position")
+    max_step: Length = Field(gt=0, description="largest set-point change per tick, m")
+
+    @model_validator(mode="after")
+    def _positive_travel(self) -> Stage:
+        if min(self.travel) <= 0:
+            raise ValueError("travel must be positive on every axis")
+        return self
+
+
+class Stages(Model):
+    """The four stages of SPEC §1."""
+
+    motorized: Stage
+    manual: Stage
+    piezotube: Stage
+    nanostage: Stage
+
+
+class Cantilever(Model):
+    """Optical-lever constants of one cantilever (Eq. 1 and Eq. 2)."""
+
+    beta: LengthPerVolt = Field(gt=0, description="amplitude per photodiode volt, m/V (Eq. 1)")
+    k_n: Stiffness = Field(gt=0, description="normal stiffness, N/m (Eq. 2)")
+    S_n: LengthPerVolt = Field(gt=0, description="static sensitivity, m/V (Eq. 2)")
+
+
+class Cantilevers(Model):
+    I: Cantilever  # noqa: E741 - the method's name for Tip I
+    II: Cantilever
+
+
+class Haptic(Model):
+    """The 3-DoF haptic device and the displacement scaling."""
+
+    workspace: Vec3 = Field(description="half-range of the handle per axis, m")
+    force_limit: Force = Field(gt=0, le=3.0, description="per-axis force limit, N (never > 3)")
+    alpha_d: Dimensionless = Field(gt=0, description="actuator metres per handle metre")
+
+
+class Guide(Model):
+    """Exploration and virtual-guide parameters (Eq. 5–7)."""
+
+    points: int = Field(ge=4, description="contact points n before the fit")
+    spacing: Length = Field(gt=0, description="minimum spacing d between kept points, m")
+    window: tuple[float, float] = Field(description="kept amplitude window, fractions of A0")
+    estimator: str = Field(description="name of the guide estimator")
+    on_line: Length = Field(30e-9, gt=0,
+                            description="|y − y0| within which the tip is on the grasp line, m")
+
+
+class Couplings(Model):
+    """Coefficients of the feedback laws (SPEC §3)."""
+
+    alpha_a: Stiffness = Field(gt=0, description="Eq. 3 amplitude scaling, N/m")
+    k_x: Stiffness = Field(ge=0, description="Eq. 3 contact spring, N/m")
+    A_CP: Length = Field(gt=0, description="Eq. 3 full-contact amplitude, m")
+    k_y: Stiffness = Field(ge=0, description="Eq. 4 grasp-line spring, N/m")
+    alpha_f_feel: Dimensionless = Field(gt=0, description="Eq. 9 force scaling, N/N")
+    alpha_f_assist: Dimensionless = Field(gt=0, description="Eq. 10 force scaling, N/N")
+    k_z: Stiffness = Field(ge=0, description="Eq. 10 transport spring, N/m")
+
+
+class Alignment(Model):
+    """Automatic substrate detection (SPEC §2 step 1)."""
+
+    h0: Length = Field(gt=0, description="tip height above the substrate during alignment, m")
+    approach_speed: LengthRate = Field(gt=0, description="lowering speed while searching, m/s")
+    detect_drop: Length = Field(gt=0, description="amplitude drop below A0 that means surface, m")
+    settle_time: Time = Field(ge=0, description="wait after the retract before alignment, s")
+    stack_level: Length = Field(
+        0.0, ge=0, description="nanostage z set before a task that places onto spheres, m: "
+        "the sample rises this much under the tips (stopping early if a tip senses a "
+        "surface), leaving the lift more of the z travel")
+
+
+class PickPlace(Model):
+    """Event thresholds of grasp, pick-and-place and release (SPEC §2 steps 4–6, Table III).
+
+    Forces are the summed tip force ``F_ao`` against the grip offset ``F0`` (N); heights
+    are the sphere's ``z`` above its pick-up height (m). Level detectors need ``samples``
+    consecutive samples so that one noisy sample (≈ 1.4 nN rms on the sum) cannot fire them.
+    """
+
+    record_time: Time = Field(gt=0, description="averaging of F_I0, F_II0 at grasp, s")
+    lift_force: Force = Field(gt=0, description="F_ao this far below F0: lift-off begun, N")
+    pull_off_jump: Force = Field(gt=0, description="rise of F_ao within the window: pull-off, N")
+    pull_off_window: Time = Field(gt=0, description="span of the pull-off jump, s")
+    lost_force: Force = Field(gt=0, description="both |F_I|, |F_II| below this: lost, N")
+    detach_margin: Length = Field(gt=0, description="z beyond z_PO: detached / descending, m")
+    transport_start: Length = Field(gt=0, description="horizontal travel: transport begun, m")
+    place_drop: Length = Field(gt=0, description="z below the transport height: placing, m")
+    contact_tolerance: Force = Field(gt=0, description="F_ao back within this of F0: placed, N")
+    samples: int = Field(ge=1, description="consecutive samples a level detector needs")
+    release_distance: Length = Field(gt=0, description="each tip moves apart along y, m")
+    release_speed: LengthRate = Field(gt=0, description="speed of the tips moving apart, m/s")
+
+
+class Safety(Model):
+    """Limits the supervisor enforces after every coupling."""
+
+    force_limit: Force = Field(gt=0, le=3.0, description="per-axis haptic force limit, N")
+    stale_after: Time = Field(gt=0, description="a measurement older than this is stale, s")
+    fault_ramp: Time = Field(gt=0, description="time to ramp the haptic force to zero, s")
+    max_overruns: int = Field(ge=1, description="consecutive overruns that raise a fault")
+    max_tip_force: Force = Field(gt=0, description="measured force on a tip that faults, N")
+    amplitude_excess: Length = Field(
+        gt=0, description="amplitude above the latched free amplitude A0 that faults, m")
+
+
+class PiezotubeModel(Model):
+    """The piezotube's calibrated hysteresis, compensated by the supervisor
+    (`dualtip.supervisor.estimation.hysteresis`): one play operator of full width
+    ``hysteresis_span`` weighing
+    ``hysteresis`` against the command. On a real rig both come from a calibration (the
+    tube's lag against an interferometer or a closed-loop stage over slow triangle sweeps);
+    the default rig's match the simulator's tube. Without the section: no compensation."""
+
+    hysteresis: Dimensionless = Field(
+        0.0, ge=0, lt=1, description="weight of the play: lag after a long excursion is "
+        "hysteresis·span/2")
+    hysteresis_span: Length = Field(1e-6, gt=0, description="full width of the play, m")
+    compensate: bool = Field(True, description="pre-compensate the piezotube's set-points")
+
+
+class Push(Model):
+    """Pushing a sphere along the substrate with Tip I (``push`` task)."""
+
+    back_off: Length = Field(1.5e-6, gt=0, description="Tip I backs off this far after a push, m")
+    overshoot: Length = Field(30e-9, ge=0,
+                              description="push this far past the target: seats it on a layer, m")
+
+
+class RigConfig(Model):
+    """Everything the supervisor knows about the rig (`config/rig.yaml`)."""
+
+    stages: Stages
+    cantilevers: Cantilevers
+    haptic: Haptic
+    couplings: Couplings
+    guide: Guide
+    alignment: Alignment
+    pick_place: PickPlace
+    push: Push = Push()
+    safety: Safety
+    piezotube_model: PiezotubeModel = Field(default_factory=PiezotubeModel)
+    rate: Frequency = Field(gt=0, le=10_000, description="tick rate of the loop, Hz")
+
+
+M = TypeVar("M", bound=BaseModel)
+
+
+def _deep_merge(base: Any, override: Any) -> Any:
+    if isinstance(base, dict) and isinstance(override, dict):
+        merged = dict(base)
+        for key, value in override.items():
+            merged[key] = _deep_merge(base.get(key), value) if key in base else value
+        return merged
+    return override
+
+
+@dataclass(frozen=True, slots=True)
+class OverridesAt:
+    """Where inline overrides were written: the file, its line map and their key path.
+
+    A protocol's ``rig_overrides`` are ``OverridesAt(protocol, lines, ("rig_overrides",))``;
+    an error in an overridden key then names the protocol's file, line and key.
+    """
+
+    path: Path
+    lines: LineMap
+    key: tuple[str | int, ...]
+
+
+def _without_tags(loc: tuple, data: Any) -> tuple:
+    """``loc`` without the parts pydantic inserts for unions: a discriminated union's tag
+    (a non-final part naming no key of its mapping but equal to one of its values, so
+    ``tasks.0.pick_place.target`` is written ``tasks.0.target``) and a union member's type
+    (``tuple[...]``).
+    """
+    kept, node = [], data
+    for position, part in enumerate(loc):
+        unknown = isinstance(part, str) and not (isinstance(node, dict) and part in node)
+        is_tag = (unknown and isinstance(node, dict) and position + 1 < len(loc)
+                  and part in map(str, node.values()))
+        if is_tag or (unknown and "[" in part):
+            continue
+        kept.append(part)
+        try:
+            node = node[part]
+        except (KeyError, IndexError, TypeError):
+            node = None
+    return tuple(kept)
+
+
+def _overridden(loc: tuple, overrides: Any) -> bool:
+    """True when the value at ``loc`` was written (or replaced) by ``overrides``."""
+    node = overrides
+    for part in loc:
+        if not isinstance(node, dict):
+            return True
+        if part not in node:
+            return False
+        node = node[part]
+    return True
+
+
+def validate_model(model: type[M], data: Any, path: str | Path, lines: LineMap, *,
+                   overrides: dict | None = None,
+                   overrides_at: OverridesAt | None = None) -> M:
+    """Validate ``data`` as ``model``; the first error becomes an ``InputError`` with its line.
+
+    An error in a key that ``overrides`` wrote is reported where ``overrides_at`` says.
+    """
+    try:
+        return model.model_validate(data)
+    except ValidationError as exc:
+        error = exc.errors(include_url=False)[0]
+        loc = _without_tags(error["loc"], data)
+        if overrides_at is not None and overrides and loc and _overridden(loc, overrides):
+            path, lines, loc = overrides_at.path, overrides_at.lines, (*overrides_at.key, *loc)
+        where = locate(loc, lines)
+        message = error["msg"].removeprefix("Value error, ")
+        if error["type"] == "missing":
+            message = "required key is missing"
+        elif error["type"] == "extra_forbidden":
+            message = "unknown key"
+        raise InputError(path, where.line, where.key, message) from None
+
+
+def load_model(model: type[M], path: str | Path, overrides: dict | None = None, *,
+               overrides_at: OverridesAt | None = None) -> M:
+    """Load a YAML file as ``model``, with optional inline overrides merged on top.
+
+    ``overrides_at`` says where the overrides were written, for error messages.
+    """
+    data, lines = load_yaml(path)
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise InputError(path, 1, "", "expected a mapping at the top level")
+    if overrides:
+        data = _deep_merge(data, overrides)
+    return validate_model(model, data, path, lines, overrides=overrides,
+                          overrides_at=overrides_at)

@@ -1,0 +1,1 @@
+"""The protocol as a hierarchical state machine: its phase groups, their overrides, the graph."""

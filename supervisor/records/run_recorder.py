@@ -1,0 +1,131 @@
+"""Recording a run: the glue between the loop, the machine and the ``Recorder``.
+
+Per tick it appends the measurements, set-points, handle position and haptic force (one
+tuple, ≈ 1 µs); per event the transition and, when a guide is fitted, its contact points
+and fit; operator commands are recorded as events from source ``operator`` (what the
+replay adapter feeds back). The file flushes at least once a wall-clock second.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime as dt
+import sys
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from dualtip.supervisor.inputs.yaml_lines import load_yaml
+from dualtip.supervisor.records.hdf5 import Recorder, package_versions
+
+__all__ = ["OPERATOR", "RunRecorder", "couplings_label", "run_metadata"]
+
+OPERATOR = "operator"
+"""Event source of commands given by the operator (confirm, again, abort, …)."""
+
+
+def couplings_label(phase) -> str:
+    """Active couplings of a phase as one string, e.g. ``x:AmplitudeX(...) y:GraspLineY(...)``."""
+    if phase is None or not phase.couplings:
+        return "none"
+    axes = "xyz"
+    return " ".join(f"{axes[axis]}:{coupling!r}" for axis, coupling in phase.couplings)
+
+
+def run_metadata(run, argv: list[str] | None = None) -> dict[str, Any]:
+    """What a recording keeps about how the run was made (protocol and config as loaded)."""
+    loaded = run.loaded
+    sim_data, _ = load_yaml(loaded.sim_path) if loaded.sim_path.exists() else ({}, {})
+    return {
+        "protocol": loaded.protocol.model_dump(mode="json"),
+        "protocol_path": str(loaded.path),
+        "rig_config": loaded.rig.model_dump(mode="json"),
+        "rig_config_path": str(loaded.rig_path),
+        "sim_config": sim_data,
+        "sim_config_path": str(loaded.sim_path),
+        "seed": run.seed,
+        "rig_adapter": run.adapter,
+        "argv": list(sys.argv if argv is None else argv),
+        "versions": package_versions(),
+        "start_time": dt.datetime.now(dt.UTC).isoformat(),
+    }
+
+
+class _RecordingConsole:
+    """Passes the console through, recording every command the operator gives."""
+
+    def __init__(self, console, recorder: RunRecorder):
+        self._console, self._recorder = console, recorder
+
+    def show(self, state: str, prompt: str, display=None) -> None:
+        self._console.show(state, prompt, display)
+
+    def poll(self) -> str | None:
+        command = self._console.poll()
+        if command is not None:
+            self._recorder.recorder.event(self._recorder.t, command, OPERATOR, "")
+        return command
+
+    def __getattr__(self, name: str):
+        return getattr(self._console, name)
+
+
+class RunRecorder:
+    """Records one prepared run into ``path`` (refuses an existing file unless ``force``)."""
+
+    def __init__(self, run, path: str | Path, *, force: bool = False,
+                 argv: list[str] | None = None):
+        self.run = run
+        self.recorder = Recorder(path, metadata=run_metadata(run, argv), force=force,
+                                 chunk_ticks=1024)
+        self.t = 0.0
+        self._state = 0
+        self._couplings = 0
+        run.setup.console = _RecordingConsole(run.setup.console, self)
+        run.supervisor.console = run.setup.console
+        run.loop.observers.append(self.tick)
+        run.event_observers.append(self.event)
+
+    def _codes(self) -> None:
+        sup = self.run.supervisor
+        self._state = self.recorder.code(sup.state)
+        self._couplings = self.recorder.code(couplings_label(sup.phase))
+
+    def tick(self, reading, sig, handle, cmd) -> None:
+        """Tick observer: one row per tick."""
+        self.t = reading.t
+        setpoints = self.run.supervisor.run.setpoints
+        n, p = setpoints["nanostage"], setpoints["piezotube"]
+        r, m, f = reading.nanostage, reading.motorized, cmd.force
+        self.recorder.append_tick(
+            (reading.t, handle[0], handle[1], handle[2], n[0], n[1], n[2], r[0], r[1], r[2],
+             p[0], p[1], p[2], sig.amplitude_I, sig.amplitude_II, sig.force_I, sig.force_II,
+             f[0], f[1], f[2], m[0], m[1], m[2]),
+            self._state, self._couplings)
+        self.recorder.maybe_flush()
+
+    def event(self, t: float, event: str, source: str, dest: str) -> None:
+        """Event observer: the transition, and the guide when one was fitted."""
+        self.recorder.event(t, event, source, dest)
+        self._codes()
+        if event == "guided":
+            self._guide(t, dest)
+
+    def _guide(self, t: float, dest: str) -> None:
+        task = self.run.supervisor.run.task
+        tip = "II" if ".alignII." in dest else "I"
+        collector, fit = task.collectors.get(tip), task.fits.get(tip)
+        if collector is None:
+            return
+        self.recorder.guide(tip, t, collector.points, collector.amplitudes, _fit_dict(fit))
+
+    def close(self, summary: Mapping[str, Any]) -> None:
+        self.recorder.close(summary)
+
+
+def _fit_dict(fit) -> dict[str, Any] | None:
+    if fit is None:
+        return None
+    data = dataclasses.asdict(fit)
+    return {"centre_m": list(data.pop("centre")), "radius_m": data.pop("radius"),
+            "y0_m": data.pop("y0"), **data}

@@ -1,0 +1,28 @@
+"""Behaviour is kept across refactors: the pick-and-place (both schemes) and pyramid runs
+reproduce, for seed 1, the summaries in ``tests/fixtures`` (taken before the namespace move;
+wall-clock time aside)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from dualtip.supervisor.cli.main import main
+
+ROOT = Path(__file__).resolve().parents[1]
+FIXTURES = ROOT / "tests" / "fixtures"
+
+
+@pytest.mark.parametrize(("fixture", "protocol", "options"), [
+    ("summary_pick_place.json", "pick_place.yaml", []),
+    ("summary_pick_place_feel.json", "pick_place.yaml", ["--feedback", "feel"]),
+    ("summary_pyramid.json", "pyramid.yaml", []),
+], ids=["pick_place-assist", "pick_place-feel", "pyramid"])
+def test_run_reproduces_its_summary(capsys, fixture, protocol, options):
+    status = main(["run", str(ROOT / "protocols" / protocol), "--json", *options])
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    summary.pop("wall_time_s")
+    expected = json.loads((FIXTURES / fixture).read_text())
+    assert status == 0
+    assert summary == expected
