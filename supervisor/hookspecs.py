@@ -99,5 +99,12 @@ def dualtip_state_entered(state: str, event: str, t: float) -> None:
 
 
 @hookspec
+def dualtip_event_rejected(event: str, state: str, t: float) -> None:
+    """``event`` was fired at time ``t`` (s) in ``state``, which does not accept it; the
+    state is kept and the run records ``invalid:<event>``. Called once per event and visit
+    of a state."""
+
+
+@hookspec
 def dualtip_run_finished(summary: Mapping[str, Any]) -> None:
     """The run ended; ``summary`` is what ``dualtip run --json`` prints."""

@@ -12,11 +12,20 @@ from typing import Any
 import pluggy
 from dualtip.supervisor import hookspecs
 
-__all__ = ["PluginError", "Registry", "SetupRequest", "build_registry"]
+__all__ = ["PluginError", "Registry", "SetupRequest", "UnknownPlugin", "build_registry"]
 
 
 class PluginError(Exception):
     """A plugin could not be loaded, or a name was not provided by any plugin."""
+
+
+class UnknownPlugin(PluginError):
+    """A plugin to disable that no entry point or ``--plugin`` module is called."""
+
+    def __init__(self, name: str, known: Iterable[str]):
+        self.name = name
+        super().__init__(f"cannot disable plugin {name!r}: no such plugin; known: "
+                         f"{', '.join(sorted(known)) or 'none'}")
 
 
 @dataclass(frozen=True, slots=True)
@@ -100,8 +109,7 @@ def build_registry(extra_modules: Iterable[str] = (), *, entry_points: bool = Tr
         manager.load_setuptools_entrypoints(hookspecs.PROJECT)
     unknown = [name for name in disable if name not in known]
     if unknown:
-        raise PluginError(f"cannot disable plugin {unknown[0]!r}: no such plugin; known: "
-                          f"{', '.join(sorted(known)) or 'none'}")
+        raise UnknownPlugin(unknown[0], known)
     for name in extra_modules:
         if manager.is_blocked(name):
             continue

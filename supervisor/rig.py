@@ -8,7 +8,10 @@ Positions are in metres, forces in newtons, signals in volts, time in seconds.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
+
+if TYPE_CHECKING:
+    from dualtip.supervisor.tick.signals import Signals
 
 __all__ = [
     "ACTUATORS",
@@ -44,7 +47,11 @@ class Reading:
 
 @runtime_checkable
 class Rig(Protocol):
-    """Measurements in, set-points out."""
+    """Measurements in, set-points out.
+
+    The loop calls ``read`` once a tick, then ``move`` for the actuator the phase drives (if
+    any), and ``stop`` once when the run ends. Nothing else is called.
+    """
 
     def read(self) -> Reading:
         """Return the latest sample (may reuse one object between calls)."""
@@ -61,7 +68,11 @@ class Rig(Protocol):
 
 @runtime_checkable
 class Haptic(Protocol):
-    """The haptic interface: handle position out, force in."""
+    """The haptic interface: handle position out, force in.
+
+    The loop calls ``position`` and then ``apply_force`` once a tick, and
+    ``apply_force(0, 0, 0)`` when the run ends.
+    """
 
     def position(self) -> tuple[float, float, float]:
         """Handle position in the device frame, m."""
@@ -74,20 +85,37 @@ class Haptic(Protocol):
 
 @runtime_checkable
 class Console(Protocol):
-    """What the operator sees on screen and the commands they give."""
+    """What the operator sees on screen and the commands they give.
 
-    def show(self, state: str, prompt: str) -> None:
-        """Display the current phase and what the operator is asked to do."""
+    The machine calls ``show`` on entering every state and when an automatic step waits for
+    the operator's ``confirm``; the loop calls ``poll`` once a tick.
+    """
+
+    def show(self, state: str, prompt: str, display: Signals) -> None:
+        """Display the current state and what the operator is asked to do.
+
+        ``display`` is the supervisor's live ``Signals`` (forces, amplitudes, the driven point
+        since grasp, …), updated in place every tick: read it, never write it.
+        """
         ...
 
     def poll(self) -> str | None:
-        """Return a pending operator command (``confirm``, ``abort`` …) or None."""
+        """Return a pending operator command or None.
+
+        Commands: ``confirm``, ``again``, ``abort``, ``pause``, ``resume``, ``reset``; one the
+        current state does not accept is recorded as ``invalid:<command>`` and changes nothing.
+        """
         ...
 
 
 @runtime_checkable
 class Clock(Protocol):
-    """Time source of the loop: virtual on the simulated rig, wall clock on hardware."""
+    """Time source of the loop: virtual on the simulated rig, wall clock on hardware.
+
+    The loop reads ``realtime`` (a real-time clock's late ticks count as overruns), calls
+    ``now`` at least once a tick (the interlocks' staleness check) and ``wait_until`` after
+    every tick; a virtual clock advances the world there.
+    """
 
     realtime: bool
 
@@ -105,8 +133,10 @@ class Setup:
     """What a rig adapter hands the supervisor: the devices and the clock.
 
     ``truth`` is for the run summary and benchmarks only (a simulator's ground truth of
-    sphere positions); the loop and the couplings never read it. ``duration`` (s) bounds
-    a run whose data ends (a replay).
+    sphere positions); the loop and the couplings never read it. If it has
+    ``report(task_context) -> dict``, the summary merges that into each task's entry (the
+    simulator's ``final_m``, ``error_nm``). ``duration`` (s) bounds a run whose data ends
+    (a replay).
     """
 
     rig: Rig

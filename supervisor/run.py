@@ -15,11 +15,18 @@ from dualtip.supervisor.inputs.rig_config import OverridesAt, RigConfig
 from dualtip.supervisor.inputs.validate import (
     PlanError,
     check_request,
-    coupling_errors,
     plugin_errors,
+    registry_errors,
 )
-from dualtip.supervisor.machine.hierarchy import Supervisor, new_task_contexts
-from dualtip.supervisor.registry import PluginError, Registry, SetupRequest, build_registry
+from dualtip.supervisor.inputs.yaml_lines import InputError, locate
+from dualtip.supervisor.machine.hierarchy import INVALID, Supervisor, new_task_contexts
+from dualtip.supervisor.registry import (
+    PluginError,
+    Registry,
+    SetupRequest,
+    UnknownPlugin,
+    build_registry,
+)
 from dualtip.supervisor.rig import Clock, Console, Haptic, Rig, Setup
 from dualtip.supervisor.tick.context import RunContext
 from dualtip.supervisor.tick.loop import Loop
@@ -93,9 +100,16 @@ def load_checked(options: RunOptions) -> tuple[Loaded, Registry]:
     missing = plugin_errors(loaded)
     if missing:
         raise PlanError(missing)
-    registry = build_registry((*protocol.plugin_modules, *options.plugins),
-                              disable=(*protocol.disabled_plugins, *options.disabled))
-    errors = coupling_errors(loaded, registry)
+    disabled = protocol.disabled_plugins
+    try:
+        registry = build_registry((*protocol.plugin_modules, *options.plugins),
+                                  disable=(*disabled, *options.disabled))
+    except UnknownPlugin as exc:
+        if exc.name not in disabled:
+            raise
+        where = locate(("plugins", "disable", disabled.index(exc.name)), loaded.lines)
+        raise InputError(loaded.path, where.line, where.key, str(exc)) from None
+    errors = registry_errors(loaded, registry)
     if errors:
         raise PlanError(errors)
     return loaded, registry
@@ -128,7 +142,14 @@ def prepare(options: RunOptions, *, observers: tuple[Callable, ...] = ()) -> Run
             observe(t, event, source, dest)
         hook.dualtip_state_entered(state=dest, event=event, t=t)
 
-    supervisor = Supervisor(run, setup.console, Signals(), notify)
+    def reject(t: float, event: str, state: str) -> None:
+        record = (t, f"{INVALID}{event}", state, state)
+        events.append(record)
+        for observe in event_observers:
+            observe(*record)
+        hook.dualtip_event_rejected(event=event, state=state, t=t)
+
+    supervisor = Supervisor(run, setup.console, Signals(), notify, reject)
     max_time = options.max_time if setup.duration is None else min(options.max_time,
                                                                   setup.duration)
     loop = Loop(setup, supervisor, rate=rig.rate, observers=observers, max_time=max_time,
@@ -168,6 +189,9 @@ def summarise(run: Run) -> dict[str, Any]:
         "tasks": tasks,
         "clamps": dict(run.loop.safety.reports),
     }
+    if sup.rejected:
+        summary["invalid_events"] = [{"state": state, "event": event, "count": count}
+                                     for (state, event), count in sup.rejected.items()]
     if sup.faults:
         summary["faults"] = [{"t_s": round(t, 6), "reason": why} for t, why in sup.faults]
     if final == "fault":

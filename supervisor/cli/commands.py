@@ -121,13 +121,11 @@ def _graph_options(parser: argparse.ArgumentParser) -> None:
 @command("graph", "print the protocol's state machine (Mermaid or Graphviz DOT)",
          _graph_options)
 def graph_command(args: argparse.Namespace) -> int:
-    from dualtip.supervisor.inputs.protocol import load_protocol
     from dualtip.supervisor.machine.graph import render
+    from dualtip.supervisor.run import load_checked
 
-    loaded = load_protocol(args.protocol, rig_path=args.config)
+    loaded, registry = load_checked(_options(args))
     protocol = loaded.protocol
-    registry = build_registry((*protocol.plugin_modules, *args.plugin),
-                              disable=(*protocol.disabled_plugins, *args.disable_plugin))
     print(render(protocol.name, protocol.tasks, args.format,
                  registry.table("phase_groups")))
     return EXIT_OK

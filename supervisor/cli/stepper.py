@@ -100,7 +100,7 @@ class Stepper:
                     f"A_II {sig.amplitude_II * NM:.1f} nm  F_I {sig.force_I * NN:.1f} nN  "
                     f"F_II {sig.force_II * NN:.1f} nN  tip (x,y,z) ({sig.tip_x * UM:.3f}, "
                     f"{sig.tip_y * UM:.3f}, {sig.tip_z * UM:.3f}) µm")
-        prompt = getattr(self.run.setup.console, "prompt", "")
+        prompt = sup.prompt
         if prompt:
             self._print(f"   prompt: {prompt}")
 

@@ -49,6 +49,10 @@ class TaskBase(Model):
         default_factory=dict,
         description="GROUP.LEAF.AXIS → coupling name: sets that leaf's coupling on that axis",
     )
+    detectors: dict[str, list[Annotated[str, Field(min_length=1)]]] = Field(
+        default_factory=dict,
+        description="GROUP.LEAF → detector names: event sources added to that leaf's own",
+    )
 
 
 class PickPlace(TaskBase):

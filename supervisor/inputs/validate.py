@@ -1,7 +1,7 @@
 """Checks that a schema-valid protocol describes a possible plan, each error located.
 
 ``plan_errors`` needs only the protocol and the rig configuration (``load_protocol`` runs it,
-so ``dualtip run`` refuses an impossible plan before ticking); ``coupling_errors`` needs the
+so ``dualtip run`` refuses an impossible plan before ticking); ``registry_errors`` needs the
 plugin registry; ``check_request`` asks the rig adapter to check what it would load (the
 ``sim`` adapter validates ``sim.yaml`` with the protocol's ``sim_overrides``) without
 building anything. ``dualtip validate`` runs all three.
@@ -29,9 +29,9 @@ __all__ = [
     "CONTACT_TOLERANCE",
     "PlanError",
     "check_request",
-    "coupling_errors",
     "plan_errors",
     "plugin_errors",
+    "registry_errors",
 ]
 
 CONTACT_TOLERANCE = 50e-9
@@ -175,19 +175,89 @@ def _coupling_keys(task) -> Iterator[tuple[str, str, str, str, str]]:
         yield key, name, group, leaf, axis
 
 
-def _check_coupling_keys(report: _Report, index: int, task, registry) -> None:
+def _leaf_error(task, registry, group: str, leaf: str, form: str) -> str | None:
+    """Why ``group.leaf`` names no leaf of ``task``'s phase groups, or None."""
     groups = TASK_GROUPS[task.kind]
-    for key, _, group, leaf, axis in _coupling_keys(task):
+    if group not in groups:
+        return (f"no group {group!r} in a {task.kind} task; its groups: {', '.join(groups)} "
+                f"(write {form})")
+    provided = registry.provided["phase_groups"].get(group)
+    if provided is None:
+        return None  # reported once, by _check_groups
+    leaves = [spec.name for spec in provided.factory.leaves]
+    if leaf not in leaves:
+        return (f"no leaf {leaf!r} in group {group!r}; its leaves: {', '.join(leaves)} "
+                f"(write {form})")
+    return None
+
+
+def _unknown(registry, kind: str, name: str) -> str | None:
+    """``unknown coupling 'x'; available: …`` when no plugin provides ``name``, else None."""
+    available = registry.names(kind)
+    if name in available:
+        return None
+    label = kind[:-1].replace("_", " ")
+    return f"unknown {label} {name!r}; available: {', '.join(available) or 'none'}"
+
+
+def _check_couplings(report: _Report, index: int, task, registry) -> None:
+    for key, name, group, leaf, axis in _coupling_keys(task):
         where = ("tasks", index, "couplings", key)
-        if group not in groups:
-            report.add(where, f"no group {group!r} in a {task.kind} task; its groups: "
-                              f"{', '.join(groups)} (write GROUP.LEAF.AXIS)")
-        elif leaf not in (leaves := [spec.name for spec in
-                                     registry.get("phase_groups", group).leaves]):
-            report.add(where, f"no leaf {leaf!r} in group {group!r}; its leaves: "
-                              f"{', '.join(leaves)} (write GROUP.LEAF.AXIS)")
-        elif axis not in AXES:
-            report.add(where, f"axis {axis!r} is not one of x, y, z (write GROUP.LEAF.AXIS)")
+        problem = _leaf_error(task, registry, group, leaf, "GROUP.LEAF.AXIS")
+        if problem is None and axis not in AXES:
+            problem = f"axis {axis!r} is not one of x, y, z (write GROUP.LEAF.AXIS)"
+        if problem is not None:
+            report.add(where, problem)
+        if (unknown := _unknown(registry, "couplings", name)) is not None:
+            report.add(where, unknown)
+
+
+def _check_detectors(report: _Report, index: int, task, registry) -> None:
+    for key, names in task.detectors.items():
+        group, _, leaf = key.partition(".")
+        where = ("tasks", index, "detectors", key)
+        problem = _leaf_error(task, registry, group, leaf, "GROUP.LEAF")
+        if problem is not None:
+            report.add(where, problem)
+            continue
+        provided = registry.provided["phase_groups"].get(group)
+        own = provided.factory.leaf(leaf).detectors if provided is not None else ()
+        for position, name in enumerate(names):
+            if (unknown := _unknown(registry, "detectors", name)) is not None:
+                report.add((*where, position), unknown)
+            elif name in own or name in names[:position]:
+                report.add((*where, position),
+                           f"detector {name!r} is already active in {key}")
+
+
+def _check_groups(report: _Report, protocol, registry, reported: set) -> None:
+    """Every phase group a task expands to, and every coupling, detector and automation
+    its leaves name, must be provided by a plugin (one that is loaded and not disabled).
+    Each missing name is reported once, at the first task that needs it."""
+    for index, task in enumerate(protocol.tasks):
+        feedback = getattr(task, "feedback", "")
+        for group in TASK_GROUPS[task.kind]:
+            provided = registry.provided["phase_groups"].get(group)
+            needs: list[tuple[str, str, str]] = []
+            if provided is None:
+                needs.append(("phase_groups", group, f"a {task.kind} task"))
+            else:
+                for spec in provided.factory.leaves:
+                    used = f"leaf {group}.{spec.name}"
+                    needs.extend(("couplings", name.format(feedback=feedback), used)
+                                 for _, name in spec.couplings)
+                    needs.extend(("detectors", name, used) for name in spec.detectors)
+                    if spec.automation:
+                        needs.append(("automations", spec.automation, used))
+            for kind, name, user in needs:
+                available = registry.names(kind)
+                if (kind, name) in reported or name in available:
+                    continue
+                reported.add((kind, name))
+                report.add(("tasks", index, "kind"),
+                           f"{user} uses {kind[:-1].replace('_', ' ')} {name!r}, which no "
+                           f"plugin provides (is its plugin disabled?); available: "
+                           f"{', '.join(available) or 'none'}")
 
 
 def plan_errors(path: Path, protocol, lines: LineMap, rig: RigConfig) -> list[InputError]:
@@ -216,18 +286,16 @@ def plugin_errors(loaded) -> list[InputError]:
     return report.errors
 
 
-def coupling_errors(loaded, registry) -> list[InputError]:
-    """The tasks' ``couplings`` overrides: a ``GROUP.LEAF.AXIS`` key that names no leaf of
-    the task's phase groups, or a coupling name that no plugin provides."""
+def registry_errors(loaded, registry) -> list[InputError]:
+    """What the protocol names that no loaded plugin provides: the phase groups its tasks
+    expand to and the couplings, detectors and automations of their leaves, and the tasks'
+    ``couplings`` (``GROUP.LEAF.AXIS``) and ``detectors`` (``GROUP.LEAF``) overrides — a key
+    naming no leaf of the task's groups, or a name no plugin provides."""
     report = _Report(loaded.path, loaded.lines)
-    available = registry.names("couplings")
+    _check_groups(report, loaded.protocol, registry, set())
     for index, task in enumerate(loaded.protocol.tasks):
-        _check_coupling_keys(report, index, task, registry)
-        for key, name, *_ in _coupling_keys(task):
-            if name not in available:
-                report.add(("tasks", index, "couplings", key),
-                           f"unknown coupling {name!r}; available: "
-                           f"{', '.join(available) or 'none'}")
+        _check_couplings(report, index, task, registry)
+        _check_detectors(report, index, task, registry)
     return report.errors
 
 

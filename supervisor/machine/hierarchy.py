@@ -17,26 +17,39 @@ operator command leaves it: ``reset`` re-enters the leaf the fault interrupted (
 ``resume`` does), ``abort`` ends the run in ``failed``. With nobody to reset (the headless
 simulated operator never does) the run ends in ``fault`` once the ramp is complete and the
 console had no command pending on that tick (``finished``).
+
+An event the current state does not accept (a detector naming an event its leaf has no
+transition for, ``confirm`` where nothing awaits it, a name no state knows) changes nothing:
+it is *rejected* — logged once as a warning naming the event and the state, reported to
+``reject(t, event, state)`` (the run records it as ``invalid:<event>``) and counted in
+``rejected``. Repeats in the same visit of a state are only counted (a detector that
+fires every tick must not flood the log or the record).
 """
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Callable, Mapping
 from typing import Any
 
 from dualtip.supervisor.machine.groups import NEXT, TASK_GROUPS, GroupSpec, LeafSpec
-from dualtip.supervisor.machine.overrides import with_couplings
+from dualtip.supervisor.machine.overrides import with_overrides
 from dualtip.supervisor.rig import Console, Reading
 from dualtip.supervisor.tick.context import RunContext, TaskContext
 from dualtip.supervisor.tick.hold import Hold
 from dualtip.supervisor.tick.phase import Phase
 from dualtip.supervisor.tick.signals import Signals
+from transitions import MachineError
 from transitions.extensions.nesting import HierarchicalMachine, NestedState
 
-__all__ = ["AWAITING_CONFIRM", "TERMINAL", "Supervisor", "build_states"]
+__all__ = ["AWAITING_CONFIRM", "INVALID", "TERMINAL", "Supervisor", "build_states"]
+
+log = logging.getLogger(__name__)
 
 AWAITING_CONFIRM = "confirm to continue"
 """How the console prompt ends while an automatic transition waits for the operator."""
+INVALID = "invalid:"
+"""Prefix of a rejected event as the run records it: ``invalid:confirm``."""
 
 TERMINAL = ("done", "failed", "fault")
 """States a run may end in (``fault`` only once its hold has ramped the force to zero)."""
@@ -118,13 +131,21 @@ class Supervisor:
     """The machine's model: routes events, builds the phase of each leaf it enters.
 
     ``notify`` is called as ``notify(t, event, source, dest)`` after each change (the plugin
-    hook and the recorder hang off it).
+    hook and the recorder hang off it); ``reject`` as ``reject(t, event, state)`` for an
+    event ``state`` does not accept (see the module docstring). ``prompt`` is what the
+    console was last shown.
     """
 
     def __init__(self, run: RunContext, console: Console, signals: Signals,
-                 notify: Callable[[float, str, str, str], None] | None = None):
+                 notify: Callable[[float, str, str, str], None] | None = None,
+                 reject: Callable[[float, str, str], None] | None = None):
         self.run, self.console, self.signals = run, console, signals
-        self.notify = notify
+        self.notify, self.reject = notify, reject
+        self.prompt = ""
+        self.rejected: dict[tuple[str, str], int] = {}
+        """How often each ``(state, event)`` was rejected."""
+        self._refused: set[str] = set()
+        """Events rejected since the current state was entered."""
         self.reading: Reading | None = None
         self.handle: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self.phase: Phase | None = None
@@ -137,7 +158,7 @@ class Supervisor:
                                            run.registry.table("phase_groups"))
         self.machine = _Machine(
             model=self, states=states, transitions=transitions, initial=states[0]["name"],
-            auto_transitions=False, ignore_invalid_triggers=True, send_event=True,
+            auto_transitions=False, send_event=True,
             before_state_change=self._leaving, after_state_change=self._entered,
             model_attribute="state",
         )
@@ -173,13 +194,16 @@ class Supervisor:
         if event == "confirm" and self.pending is not None:
             event, self.pending = self.pending, None
         elif event not in ALWAYS_IMMEDIATE and self._waits_for_operator():
+            if event in self._refused or event not in self.machine.get_triggers(self.state):
+                self._rejected(event)
+                return False
             if self.pending is None:
                 self.pending = event
                 prompt = f"{event}: {AWAITING_CONFIRM}"
                 self.phase = Hold(self.state, prompt, self.run.config.safety.fault_ramp)
-                self.console.show(self.state, prompt, self.signals)
+                self._show(self.state, prompt)
             return False
-        return self.trigger(event)
+        return self._trigger(event)
 
     def fail(self, reason: str) -> bool:
         """Go to ``fault`` for ``reason`` (kept for the summary); no-op when already there."""
@@ -188,7 +212,31 @@ class Supervisor:
         self.fault_reason = reason
         t = self.reading.t if self.reading is not None else 0.0
         self.faults.append((t, reason))
-        return self.trigger("fault")
+        return self._trigger("fault")
+
+    def _trigger(self, event: str) -> bool:
+        """Trigger ``event`` on the machine; True when the state changed. An event the state
+        does not accept is rejected (module docstring), never raised to the loop."""
+        if event not in self._refused and event in self.machine.events:
+            try:
+                return self.trigger(event)
+            except MachineError:
+                pass
+        self._rejected(event)
+        return False
+
+    def _rejected(self, event: str) -> None:
+        state = self.state
+        key = (state, event)
+        self.rejected[key] = self.rejected.get(key, 0) + 1
+        if event in self._refused:
+            return
+        self._refused.add(event)
+        t = self.reading.t if self.reading is not None else 0.0
+        log.warning("event %r is not accepted in state %s at t = %.3f s: recorded as %s%s, "
+                    "state kept", event, state, t, INVALID, event)
+        if self.reject is not None:
+            self.reject(t, event, state)
 
     def _waits_for_operator(self) -> bool:
         if self.finished:
@@ -203,6 +251,7 @@ class Supervisor:
         transition = event_data.transition
         source = transition.source if transition else ""
         self.pending = None
+        self._refused.clear()
         self._enter_leaf(self.state, event_data.event.name)
         if self.notify is not None:
             t = self.reading.t if self.reading is not None else 0.0
@@ -215,17 +264,22 @@ class Supervisor:
             index = int(head[4:]) - 1
             run.current = index
             group, _, leaf = rest.partition(".")
-            spec = with_couplings(run.registry.get("phase_groups", group).leaf(leaf), group,
-                                 run.task.task)
+            spec = with_overrides(run.registry.get("phase_groups", group).leaf(leaf), group,
+                                  run.task.task)
         elif state in HOLDS:
             self.phase = Hold(state, self._hold_prompt(state), run.config.safety.fault_ramp)
-            self.console.show(state, self.phase.spec.prompt, self.signals)
+            self._show(state, self.phase.spec.prompt)
             return
         else:
             spec = IDLE
         self.phase = Phase(state, spec, run, self.reading, self.handle)
         self.phase.latch(run, self.signals)
         prompt = spec.prompt.format(**self._prompt_fields()) if spec.prompt else state
+        self._show(state, prompt)
+
+    def _show(self, state: str, prompt: str) -> None:
+        """The console's screen: the state, what the operator is asked, the live signals."""
+        self.prompt = prompt
         self.console.show(state, prompt, self.signals)
 
     def _hold_prompt(self, state: str) -> str:
