@@ -1,5 +1,6 @@
 """``dualtip plugins`` and third-party plugins: the example package ``examples/damped_x``
-found through its entry point or loaded with ``--plugin``, and used from a protocol."""
+(a coupling and a detector) found through its entry point or loaded with ``--plugin``, and
+used from a protocol."""
 
 import json
 import math
@@ -10,6 +11,7 @@ from pathlib import Path
 
 import pytest
 from dualtip.supervisor.cli.main import main
+from dualtip.supervisor.records.hdf5 import load
 from dualtip.supervisor.tick.signals import Signals
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -60,6 +62,7 @@ def test_unknown_coupling_lists_the_available_ones(capsys, monkeypatch):
     assert f"{PROTOCOL}:" in err and "tasks.0.couplings.coarse.lowerI.z" in err
     assert "unknown coupling 'viscous'; available: " in err
     assert "null" in err.split("available: ", 1)[1]
+    assert "tasks.0.detectors.pickplace.F.0: unknown detector 'auto_release'; available: " in err
     assert main(["validate", str(PROTOCOL), "--plugin", "dualtip_damped_x"]) == 0
 
 
@@ -86,8 +89,10 @@ def cli(*args: str, path: list[Path], commands: str = "") -> subprocess.Complete
 
 def test_installed_example_is_found_through_its_entry_point(installed):
     result = cli("plugins", "--json", path=[installed, EXAMPLE])
-    viscous = row(json.loads(result.stdout), "couplings", "viscous")
-    assert (viscous["plugin"], viscous["distribution"]) == ("damped_x", "dualtip-damped-x 0.1.0")
+    rows = json.loads(result.stdout)
+    for kind, name in (("couplings", "viscous"), ("detectors", "auto_release")):
+        found = row(rows, kind, name)
+        assert (found["plugin"], found["distribution"]) == ("damped_x", "dualtip-damped-x 0.1.0")
 
 
 def test_protocol_uses_the_plugin_coupling_in_its_phase(installed):
@@ -96,6 +101,48 @@ def test_protocol_uses_the_plugin_coupling_in_its_phase(installed):
     lowering = result.stdout.split("== task1.coarse.lowerI ")[1].split("step>")[0]
     assert "couplings: z: Viscous(axis='z'" in lowering
     assert result.returncode == 1, result.stderr
+
+
+def test_protocol_runs_with_the_plugins_coupling_and_its_detector(installed, tmp_path):
+    """The whole protocol: ``viscous`` is Tip I's z coupling while the tip is lowered, and
+    ``auto_release`` takes the release itself, a hold after the vertical stop — sooner than
+    the operator reacts, and with no operator command."""
+    recording = tmp_path / "run.h5"
+    result = cli("run", str(PROTOCOL), "--json", "--record", str(recording),
+                 path=[installed, EXAMPLE])
+    assert result.returncode == 0, result.stderr
+    assert json.loads(result.stdout.splitlines()[-1])["final_state"] == "done"
+    run = load(recording)
+    states, couplings = run.ticks["state"], run.ticks["couplings"]
+    assert set(couplings[states == "task1.coarse.lowerI"]) == {
+        "z:Viscous(axis='z', damping=50000 N·s/m, tau=0.02 s)"}
+    placed = next(e["t_s"] for e in run.events if e["dest"] == "task1.pickplace.F")
+    released = next(e for e in run.events if e["source"] == "task1.pickplace.F")
+    assert (released["event"], released["dest"]) == ("confirm", "task1.release.apartII")
+    assert 0.1 <= released["t_s"] - placed < 0.1 + 0.01  # HOLD, plus a few restarts at most
+    assert not [e for e in run.events if e["source"] == "operator"
+                and placed <= e["t_s"] <= released["t_s"]]
+
+
+@pytest.mark.parametrize(("forces_nN", "fires_at"), [
+    ([125.0] * 150, 100),
+    ([92.0, 109.0, 118.0, *[125.0] * 150], 103),
+    ([125.0] * 60 + [140.0] + [125.0] * 150, 161),
+], ids=["steady", "settling", "a-jump-restarts-the-wait"])
+def test_auto_release_confirms_after_the_force_has_held(monkeypatch, forces_nN, fires_at):
+    monkeypatch.syspath_prepend(str(EXAMPLE))
+    from types import SimpleNamespace
+
+    from dualtip_damped_x.release import auto_release
+
+    check = auto_release(None, SimpleNamespace(dt=1e-3))
+    signals = Signals()
+    fired = []
+    for force in forces_nN:
+        signals.force = force * 1e-9
+        fired.append(check(None, signals))
+    assert fired.index("confirm") == fires_at
+    assert set(fired[:fires_at]) == {None}
 
 
 def test_viscous_coupling_opposes_the_tip_motion(monkeypatch):
