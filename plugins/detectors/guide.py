@@ -1,6 +1,6 @@
 """Detectors of tip alignment: the virtual guide (Eq. 5–7) and full contact (Eq. 3's A_CP).
 
-Imported by ``dualtip.supervisor.tick.phase`` so that they register in ``DETECTORS``.
+Provided as ``guide`` and ``full_contact`` by ``dualtip.plugins.detectors``.
 """
 
 from __future__ import annotations

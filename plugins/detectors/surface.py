@@ -1,4 +1,4 @@
-"""Event sources: small callables checked every tick that name an event when they fire.
+"""Detector ``surface``: the substrate under a lowered tip, from its tapping amplitude.
 
 A detector is built when its leaf is entered (``factory(spec, run)``) and called as
 ``detector(reading, signals)``; it returns an event name or None. The machine is

@@ -86,7 +86,8 @@ class Stepper:
                 pass
 
     def show(self) -> None:
-        """The phase block: state, switches, couplings, key readings, the prompt."""
+        """The phase block: state, switches, couplings, detectors and automation, key
+        readings, the prompt."""
         sup = self.run.supervisor
         phase, sig = sup.phase, sup.signals
         self._print(f"== {sup.state}  (t = {self.entered_at:.3f} s)")
@@ -96,6 +97,8 @@ class Stepper:
             self._print(f"   actuator: {spec.actuator or 'none'}   "
                         f"photodiode: {spec.photodiode or 'none'}   "
                         f"couplings: {couplings or 'none'}")
+            self._print(f"   detectors: {', '.join(spec.detectors) or 'none'}   "
+                        f"automation: {spec.automation or 'none'}")
         self._print(f"   readings: A_I {sig.amplitude_I * NM:.1f} nm  "
                     f"A_II {sig.amplitude_II * NM:.1f} nm  F_I {sig.force_I * NN:.1f} nN  "
                     f"F_II {sig.force_II * NN:.1f} nN  tip (x,y,z) ({sig.tip_x * UM:.3f}, "
