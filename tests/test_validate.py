@@ -3,13 +3,16 @@ pass, impossible ones are refused with the file, line and key of the offending e
 
 import math
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 import yaml
+from dualtip.plugins.phases.pickplace import PICKPLACE
 from dualtip.supervisor.cli.main import main
 from dualtip.supervisor.inputs.protocol import load_protocol
 from dualtip.supervisor.inputs.validate import CONTACT_TOLERANCE, PlanError, check_request
 from dualtip.supervisor.inputs.yaml_lines import InputError
+from dualtip.supervisor.machine.overrides import with_overrides
 
 ROOT = Path(__file__).resolve().parents[1]
 R = 2.5e-6  # sphere radius, m
@@ -133,3 +136,41 @@ def test_adapter_without_validate_is_not_checked():
         raise AssertionError("built")
 
     assert check_request(factory, None, None) is None
+
+
+@pytest.mark.parametrize(("field", "overrides", "key", "message"), [
+    ("couplings", {"nowhere.lowerI.z": "null"}, "couplings.nowhere.lowerI.z",
+     "no group 'nowhere' in a pick_place task; its groups: coarse, alignI"),
+    ("couplings", {"coarse.hover.z": "null"}, "couplings.coarse.hover.z",
+     "no leaf 'hover' in group 'coarse'; its leaves: place, level, lowerII"),
+    ("couplings", {"coarse.lowerI.w": "null"}, "couplings.coarse.lowerI.w",
+     "axis 'w' is not one of x, y, z (write GROUP.LEAF.AXIS)"),
+    ("detectors", {"push.push": ["lost"]}, "detectors.push.push",
+     "no group 'push' in a pick_place task"),
+    ("detectors", {"pickplace.G": ["lost"]}, "detectors.pickplace.G",
+     "no leaf 'G' in group 'pickplace'"),
+    ("detectors", {"pickplace.F": ["lost", "lost"]}, "detectors.pickplace.F.1",
+     "detector 'lost' is already active in pickplace.F"),
+    ("detectors", {"coarse.lowerI": ["surface"]}, "detectors.coarse.lowerI.0",
+     "detector 'surface' is already active in coarse.lowerI"),
+    ("detectors", {"coarse.lowerI": ["sonar"]}, "detectors.coarse.lowerI.0",
+     "unknown detector 'sonar'; available: back, descend"),
+], ids=["coupling-group", "coupling-leaf", "coupling-axis", "detector-group", "detector-leaf",
+        "detector-twice", "detector-the-leaf-has", "detector-unknown"])
+def test_a_tasks_overrides_name_leaves_and_plugins_that_exist(tmp_path, capsys, field,
+                                                               overrides, key, message):
+    path = write(tmp_path, [sphere("s1", 0.0, 0.0)],
+                 [pick("s1", 12 * UM, 4 * UM, **{field: overrides})])
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert f": tasks.0.{key}: {message}" in err
+
+
+def test_detectors_a_task_adds_run_after_the_leafs_own():
+    task = SimpleNamespace(couplings={"pickplace.DE.z": "null"},
+                           detectors={"pickplace.DE": ["lost"], "pickplace.D": ["back"]})
+    spec = with_overrides(PICKPLACE.leaf("DE"), "pickplace", task)
+    assert spec.detectors == ("back", "placed", "lost")
+    assert spec.couplings == (("z", "null"),)
+    assert with_overrides(PICKPLACE.leaf("F"), "pickplace", task) == PICKPLACE.leaf("F")
