@@ -23,10 +23,18 @@ stages:
     closed_loop: true
     max_step: 50 nm
 
-piezotube_model:     # Tip II's tube hysteresis, calibrated; the supervisor pre-compensates it
+piezotube_model:     # Tip II's tube, as last calibrated; each run identifies it again (calibration)
   hysteresis: 0.10    # weight of the play: ±50 nm lag after a long excursion
   hysteresis_span: 1 um
+  gain: 1.0           # tube metres per commanded metre
   compensate: true
+
+calibration:         # coarse `calibrate`: the tube swept over the substrate, the nanostage as ruler
+  enabled: true
+  level: 150 nm       # gap the nanostage holds under Tip II
+  leg: 1.5 um         # up, down, up: identifies spans up to 1.35 um
+  speed: 5 um/s
+  max_residual: 5 nm  # rms misfit beyond which rig.yaml's model is kept
 
 cantilevers:
   I: {beta: 1e-6 m/V, k_n: 2.8 N/m, S_n: 8e-7 m/V}
@@ -58,6 +66,8 @@ alignment:
   approach_speed: 2 um/s
   detect_drop: 40 nm
   settle_time: 20 ms
+  curve_speed: 0.5 um/s    # ... and slows down once the amplitude drops: the approach curve
+  touch_force: 0.3 uN      # the approach presses the substrate this hard: amplitude curve + touch
   stack_level: 1.5 um      # before a place_on: spheres task: +1.5 µm of lift travel
 
 pick_place:                # Table III events (F_ao = F_I + F_II against F0)
@@ -73,6 +83,7 @@ pick_place:                # Table III events (F_ao = F_I + F_II against F0)
   samples: 2               # consecutive samples a level detector needs
   release_distance: 3 um   # each tip moves apart along y
   release_speed: 2 um/s
+  k_z_range: [1e4 N/m, 1e7 N/m]  # k_z set from the residual for a task's transport_height
 
 push:                      # push task: Tip I rolls the sphere along +x
   back_off: 1.5 um         # Tip I backs off along −x past the equator (R − contact radius + margin)

@@ -53,7 +53,9 @@ def dualtip_automations() -> Mapping[str, Callable[..., Any]]:
     Each factory is called as ``factory(spec, run, reading)`` when the leaf is entered and
     returns ``automation(reading, signals, command, dt)``, called every tick: it writes the
     leaf actuator's set-point (m) into ``command.setpoint`` and returns an event name or
-    None. Shared motions: ``dualtip.supervisor.tick.motion``.
+    None. It may drive another actuator on a tick by setting ``command.actuator`` (the
+    ``calibrate`` leaf alternates the piezotube and the nanostage). Shared motions:
+    ``dualtip.supervisor.tick.motion``.
     """
 
 
@@ -82,7 +84,14 @@ def dualtip_rig_adapters() -> Mapping[str, Callable[..., Any]]:
 
 @hookspec
 def dualtip_estimators() -> Mapping[str, Callable[..., Any]]:
-    """Guide estimators by name: ``fit(points, amplitudes, **known) -> GuideFit``."""
+    """Guide estimators by name: ``fit(points, amplitudes, **known) -> GuideFit``.
+
+    ``known`` is what the supervisor knows besides the points: ``nominal_radius`` (m, the
+    scene's), ``tip_height`` (m, measured at the substrate detection) and ``curve`` (the
+    tip's identified ``dualtip.supervisor.estimation.amplitude.AmplitudeCurve``, or None:
+    ``curve.gap(amplitudes)`` gives the gaps the amplitudes mean). An estimator takes what
+    it uses as keyword arguments and must accept the others (``**known``).
+    """
 
 
 # -- observing: called at phase boundaries; results are ignored --------------------------

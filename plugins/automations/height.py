@@ -1,23 +1,47 @@
-"""Automations ``lower`` and ``retract``: finding the substrate under a tip and setting its
-height."""
+"""Automations ``lower`` and ``retract``: finding the substrate under a tip, identifying its
+amplitude curve on the way, and setting its height.
+
+The descent is an approach curve (``dualtip.supervisor.estimation.amplitude``): ``lower``
+records the driven height, the amplitude and the force every tick until the ``surface``
+detector sees the tip press the substrate; ``retract`` fits the touch height and the
+amplitude curve from that record on entry, then raises the tip to ``h0`` above the touch.
+"""
 
 from __future__ import annotations
 
 import math
 
+from dualtip.supervisor.estimation.amplitude import Approach, fit_approach
 from dualtip.supervisor.machine.groups import LeafSpec
 from dualtip.supervisor.rig import Reading
 from dualtip.supervisor.tick.context import Command, RunContext
 from dualtip.supervisor.tick.motion import start_point
 from dualtip.supervisor.tick.signals import Signals
 
-__all__ = ["Lower", "Retract"]
+__all__ = ["CURVE_HIGH", "Lower", "Retract"]
+
+CURVE_HIGH = 0.85
+"""Amplitudes up to this fraction of ``A0`` enter the amplitude curve (nearer ``A0`` the
+amplitude hardly depends on the gap)."""
+
+
+def driven_z(actuator: str, reading: Reading, setpoint: list[float]) -> float:
+    """Height of the driven point (m): the motorized stage's readback (closed loop, sampled
+    with the amplitude), else the set-point sent on the previous tick (the piezotube has no
+    readback; the sample read this tick shows the tube where that command put it)."""
+    return reading.motorized[2] if actuator == "motorized" else setpoint[2]
+
 
 class Lower:
-    """Measure the free amplitude A0, then lower the tip at the approach speed.
+    """Measure the free amplitude A0 and force, then lower the tip at the approach speed,
+    recording the approach.
 
-    The first ``sample_time`` (s) averages the tip's amplitude far from any surface; that
-    mean is the tip's ``A0`` for the task. The ``surface`` detector ends the descent.
+    The first ``sample_time`` (s) averages the tip's amplitude and force far from any
+    surface: the amplitude is the tip's ``A0`` for the task, the force the free reading the
+    ``surface`` detector and the touch fit compare with. Then every tick adds ``(z, A, F)``
+    to the task's `Approach` for this tip; once the amplitude has dropped ``detect_drop``
+    below ``A0`` (the surface is within the oscillation's reach) the descent slows to
+    ``curve_speed``, so that the curve gets more samples; the ``surface`` detector ends it.
     """
 
     sample_time = 0.02
@@ -26,35 +50,47 @@ class Lower:
         self.tip, self.actuator = spec.tip, spec.actuator
         self.run = run
         self.setpoint = start_point(run, spec.actuator, reading)
-        self.speed = run.config.alignment.approach_speed
+        alignment = run.config.alignment
+        self.speed, self.slow = alignment.approach_speed, alignment.curve_speed
+        self.drop = alignment.detect_drop
         self.elapsed = 0.0
         self.total = 0.0
+        self.force = 0.0
         self.samples = 0
+        self.approach: Approach | None = None
 
     def __call__(self, reading: Reading, sig: Signals, cmd: Command, dt: float) -> str | None:
         self.elapsed += dt
         if self.elapsed <= self.sample_time:
             self.total += sig.amplitude
+            self.force += sig.force
             self.samples += 1
         else:
-            if self.samples:
-                self.run.task.free_amplitude[self.tip] = self.total / self.samples
-                self.samples = 0
+            task = self.run.task
+            if self.approach is None:
+                task.free_amplitude[self.tip] = self.total / max(self.samples, 1)
+                self.approach = Approach(self.force / max(self.samples, 1))
+                task.approaches[self.tip] = self.approach
+            self.approach.add(driven_z(self.actuator, reading, self.setpoint), sig.amplitude,
+                              sig.force)
+            if sig.amplitude < task.free_amplitude[self.tip] - self.drop:
+                self.speed = self.slow
             self.setpoint[2] -= self.speed * dt
         cmd.setpoint[:] = self.setpoint
         return None
 
 
 class Retract:
-    """Settle, read the gap (≈ the amplitude near a surface), retract to ``h0`` above it.
+    """Fit the approach, raise the tip to ``h0`` above the touch, settle, report ``settled``.
 
-    Tapping amplitude falls linearly with the gap below ``A0``, so the mean amplitude while
-    stopped is the tip's height above the substrate. The tip then rises by ``h0 − gap`` at
-    the approach speed and waits ``settle_time`` (at least ``settle + average``) before
-    reporting ``settled``. The height actually reached is noted as ``tip_height_<tip>`` (m):
-    the gap plus the rise of the driven point (the motorized readback averaged while
-    stopped, before and after; the piezotube's command, having no readback), since a stage's
-    resolution (50 nm for the motorized one) keeps it from landing exactly on ``h0``.
+    On entry the tip's approach gives the touch height ``z_touch`` (the force line) and the
+    amplitude curve, kept as ``task.amplitude_curves[tip]`` (an approach that cannot be
+    fitted leaves no curve, the note ``approach_refused_<tip>`` saying why, and takes the
+    tip's present height as the touch). The tip then rises at the approach speed to
+    ``z_touch + h0`` and waits ``settle_time`` (at least ``settle + average``). The height
+    reached is noted as ``tip_height_<tip>`` (m above the substrate): for the motorized
+    stage its readback averaged once settled, minus ``z_touch`` (its 50 nm resolution keeps
+    it from landing exactly on ``h0``); for the piezotube, the command's rise (no readback).
     """
 
     settle = 0.05
@@ -65,35 +101,38 @@ class Retract:
         self.run = run
         self.alignment = run.config.alignment
         self.setpoint = list(run.setpoints[spec.actuator])
+        self.touch = self._fit(reading)
+        self.target = self.touch + self.alignment.h0
         self.elapsed = 0.0
-        self.total = 0.0
-        self.samples = 0
-        self.target = math.nan
         self.arrived = math.inf
-        self.z_low = 0.0
         self.z_high = 0.0
         self.high_samples = 0
 
+    def _fit(self, reading: Reading) -> float:
+        task, tip = self.run.task, self.tip
+        approach = task.approaches.get(tip)
+        notes = task.notes
+        try:
+            if approach is None:
+                raise ValueError("no approach recorded")
+            touch, curve = fit_approach(approach, high=CURVE_HIGH * task.free_amplitude[tip],
+                                        stiffness=getattr(self.run.config.cantilevers, tip).k_n)
+        except ValueError as refused:
+            notes[f"approach_refused_{tip}"] = str(refused)
+            return driven_z(self.actuator, reading, self.setpoint)
+        task.amplitude_curves[tip] = curve
+        notes[f"touch_z_{tip}"] = touch
+        return touch
+
     def __call__(self, reading: Reading, sig: Signals, cmd: Command, dt: float) -> str | None:
         self.elapsed += dt
-        if self.elapsed > self.settle and math.isnan(self.target):
-            self.total += sig.amplitude
-            self.z_low += self._driven_z(reading)
-            self.samples += 1
-            if self.elapsed >= self.settle + self.average:
-                gap = self.total / self.samples
-                self.z_low /= self.samples
-                self.target = self.setpoint[2] + self.alignment.h0 - gap
-                self.run.task.notes[f"substrate_gap_{self.tip}"] = gap
-        elif not math.isnan(self.target):
-            step = self.alignment.approach_speed * dt
-            z = self.setpoint[2]
-            self.setpoint[2] = min(self.target, z + step)
-            if self.setpoint[2] >= self.target and math.isinf(self.arrived):
-                self.arrived = self.elapsed
-            elif self.elapsed - self.arrived > self.settle:
-                self.z_high += self._driven_z(reading)
-                self.high_samples += 1
+        step = self.alignment.approach_speed * dt
+        self.setpoint[2] = min(self.target, self.setpoint[2] + step)
+        if self.setpoint[2] >= self.target and math.isinf(self.arrived):
+            self.arrived = self.elapsed
+        elif self.elapsed - self.arrived > self.settle:
+            self.z_high += reading.motorized[2]
+            self.high_samples += 1
         cmd.setpoint[:] = self.setpoint
         waited = self.elapsed - self.arrived
         if waited >= self.alignment.settle_time and waited >= self.settle + self.average:
@@ -101,12 +140,9 @@ class Retract:
             return "settled"
         return None
 
-    def _driven_z(self, reading: Reading) -> float:
-        """Height of the driven point (m): the motorized readback, else the command."""
-        return reading.motorized[2] if self.actuator == "motorized" else self.setpoint[2]
-
     def _note_height(self) -> None:
-        notes = self.run.task.notes
-        gap = notes[f"substrate_gap_{self.tip}"]
-        if self.high_samples:
-            notes[f"tip_height_{self.tip}"] = gap + self.z_high / self.high_samples - self.z_low
+        if self.actuator == "motorized" and self.high_samples:
+            height = self.z_high / self.high_samples - self.touch
+        else:
+            height = self.setpoint[2] - self.touch
+        self.run.task.notes[f"tip_height_{self.tip}"] = height

@@ -60,6 +60,7 @@ def guide(spec: LeafSpec, run: RunContext):
     known = {
         "nominal_radius": run.scene.radius(task.task.sphere),
         "tip_height": task.notes.get(f"tip_height_{tip}", run.config.alignment.h0),
+        "curve": task.amplitude_curves.get(tip),
     }
 
     measured = spec.actuator == "nanostage"

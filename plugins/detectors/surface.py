@@ -16,20 +16,22 @@ __all__ = ["surface"]
 
 
 def surface(spec: LeafSpec, run: RunContext):
-    """Fires ``surface`` when the amplitude drops ``detect_drop`` below the tip's A0.
+    """Fires ``surface`` when the tip presses the substrate: its static force has risen
+    ``alignment.touch_force`` above the free reading of its approach (``lower``).
 
-    Needs a few consecutive samples below the threshold so that one noisy sample
-    (2 nm rms against a 40 nm drop) cannot fire it.
+    The amplitude is not used: how it falls with the gap is what the approach measures.
+    Needs a few consecutive samples above the threshold so that one noisy sample (1 nN rms
+    against a 0.3 µN press) cannot fire it.
     """
-    drop = run.config.alignment.detect_drop
-    task = run.task
-    below = [0]
+    press = run.config.alignment.touch_force
+    approaches = run.task.approaches
+    above = [0]
 
     def check(reading: Reading, sig: Signals) -> str | None:
-        free = task.free_amplitude.get(spec.tip)
-        if free is None:
+        approach = approaches.get(spec.tip)
+        if approach is None:
             return None
-        below[0] = below[0] + 1 if sig.amplitude < free - drop else 0
-        return "surface" if below[0] >= 3 else None
+        above[0] = above[0] + 1 if sig.force - approach.free_force >= press else 0
+        return "surface" if above[0] >= 3 else None
 
     return check

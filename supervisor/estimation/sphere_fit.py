@@ -12,6 +12,13 @@ plane ``h0``: every point lies in a slab about 0.1 µm thick, so the centre's z 
 conditioned. That is not a reason to refuse; the estimators refuse only when ``y0`` itself is
 poorly determined (its own standard error, computed per parameter).
 
+The amplitude is not the gap. Every estimator takes the tip's identified amplitude curve
+(``curve``, a ``dualtip.supervisor.estimation.amplitude.AmplitudeCurve``, measured on the
+approach to the substrate) and reads each amplitude as the gap the curve gives: Eq. 6's
+``z = A/2`` becomes half that gap, and ``known_radius``'s residual compares the gap, not the
+amplitude. Without a curve (synthetic points, a recording without an approach) the
+amplitude is taken as the gap (`gaps`).
+
 - ``algebraic`` (Eq. 7) and ``geometric`` (its orthogonal-distance refinement) leave the
   centre's z free. On the rig the horizontal distance from tip to centre grows with ``A``; a
   sphere with a free centre z absorbs that growth (the band of a sphere widens towards its
@@ -44,6 +51,7 @@ __all__ = [
     "algebraic",
     "crlb_y0",
     "crlb_y0_unknown_radius",
+    "gaps",
     "geometric",
     "known_radius",
 ]
@@ -220,6 +228,7 @@ def algebraic(
     *,
     nominal_radius: float | None = None,
     tip_height: float | None = None,
+    curve=None,
     min_radius: float = MIN_RADIUS,
     max_radius: float = MAX_RADIUS,
     max_y0_std: float = MAX_Y0_STD,
@@ -232,10 +241,10 @@ def algebraic(
     inverted). If the points' z are all equal the minimum-norm solution puts the centre in
     their plane. ``residual_rms`` is the orthogonal distance ``|p − c| − r``; ``y0_std`` comes
     from the algebraic residual and the design matrix. Needs at least 5 points (4 coefficients
-    and one degree of freedom for the residual). ``nominal_radius``, ``tip_height`` and
-    ``amplitudes`` are not used (the points' z already is ``A/2``).
+    and one degree of freedom for the residual). ``nominal_radius`` and ``tip_height`` are
+    not used; with a ``curve`` the points' z is half the gap of their amplitude.
     """
-    xyz = _checked_points(points, amplitudes, n_params=4)
+    xyz = _half_gaps(_checked_points(points, amplitudes, n_params=4), amplitudes, curve)
     solution = _algebraic_solution(xyz, noise_floor)
     return _accepted(solution, "algebraic", len(xyz), min_radius, max_radius, max_y0_std)
 
@@ -246,6 +255,7 @@ def geometric(
     *,
     nominal_radius: float | None = None,
     tip_height: float | None = None,
+    curve=None,
     min_radius: float = MIN_RADIUS,
     max_radius: float = MAX_RADIUS,
     max_y0_std: float = MAX_Y0_STD,
@@ -256,10 +266,11 @@ def geometric(
 
     The centre's z stays free (see the module docstring): it absorbs how the tip–centre
     distance grows with the amplitude, and its poor conditioning does not leak into ``y0``,
-    which is judged by its own standard error. Needs at least 5 points. ``nominal_radius``,
-    ``tip_height`` and ``amplitudes`` are not used.
+    which is judged by its own standard error. Needs at least 5 points. ``nominal_radius``
+    and ``tip_height`` are not used; with a ``curve`` the points' z is half the gap of their
+    amplitude.
     """
-    xyz = _checked_points(points, amplitudes, n_params=4)
+    xyz = _half_gaps(_checked_points(points, amplitudes, n_params=4), amplitudes, curve)
     start = _algebraic_solution(xyz, noise_floor)
     solution = _geometric_solution(xyz, start, noise_floor)
     return _accepted(solution, "geometric", len(xyz), min_radius, max_radius, max_y0_std)
@@ -271,20 +282,23 @@ def known_radius(
     *,
     nominal_radius: float | None = None,
     tip_height: float | None = None,
+    curve=None,
     min_radius: float = MIN_RADIUS,
     max_radius: float = MAX_RADIUS,
     max_y0_std: float = MAX_Y0_STD,
     noise_floor: float = NOISE_FLOOR,
 ) -> GuideFit:
     """Fit the centre ``(cx, cy)`` of a sphere of known radius ``R`` resting on the substrate,
-    treating each amplitude as the gap from the tip point ``(x_i, y_i, h0)`` to its surface.
+    from the gap ``g_i`` each amplitude means (`gaps`: through the ``curve``) between the tip
+    point ``(x_i, y_i, h0)`` and its surface.
 
-    The residual is the amplitude one, ``sqrt((x_i−cx)² + (y_i−cy)² + (R−h0)²) − R − A_i`` (m):
-    the maximum-likelihood fit under Gaussian amplitude noise, the model of `crlb_y0`; its zero
-    set is the horizontal distance ``rho_i = sqrt((R + A_i)² − (R − h0)²)``. It starts from the
-    linear solution of ``(x_i−cx)² + (y_i−cy)² = rho_i²``. The points' z are ignored; the
-    centre is reported at ``R − h0`` above the tip plane and the radius is ``R``. Needs
-    ``nominal_radius`` and ``tip_height`` and at least 4 points.
+    The residual is the gap one, ``sqrt((x_i−cx)² + (y_i−cy)² + (R−h0)²) − R − g_i`` (m): the
+    maximum-likelihood fit under Gaussian gap noise (amplitude noise over the curve's slope,
+    the model of `crlb_y0`); its zero set is the horizontal distance ``rho_i = sqrt((R +
+    g_i)² − (R − h0)²)``. It starts from the linear solution of ``(x_i−cx)² + (y_i−cy)² =
+    rho_i²``. The points' z are ignored; the centre is reported at ``R − h0`` above the tip
+    plane and the radius is ``R``. Needs ``nominal_radius`` and ``tip_height`` and at least 4
+    points.
     """
     if nominal_radius is None or tip_height is None:
         raise FitRefused(Refusal.MISSING_PRIOR, f"{nominal_radius=}, {tip_height=}")
@@ -293,7 +307,7 @@ def known_radius(
     xyz = _checked_points(points, amplitudes, n_params=2)
     _check_radius(nominal_radius, min_radius, max_radius)
     solution = _known_radius_solution(
-        xyz[:, :2], np.asarray(amplitudes, dtype=float), nominal_radius, tip_height, noise_floor
+        xyz[:, :2], gaps(amplitudes, curve), nominal_radius, tip_height, noise_floor
     )
     return _accepted(solution, "known_radius", len(xyz), min_radius, max_radius, max_y0_std)
 
@@ -306,24 +320,43 @@ ESTIMATORS: dict[str, Estimator] = {
 """The guide estimators by name, all ``fit(points, amplitudes, **known) -> GuideFit``."""
 
 
+def gaps(amplitudes: np.ndarray, curve=None) -> np.ndarray:
+    """The gaps (m) the ``amplitudes`` (m) mean: through the tip's identified ``curve``
+    (anything with ``gap(array) -> array``), or the amplitudes themselves without one."""
+    amplitudes = np.asarray(amplitudes, dtype=float)
+    return amplitudes if curve is None else np.asarray(curve.gap(amplitudes), dtype=float)
+
+
+def _half_gaps(xyz: np.ndarray, amplitudes: np.ndarray, curve) -> np.ndarray:
+    """The points with Eq. 6's ``z = A/2`` read through the curve: ``z = gap/2``."""
+    if curve is None:
+        return xyz
+    xyz = xyz.copy()
+    xyz[:, 2] = 0.5 * gaps(amplitudes, curve)
+    return xyz
+
+
 def crlb_y0(
     points_xy: np.ndarray,
     centre_xy: tuple[float, float],
     radius: float,
     tip_height: float,
     sigma_amplitude: float,
+    slope=1.0,
 ) -> float:
     """Cramér–Rao lower bound (standard deviation, m) on ``y0`` from these tip positions.
 
-    Model: ``A_i = sqrt((x_i−cx)² + (y_i−cy)² + (R−h0)²) − R + e_i`` with ``e_i`` Gaussian of
-    rms ``sigma_amplitude`` (m), unknowns ``(cx, cy)``, ``R = radius`` and ``h0 = tip_height``
-    known. Fisher information ``J = Σ g_i g_iᵀ / σ²`` with ``g_i = ∂A_i/∂(cx, cy)`` at the true
-    centre ``centre_xy``; the bound is ``sqrt((J⁻¹)[1, 1])`` (inf if J is singular). Position
-    noise, drift and hysteresis are excluded by definition: a ratio of an estimator's rms error
-    to this bound above 1 measures what the estimator and the rig add. ``points_xy`` is
-    (k, 2) (further columns are ignored).
+    Model: ``A_i = f(g_i) + e_i`` with the gap ``g_i = sqrt((x_i−cx)² + (y_i−cy)² + (R−h0)²)
+    − R``, ``e_i`` Gaussian of rms ``sigma_amplitude`` (m), ``slope`` the amplitude curve's
+    ``f'(g_i)`` at each point (a scalar or one per point; 1 where the amplitude moves as the
+    gap does), unknowns ``(cx, cy)``, ``R = radius`` and ``h0 = tip_height`` known. Fisher
+    information ``J = Σ g_i g_iᵀ / σ²`` with ``g_i = ∂A_i/∂(cx, cy)`` at the true centre
+    ``centre_xy``; the bound is ``sqrt((J⁻¹)[1, 1])`` (inf if J is singular). Position noise,
+    drift and hysteresis are excluded by definition: a ratio of an estimator's rms error to
+    this bound above 1 measures what the estimator and the rig add. ``points_xy`` is (k, 2)
+    (further columns are ignored).
     """
-    gradients = _amplitude_gradients(points_xy, centre_xy, radius, tip_height)
+    gradients = _amplitude_gradients(points_xy, centre_xy, radius, tip_height, slope)
     return sigma_amplitude * _std_gain(gradients[:, :2], index=1)
 
 
@@ -333,23 +366,26 @@ def crlb_y0_unknown_radius(
     radius: float,
     tip_height: float,
     sigma_amplitude: float,
+    slope=1.0,
 ) -> float:
     """As `crlb_y0`, with the radius unknown too: unknowns ``(cx, cy, R)``, ``h0`` known.
 
     Never below `crlb_y0` for the same points; the gap is what knowing ``R`` is worth.
     """
-    gradients = _amplitude_gradients(points_xy, centre_xy, radius, tip_height)
+    gradients = _amplitude_gradients(points_xy, centre_xy, radius, tip_height, slope)
     return sigma_amplitude * _std_gain(gradients, index=1)
 
 
 def _amplitude_gradients(
-    points_xy: np.ndarray, centre_xy: tuple[float, float], radius: float, tip_height: float
+    points_xy: np.ndarray, centre_xy: tuple[float, float], radius: float, tip_height: float,
+    slope=1.0,
 ) -> np.ndarray:
     """``∂A_i/∂(cx, cy, R)`` of the amplitude model of `crlb_y0`, shape (k, 3)."""
     offsets = np.asarray(points_xy, dtype=float)[:, :2] - np.asarray(centre_xy, dtype=float)
     drop = radius - tip_height
     reach = np.sqrt(np.einsum("ij,ij->i", offsets, offsets) + drop * drop)
-    return np.column_stack([-offsets / reach[:, None], drop / reach - 1.0])
+    gradients = np.column_stack([-offsets / reach[:, None], drop / reach - 1.0])
+    return gradients * np.reshape(np.asarray(slope, dtype=float), (-1, 1))
 
 
 def _checked_points(points: np.ndarray, amplitudes: np.ndarray, n_params: int) -> np.ndarray:

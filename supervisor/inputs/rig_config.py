@@ -25,6 +25,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 __all__ = [
     "ActuatorName",
+    "Calibration",
     "Cantilever",
     "Couplings",
     "Guide",
@@ -125,6 +126,13 @@ class Alignment(Model):
     approach_speed: LengthRate = Field(gt=0, description="lowering speed while searching, m/s")
     detect_drop: Length = Field(gt=0, description="amplitude drop below A0 that means surface, m")
     settle_time: Time = Field(ge=0, description="wait after the retract before alignment, s")
+    curve_speed: LengthRate = Field(
+        0.5e-6, gt=0, description="the descent slows to this once the amplitude has dropped "
+        "detect_drop below A0: the approach through the amplitude curve, m/s")
+    touch_force: Force = Field(
+        0.3e-6, gt=0, description="the substrate detection lowers a tip until it presses the "
+        "substrate with this force above its free reading, N: the approach then spans the "
+        "amplitude curve down to the guide window and the force line gives the touch")
     stack_level: Length = Field(
         0.0, ge=0, description="nanostage z set before a task that places onto spheres, m: "
         "the sample rises this much under the tips (stopping early if a tip senses a "
@@ -151,6 +159,16 @@ class PickPlace(Model):
     samples: int = Field(ge=1, description="consecutive samples a level detector needs")
     release_distance: Length = Field(gt=0, description="each tip moves apart along y, m")
     release_speed: LengthRate = Field(gt=0, description="speed of the tips moving apart, m/s")
+    k_z_range: tuple[Stiffness, Stiffness] = Field(
+        (1e4, 1e7), description="bounds of the transport spring k_z set at pull-off from the "
+        "residual force for a task's transport_height, N/m")
+
+    @model_validator(mode="after")
+    def _ordered_k_z(self) -> PickPlace:
+        low, high = self.k_z_range
+        if not 0 < low <= high:
+            raise ValueError(f"k_z_range needs 0 < low <= high, got {self.k_z_range}")
+        return self
 
 
 class Safety(Model):
@@ -166,18 +184,35 @@ class Safety(Model):
 
 
 class PiezotubeModel(Model):
-    """The piezotube's calibrated hysteresis, compensated by the supervisor
+    """The piezotube's calibrated model, compensated by the supervisor
     (`dualtip.supervisor.estimation.hysteresis`): one play operator of full width
-    ``hysteresis_span`` weighing
-    ``hysteresis`` against the command. On a real rig both come from a calibration (the
-    tube's lag against an interferometer or a closed-loop stage over slow triangle sweeps);
-    the default rig's match the simulator's tube. Without the section: no compensation."""
+    ``hysteresis_span`` weighing ``hysteresis`` against the command, times ``gain`` (tube
+    metres per commanded metre). These are the rig's last calibration; each run identifies
+    them again on the rig (the coarse ``calibrate`` leaf,
+    ``dualtip.plugins.automations.calibrate``) and compensates with what it found. Without
+    the section: no hysteresis until identified."""
 
     hysteresis: Dimensionless = Field(
         0.0, ge=0, lt=1, description="weight of the play: lag after a long excursion is "
         "hysteresis·span/2")
     hysteresis_span: Length = Field(1e-6, gt=0, description="full width of the play, m")
+    gain: Dimensionless = Field(1.0, gt=0, description="tube metres per commanded metre")
     compensate: bool = Field(True, description="pre-compensate the piezotube's set-points")
+
+
+class Calibration(Model):
+    """The piezotube's identification during coarse positioning (the ``calibrate`` leaf):
+    with Tip II over the bare substrate, the nanostage holds the tapping amplitude at the
+    gap ``level`` while the tube sweeps ``leg`` up, down and up again at ``speed``."""
+
+    enabled: bool = Field(True, description="identify the piezotube in the first task with "
+                          "Tip II (else rig.yaml's piezotube_model stays)")
+    level: Length = Field(150e-9, gt=0, description="gap kept under Tip II during the sweep, m")
+    leg: Length = Field(1.5e-6, gt=0, description="length of each leg of the tube's sweep, m "
+                        "(identifies hysteresis spans up to 0.9 of it)")
+    speed: LengthRate = Field(5e-6, gt=0, description="speed of the tube's sweep, m/s")
+    max_residual: Length = Field(5e-9, gt=0, description="rms misfit of the tube model above "
+                                 "which the identification is refused, m")
 
 
 class Push(Model):
@@ -201,6 +236,7 @@ class RigConfig(Model):
     push: Push = Push()
     safety: Safety
     piezotube_model: PiezotubeModel = Field(default_factory=PiezotubeModel)
+    calibration: Calibration = Calibration()
     rate: Frequency = Field(gt=0, le=10_000, description="tick rate of the loop, Hz")
 
 

@@ -24,16 +24,21 @@ class Command:
 class TaskContext:
     """Values latched during one task (one sphere), by the phase that measured them.
 
-    Per tip (``"I"``, ``"II"``): the free amplitude ``A0`` (m), the grasp line ``y0`` (m, in
-    that tip's coordinate), the guide fit and its collector. Pick-and-place: the grip forces
-    ``F_I0``, ``F_II0`` and ``F0`` (N), the pull-off height ``z_PO`` (m), the nanostage
-    readback at grasp (m).
+    Per tip (``"I"``, ``"II"``): the free amplitude ``A0`` (m), the approach onto the
+    substrate and the amplitude curve identified from it
+    (``dualtip.supervisor.estimation.amplitude``), the grasp line ``y0`` (m, in that tip's
+    coordinate), the guide fit and its collector. Pick-and-place: the grip forces ``F_I0``,
+    ``F_II0`` and ``F0`` (N), the pull-off height ``z_PO`` (m), the transport spring ``k_z``
+    set from the residual force at pull-off when the task asks for a transport height (N/m,
+    nan otherwise), the nanostage readback at grasp (m).
     """
 
     index: int
     task: Any
     couplings: Couplings
     free_amplitude: dict[str, float] = field(default_factory=dict)
+    approaches: dict[str, Any] = field(default_factory=dict)
+    amplitude_curves: dict[str, Any] = field(default_factory=dict)
     grasp_line: dict[str, float] = field(default_factory=dict)
     fits: dict[str, Any] = field(default_factory=dict)
     collectors: dict[str, Any] = field(default_factory=dict)
@@ -41,6 +46,7 @@ class TaskContext:
     grip: tuple[float, float] = (math.nan, math.nan)
     grip_offset: float = math.nan
     pull_off_height: float = math.nan
+    transport_stiffness: float = math.nan
     pickup: tuple[float, float, float] | None = None
     outcome: str | None = None
     notes: dict[str, Any] = field(default_factory=dict)
@@ -48,7 +54,13 @@ class TaskContext:
 
 @dataclass(slots=True)
 class RunContext:
-    """State shared by all phases of a run: config, the actuators' last set-points."""
+    """State shared by all phases of a run: config, the actuators' last set-points.
+
+    ``piezotube`` is the piezotube's hysteresis compensation the rig's commands go through
+    (``dualtip.supervisor.estimation.hysteresis.PlayInverse``; None when switched off);
+    ``calibration`` what the run identified on the rig (e.g. ``{"piezotube": {...}}``, the
+    summary's ``calibration``).
+    """
 
     config: RigConfig
     registry: Any
@@ -58,6 +70,8 @@ class RunContext:
     current: int = 0
     dt: float = 1e-3
     events: list[tuple[float, str, str, str]] = field(default_factory=list)
+    piezotube: Any = None
+    calibration: dict[str, Any] = field(default_factory=dict)
 
     @property
     def task(self) -> TaskContext:

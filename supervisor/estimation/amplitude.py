@@ -1,0 +1,206 @@
+"""The tapping amplitude against the tip–surface gap, identified from a tip's approach.
+
+The supervisor does not assume the amplitude *is* the gap: while a tip is lowered onto the
+bare substrate (``lower`` automations) `Approach` records, every tick, the driven height
+``z`` (the motorized stage's readback for Tip I; the intended, compensated piezotube
+position for Tip II), the amplitude ``A`` and the static force ``F``. The descent goes on
+until the tip presses the substrate (``alignment.touch_force``). Then `fit_approach`:
+
+1. **Touch.** Pressed, the force rises linearly with the press: the contact samples
+   (``F − F_free ≥ CONTACT_FROM``) are fitted by ``z = z_touch − F/k`` (``z`` regressed on
+   ``F``, the quieter of the two), and ``z_touch`` (m) is where that line meets the free
+   force (`touch_height`: ``k`` fitted, held near the calibrated stiffness when the
+   heights are noisy). It needs no amplitude model. With fewer than `MIN_CONTACT` contact
+   samples the first contact sample's ``z`` is taken.
+2. **Curve.** With ``gap = z − z_touch`` the gap is regressed on the amplitude (the
+   amplitude's noise, 2 nm, is below the motorized readback's): a cubic B-spline in ``A``
+   whose coefficients are constrained non-decreasing (`scipy.optimize.lsq_linear`), so the
+   curve is smooth and monotone, with no physical form assumed; a light penalty on the
+   coefficients' curvature steadies the ends (`SMOOTHING`). Only amplitudes up to
+   ``high`` (a fraction of ``A0``) are fitted: nearer ``A0`` the amplitude hardly changes
+   with the gap and the gap is not determined by it.
+
+`AmplitudeCurve` keeps the fit as a dense monotone table; `gap` and `amplitude` convert
+either way by linear interpolation in it, and hold the end value outside the fitted
+amplitudes (below them the tip presses harder than the approach did; above them it is
+nearly free). Its error is the regression's: about the readback noise over the square root
+of the samples per spline interval (Tip I, 12.5 nm rms per sample: ≈ 3 nm; Tip II, whose
+position is the intended command: below 1 nm, plus the tube model's gain error, which
+scales the gaps, until the piezotube is identified).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.interpolate import BSpline
+from scipy.optimize import lsq_linear
+
+__all__ = ["CONTACT_FROM", "MIN_CONTACT", "AmplitudeCurve", "Approach", "fit_approach",
+           "touch_height"]
+
+CONTACT_FROM = 20e-9
+"""N above the free force from which a sample counts as pressing (20 × the force noise)."""
+MIN_CONTACT = 4
+"""Contact samples needed to fit the force line at touch."""
+STIFFNESS_PRIOR = 0.05
+"""Relative uncertainty of the calibrated cantilever stiffness, as a prior on the force
+line's slope at touch."""
+INTERVALS = 8
+"""Spline intervals over the fitted amplitudes (≈ 40 nm each for a 0.4 µm A0)."""
+TABLE = 257
+"""Points of the table a curve is kept as."""
+SMOOTHING = 1.0
+"""Weight of the spline coefficients' second differences against the samples' residuals
+(both in m): it holds the ends of the fitted range, where few samples lie, to the trend
+inside it (a P-spline), and is negligible against a few hundred samples' misfit."""
+
+
+class AmplitudeCurve:
+    """A monotone amplitude-vs-gap curve of one tip (m both ways).
+
+    ``amplitudes`` (increasing) and ``gaps`` (non-decreasing) are the table; ``gap <
+    0`` means pressed. `touch_amplitude` is the amplitude at gap 0 (m).
+    """
+
+    __slots__ = ("amplitudes", "gaps", "samples")
+
+    def __init__(self, amplitudes: np.ndarray, gaps: np.ndarray, samples: int = 0):
+        amplitudes, gaps = np.asarray(amplitudes, float), np.asarray(gaps, float)
+        if amplitudes.ndim != 1 or amplitudes.shape != gaps.shape or len(amplitudes) < 2:
+            raise ValueError("need two equal 1-D tables of at least 2 points")
+        if np.any(np.diff(amplitudes) <= 0) or np.any(np.diff(gaps) < 0):
+            raise ValueError("amplitudes must increase and gaps must not decrease")
+        self.amplitudes, self.gaps, self.samples = amplitudes, gaps, samples
+
+    @classmethod
+    def fit(cls, gaps, amplitudes, *, high: float, intervals: int = INTERVALS) -> AmplitudeCurve:
+        """Least-squares monotone spline ``gap(A)`` through samples with ``A ≤ high`` (m)."""
+        gaps, amplitudes = np.asarray(gaps, float), np.asarray(amplitudes, float)
+        kept = amplitudes <= high
+        gaps, amplitudes = gaps[kept], amplitudes[kept]
+        if len(gaps) < 2 * (intervals + 3):
+            raise ValueError(f"{len(gaps)} samples below {high:.3g} m, need "
+                             f"{2 * (intervals + 3)}")
+        low, top = (float(v) for v in np.percentile(amplitudes, [1.0, 100.0]))
+        knots = np.concatenate([[low] * 3, np.linspace(low, top, intervals + 1), [top] * 3])
+        basis = BSpline.design_matrix(np.clip(amplitudes, low, top), knots, 3).toarray()
+        # Coefficients c = L·d (L lower-triangular ones): c non-decreasing ⇔ d[1:] ≥ 0.
+        n = basis.shape[1]
+        cumulative = np.tril(np.ones((n, n)))
+        penalty = SMOOTHING * np.diff(np.eye(n), 2, axis=0) @ cumulative
+        design = np.vstack([basis @ cumulative, penalty])
+        target = np.concatenate([gaps, np.zeros(len(penalty))])
+        lower = np.zeros(n)
+        lower[0] = -np.inf
+        steps = lsq_linear(design, target, bounds=(lower, np.inf)).x
+        spline = BSpline(knots, cumulative @ steps, 3)
+        table = np.linspace(low, top, TABLE)
+        return cls(table, np.maximum.accumulate(spline(table)), samples=len(gaps))
+
+    def gap(self, amplitude):
+        """Gap (m) at ``amplitude`` (m); a float for a float, an array for an array."""
+        result = np.interp(amplitude, self.amplitudes, self.gaps)
+        return float(result) if np.ndim(result) == 0 else result
+
+    def amplitude(self, gap):
+        """Amplitude (m) at ``gap`` (m): the smallest table amplitude reaching it."""
+        gaps, amplitudes = self.gaps, self.amplitudes
+        keep = np.concatenate([[True], np.diff(gaps) > 0])
+        result = np.interp(gap, gaps[keep], amplitudes[keep])
+        return float(result) if np.ndim(result) == 0 else result
+
+    def slope(self, amplitude: float) -> float:
+        """``dA/dgap`` at ``amplitude`` (dimensionless), from the table's neighbours."""
+        k = int(np.clip(np.searchsorted(self.amplitudes, amplitude), 1, len(self.gaps) - 1))
+        dg = self.gaps[k] - self.gaps[k - 1]
+        return math.inf if dg <= 0 else float((self.amplitudes[k] - self.amplitudes[k - 1]) / dg)
+
+    @property
+    def touch_amplitude(self) -> float:
+        """Amplitude at touch (gap 0), m."""
+        return self.amplitude(0.0)
+
+    def scaled(self, factor: float) -> AmplitudeCurve:
+        """The curve with its gaps multiplied by ``factor`` (a corrected length scale)."""
+        return AmplitudeCurve(self.amplitudes, self.gaps * factor, self.samples)
+
+    def summary(self) -> dict:
+        """What a run summary keeps of the curve: fitted range, touch amplitude, samples."""
+        return {"amplitude_range_m": [float(self.amplitudes[0]), float(self.amplitudes[-1])],
+                "gap_range_m": [float(self.gaps[0]), float(self.gaps[-1])],
+                "touch_amplitude_m": self.touch_amplitude, "samples": self.samples}
+
+    def __repr__(self) -> str:
+        return (f"AmplitudeCurve(A {self.amplitudes[0]:.3g}–{self.amplitudes[-1]:.3g} m, "
+                f"gap {self.gaps[0]:.3g}–{self.gaps[-1]:.3g} m, {self.samples} samples)")
+
+
+class Approach:
+    """Samples ``(z, A, F)`` (m, m, N) of one descent, in growing preallocated arrays.
+
+    `add` is called every tick of the descent: three float stores, no allocation except
+    when the capacity doubles.
+    """
+
+    __slots__ = ("_count", "_data", "free_force")
+
+    def __init__(self, free_force: float = 0.0, capacity: int = 2048):
+        self.free_force = free_force
+        self._data = np.empty((capacity, 3))
+        self._count = 0
+
+    def add(self, z: float, amplitude: float, force: float) -> None:
+        count = self._count
+        if count == len(self._data):
+            self._data = np.concatenate([self._data, np.empty_like(self._data)])
+        row = self._data[count]
+        row[0], row[1], row[2] = z, amplitude, force
+        self._count = count + 1
+
+    def __len__(self) -> int:
+        return self._count
+
+    @property
+    def samples(self) -> np.ndarray:
+        """The samples so far, shape (k, 3): z, A, F (a view)."""
+        return self._data[: self._count]
+
+
+def touch_height(z: np.ndarray, force: np.ndarray, free_force: float,
+                 stiffness: float) -> float:
+    """The driven height (m) at which the tip touches: the contact samples' line
+    ``z = z_touch − (F − F_free)/k`` at ``F = F_free`` (see the module docstring).
+
+    The line's slope ``1/k`` is fitted, pulled towards the calibrated ``1/stiffness``
+    (N/m) with a prior of ``STIFFNESS_PRIOR`` relative spread, weighed against the data's
+    own information (their residual variance): a readback as noisy as the motorized
+    stage's dwells on few plateaus while pressing, and a free slope through them would
+    throw the extrapolated touch by several nm; a quiet one (the piezotube's command)
+    fits its own slope.
+    """
+    pressing = force - free_force >= CONTACT_FROM
+    if not pressing.any():
+        raise ValueError("the approach never pressed the substrate")
+    if pressing.sum() < MIN_CONTACT:
+        return float(z[np.argmax(pressing)])
+    press, height = force[pressing] - free_force, z[pressing]
+    mean_f, mean_z = float(press.mean()), float(height.mean())
+    spread = float(((press - mean_f) ** 2).sum())
+    slope = float(((press - mean_f) * (height - mean_z)).sum()) / spread
+    residual = height - mean_z - slope * (press - mean_f)
+    variance = max(float(residual @ residual) / max(len(press) - 2, 1), 1e-30)
+    prior = -1.0 / stiffness
+    data_weight, prior_weight = spread / variance, 1.0 / (STIFFNESS_PRIOR * prior) ** 2
+    slope = (slope * data_weight + prior * prior_weight) / (data_weight + prior_weight)
+    return mean_z - slope * mean_f
+
+
+def fit_approach(approach: Approach, *, high: float,
+                 stiffness: float) -> tuple[float, AmplitudeCurve]:
+    """``(z_touch, curve)`` of an approach (module docstring); ``high`` in m, the
+    cantilever's calibrated ``stiffness`` in N/m."""
+    z, amplitude, force = approach.samples.T
+    z_touch = touch_height(z, force, approach.free_force, stiffness)
+    return z_touch, AmplitudeCurve.fit(z - z_touch, amplitude, high=high)
