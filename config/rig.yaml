@@ -32,7 +32,7 @@ piezotube_model:     # Tip II's tube, as last calibrated; each run identifies it
 calibration:         # coarse `calibrate`: the tube swept over the substrate, the nanostage as ruler
   enabled: true
   level: 150 nm       # gap the nanostage holds under Tip II
-  leg: 1.5 um         # up, down, up: identifies spans up to 1.35 um
+  leg: 1.5 um         # down, up, down: identifies spans up to 1.35 um
   speed: 5 um/s
   max_residual: 5 nm  # rms misfit beyond which rig.yaml's model is kept
 

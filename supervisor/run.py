@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from dualtip.supervisor.estimation.hysteresis import compensated
+from dualtip.supervisor.estimation.hysteresis import CompensatedRig, compensated
 from dualtip.supervisor.inputs.protocol import Loaded, load_protocol
 from dualtip.supervisor.inputs.rig_config import OverridesAt, RigConfig
 from dualtip.supervisor.inputs.validate import (
@@ -117,6 +117,7 @@ def prepare(options: RunOptions, *, observers: tuple[Callable, ...] = ()) -> Run
     run = RunContext(
         config=rig, registry=registry, tasks=contexts, scene=protocol.scene,
         setpoints={"nanostage": [0.0] * 3, "piezotube": [0.0] * 3, "motorized": [0.0] * 3},
+        piezotube=setup.rig.inverse if isinstance(setup.rig, CompensatedRig) else None,
     )
     events: list[tuple[float, str, str, str]] = []
     event_observers: list[Callable[[float, str, str, str], None]] = []
@@ -168,6 +169,8 @@ def summarise(run: Run) -> dict[str, Any]:
         "tasks": tasks,
         "clamps": dict(run.loop.safety.reports),
     }
+    if sup.run.calibration:
+        summary["calibration"] = sup.run.calibration
     if sup.faults:
         summary["faults"] = [{"t_s": round(t, 6), "reason": why} for t, why in sup.faults]
     if final == "fault":

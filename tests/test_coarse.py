@@ -9,7 +9,7 @@ from dualtip.supervisor.run import RunOptions, prepare
 
 ROOT = Path(__file__).resolve().parent.parent
 COARSE = [f"task1.coarse.{leaf}" for leaf in ("place", "level", "lowerII", "retractII",
-                                              "lowerI", "retractI")]
+                                              "calibrate", "lowerI", "retractI")]
 
 
 def run_until_aligning(seed: int):

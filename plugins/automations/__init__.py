@@ -14,6 +14,7 @@ __all__ = ["dualtip_automations"]
 
 @hookimpl
 def dualtip_automations():
+    from .calibrate import Calibrate
     from .centring import Centre, Level
     from .grip import RecordGrip
     from .height import Lower, Retract
@@ -21,4 +22,5 @@ def dualtip_automations():
     from .release import Part
 
     return {"centre": Centre, "level": Level, "lower": Lower, "retract": Retract,
+            "calibrate": Calibrate,
             "record_grip": RecordGrip, "part": Part, "back_off": BackOff}

@@ -13,7 +13,9 @@ class AssistZ:
     the residual repulsion at ``z_D = z_PO + residual/k_z`` (SPEC §3 explains why the spring
     restores). ``z`` is ``signals.tip_z`` (m, sphere height above its pick-up height),
     ``z_PO`` ``signals.pull_off_height`` (m, nan until latched), ``F_ao`` ``signals.force``
-    and ``F0`` ``signals.grip_offset`` (N). Positive is up (repulsive).
+    and ``F0`` ``signals.grip_offset`` (N). ``k_z`` is ``signals.transport_stiffness`` once
+    the pull-off has set it for the task's transport height, else the parameters' (N/m).
+    Positive is up (repulsive).
     """
 
     __slots__ = ("alpha_f", "axis", "k_z")
@@ -30,7 +32,8 @@ class AssistZ:
         force = -self.alpha_f * (signals.force - offset)
         above = signals.tip_z - signals.pull_off_height
         if above > 0.0:
-            force -= self.k_z * above
+            k_z = signals.transport_stiffness
+            force -= (self.k_z if k_z != k_z else k_z) * above
         return force
 
     def reset(self) -> None:

@@ -48,15 +48,33 @@ def lift(spec: LeafSpec, run: RunContext):
 
 
 def pulloff(spec: LeafSpec, run: RunContext):
-    """AB → BC: ``F_ao`` jumps up; ``z_PO`` is latched (task and signals) at that sample."""
+    """AB → BC: ``F_ao`` jumps up; ``z_PO`` is latched (task and signals) at that sample.
+
+    A task with a ``transport_height`` ``H`` (m above the pick-up height) gets its transport
+    spring here, from the residual force measured at that sample (the jump has happened:
+    ``F_res = F_ao − F0``, the grip's bend the sphere keeps while carried): Eq. 10 balances at
+    ``z_D − z_PO = α_f·|F_res|/k_z``, so ``k_z = α_f·|F_res|/(H − z_PO)``, clamped to
+    ``pick_place.k_z_range`` (N/m; a height at or below ``z_PO`` gets the stiffest). It is
+    latched as ``transport_stiffness`` (task and signals) and noted (``k_z``, ``F_res``).
+    """
     config = run.config.pick_place
     jump = JumpDetector(config.pull_off_jump, round(config.pull_off_window / run.dt))
     task = run.task
+    height = getattr(task.task, "transport_height", None)
+    alpha_f = task.couplings.alpha_f_assist
+    low, high = config.k_z_range
 
     def check(reading: Reading, sig: Signals) -> str | None:
         if not jump(sig.force):
             return None
-        task.pull_off_height = sig.pull_off_height = sig.tip_z
+        z_po = sig.tip_z
+        task.pull_off_height = sig.pull_off_height = z_po
+        if height is not None:
+            residual = sig.force - sig.grip_offset
+            rise = height - z_po
+            k_z = high if rise <= 0.0 else min(max(alpha_f * abs(residual) / rise, low), high)
+            task.transport_stiffness = sig.transport_stiffness = k_z
+            task.notes["k_z"], task.notes["F_res"] = k_z, residual
         return "pulloff"
 
     return check

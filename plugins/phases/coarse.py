@@ -1,6 +1,9 @@
 """Coarse positioning and the automatic substrate detection (SPEC §2 step 1).
 
-``coarse`` places both tips beside the sphere and detects the substrate under each;
+``coarse`` places both tips beside the sphere and detects the substrate under each (each
+descent also measures that tip's amplitude curve, ``dualtip.plugins.automations.height``);
+between the two, with Tip II over the bare substrate, ``calibrate`` identifies the piezotube
+against the nanostage (``dualtip.plugins.automations.calibrate``; once per run);
 ``coarseI`` (push tasks) places only Tip I, on the −x side (it pushes towards +x), while
 the operator parks Tip II out of the way, and detects the substrate under Tip I. In both,
 the supervisor re-centres the piezotube during ``place`` and the nanostage's z in
@@ -18,6 +21,10 @@ CENTRE = {"actuator": "piezotube", "tip": "II", "automation": "centre"}
 LEVEL = LeafSpec("level", "re-centring the nanostage in z", actuator="nanostage",
                  automation="level")
 """Once they are placed, it brings the nanostage's z back to the centre of its travel."""
+CALIBRATE = LeafSpec("calibrate", "identifying the piezotube over the substrate beside "
+                     "sphere {sphere}", actuator="piezotube", photodiode="II", tip="II",
+                     automation="calibrate")
+"""Tip II over the substrate: the tube's hysteresis and gain against the nanostage."""
 
 
 def _substrate(tip: str, actuator: str) -> tuple[LeafSpec, LeafSpec]:
@@ -38,13 +45,15 @@ COARSE = GroupSpec(
                  "then confirm", **CENTRE),
         LEVEL,
         *_substrate("II", "piezotube"),
+        CALIBRATE,
         *_substrate("I", "motorized"),
     ),
     transitions=(
         ("confirm", "place", "level"),
         ("levelled", "level", "lowerII"),
         ("surface", "lowerII", "retractII"),
-        ("settled", "retractII", "lowerI"),
+        ("settled", "retractII", "calibrate"),
+        ("calibrated", "calibrate", "lowerI"),
         ("surface", "lowerI", "retractI"),
         ("settled", "retractI", NEXT),
     ),

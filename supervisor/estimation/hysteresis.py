@@ -1,25 +1,29 @@
 """Compensation of the piezotube's hysteresis: the set-point is pre-shaped so the tube lands
 where the supervisor meant it to (SPEC §3 item 6: Tip II has no readback).
 
-The tube's calibrated behaviour (rig config ``piezotube_model``) is one play operator of
-half-width ``r = span/2`` weighing ``w`` against the command ``c``::
+The tube's model (rig config ``piezotube_model``, then what the coarse ``calibrate`` leaf
+identifies on the rig: ``dualtip.supervisor.estimation.play_fit``) is one play operator of
+half-width ``r = span/2`` weighing ``w`` against the command ``c``, scaled by the tube's
+``gain``::
 
     p ← clamp(p, c − r, c + r)          (the play's state, m)
-    tube = (1 − w)·c + w·p              (m)
+    tube = gain·((1 − w)·c + w·p)       (m)
 
-so after a long excursion the tube lags its command by ``w·r`` and a reversal sweeps the lag
-across ``±w·r`` over one span. `PlayInverse` keeps its own copy of ``p`` from the commands it
-has actually sent and, for an intended position ``y``, sends the command the model maps onto
-``y`` (the inverse of this Prandtl–Ishlinskii operator is piecewise linear): inside the play
-``c = (y − w·p)/(1 − w)``; on its upper edge ``c = y + w·r``; on its lower edge
-``c = y − w·r``. The compensated command is kept within the stage's travel and maximum step
-per tick (`Safety` checks the intended set-point; this keeps the command the tube receives
-within the same limits), and the state follows what was really sent, so a clamped tick
-costs accuracy only until the model has caught up.
+so after a long excursion the tube lags its command by ``gain·w·r`` and a reversal sweeps the
+lag across ``±gain·w·r`` over one span. `PlayInverse` keeps its own copy of ``p`` from the
+commands it has actually sent and, for an intended position ``y``, sends the command the
+model maps onto ``y`` (the inverse of this Prandtl–Ishlinskii operator is piecewise linear;
+with ``u = y/gain``): inside the play ``c = (u − w·p)/(1 − w)``; on its upper edge
+``c = u + w·r``; on its lower edge ``c = u − w·r``. `PlayInverse.update` replaces the model
+(identified parameters, and the play's state the identification ended with). The
+compensated command is kept within the stage's travel and maximum step per tick (`Safety`
+checks the intended set-point; this keeps the command the tube receives within the same
+limits), and the state follows what was really sent, so a clamped tick costs accuracy only
+until the model has caught up.
 
-What no model of commands can cancel stays: creep (the tube's slow drift), a wrong
-calibration, and the play's state before the first command (assumed at rest at zero, as the
-tube is powered up; an excursion over one span settles it whatever it was).
+What no model of commands can cancel stays: creep (the tube's slow drift), what the
+identification got wrong, and the play's state before the first command (assumed at rest
+at zero, as the tube is powered up; an excursion over one span settles it whatever it was).
 """
 
 from __future__ import annotations
@@ -33,25 +37,51 @@ __all__ = ["CompensatedRig", "PlayInverse", "compensated"]
 class PlayInverse:
     """Per-axis inverse of the piezotube's play hysteresis (see the module docstring).
 
-    ``width`` is the play's weight ``w`` (0 ≤ w < 1), ``span`` its full width (m);
-    ``travel`` the per-axis half-range (m) and ``max_step`` the largest command change per
-    call (m) the result is kept within. `command` fills ``out`` with the command (m) that
-    puts the tube at the intended ``(x, y, z)`` (m); plain floats, no allocation.
+    ``width`` is the play's weight ``w`` (0 ≤ w < 1), ``span`` its full width (m), ``gain``
+    the tube's metres per commanded metre; ``travel`` the per-axis half-range (m) and
+    ``max_step`` the largest command change per call (m) the result is kept within.
+    `command` fills ``out`` with the command (m) that puts the tube at the intended
+    ``(x, y, z)`` (m); plain floats, no allocation.
     """
 
-    __slots__ = ("_half", "_last", "_max_step", "_play", "_travel", "_width")
+    __slots__ = ("_gain", "_half", "_last", "_max_step", "_play", "_travel", "_width")
 
     def __init__(self, *, width: float, span: float, travel: tuple[float, float, float],
-                 max_step: float):
-        if not 0.0 <= width < 1.0 or span < 0.0 or max_step <= 0.0:
-            raise ValueError(f"need 0 <= width < 1, span >= 0, max_step > 0; got "
-                             f"{width=}, {span=}, {max_step=}")
+                 max_step: float, gain: float = 1.0):
+        _check(width, span, gain)
+        if max_step <= 0.0:
+            raise ValueError(f"need max_step > 0, got {max_step=}")
         self._width = width
         self._half = span / 2.0
+        self._gain = gain
         self._travel = tuple(travel)
         self._max_step = max_step
         self._play = [0.0, 0.0, 0.0]
         self._last = [0.0, 0.0, 0.0]
+
+    @property
+    def model(self) -> tuple[float, float, float]:
+        """``(width, span, gain)`` of the model in use."""
+        return self._width, 2.0 * self._half, self._gain
+
+    def sent(self, axis: int) -> float:
+        """The last command sent on ``axis`` (m)."""
+        return self._last[axis]
+
+    def play(self, axis: int) -> float:
+        """The model's play state on ``axis`` (m, in command units)."""
+        return self._play[axis]
+
+    def update(self, *, width: float, span: float, gain: float,
+               play: dict[int, float] | None = None) -> None:
+        """Use the model ``(width, span, gain)`` from now on; ``play`` gives the play state
+        (m) of the axes it was identified on, the others keep theirs within the new play."""
+        _check(width, span, gain)
+        self._width, self._half, self._gain = width, span / 2.0, gain
+        for axis in range(3):
+            last, half = self._last[axis], self._half
+            state = (play or {}).get(axis, self._play[axis])
+            self._play[axis] = min(max(state, last - half), last + half)
 
     def command(self, x: float, y: float, z: float, out: list[float]) -> None:
         """The command (m) for the intended tube position ``(x, y, z)`` (m), into ``out``."""
@@ -61,6 +91,7 @@ class PlayInverse:
 
     def _axis(self, axis: int, target: float) -> float:
         width, half, play = self._width, self._half, self._play[axis]
+        target /= self._gain
         command = (target - width * play) / (1.0 - width)
         if command > play + half:
             command = target + width * half
@@ -75,7 +106,13 @@ class PlayInverse:
     def position(self, axis: int) -> float:
         """Where the model puts the tube on ``axis`` after the last command, m."""
         command = self._last[axis]
-        return command + self._width * (self._play[axis] - command)
+        return self._gain * (command + self._width * (self._play[axis] - command))
+
+
+def _check(width: float, span: float, gain: float) -> None:
+    if not 0.0 <= width < 1.0 or span < 0.0 or gain <= 0.0:
+        raise ValueError(f"need 0 <= width < 1, span >= 0, gain > 0; got "
+                         f"{width=}, {span=}, {gain=}")
 
 
 class CompensatedRig:
@@ -110,12 +147,13 @@ class CompensatedRig:
 
 
 def compensated(adapter: Rig, config: RigConfig) -> Rig:
-    """``adapter`` with the piezotube's hysteresis compensated per ``config.piezotube_model``;
-    ``adapter`` itself when the model is off or has no hysteresis."""
+    """``adapter`` with the piezotube compensated per ``config.piezotube_model``; ``adapter``
+    itself when compensation is switched off. A model without hysteresis is compensated
+    too (an identity until the ``calibrate`` leaf identifies the tube and updates it)."""
     model: PiezotubeModel = config.piezotube_model
-    if not model.compensate or model.hysteresis == 0.0:
+    if not model.compensate:
         return adapter
     stage: Stage = config.stages.piezotube
-    inverse = PlayInverse(width=model.hysteresis, span=model.hysteresis_span,
+    inverse = PlayInverse(width=model.hysteresis, span=model.hysteresis_span, gain=model.gain,
                           travel=tuple(t / 2.0 for t in stage.travel), max_step=stage.max_step)
     return CompensatedRig(adapter, inverse)

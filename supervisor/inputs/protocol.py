@@ -13,7 +13,7 @@ from typing import Annotated, Any, Literal
 from dualtip.supervisor.inputs.rig_config import Model, OverridesAt, RigConfig, load_model
 from dualtip.supervisor.inputs.units import Length, Stiffness
 from dualtip.supervisor.inputs.yaml_lines import InputError, load_yaml
-from pydantic import Field
+from pydantic import Field, model_validator
 
 __all__ = ["Loaded", "PickPlace", "Protocol", "Push", "Scene", "SphereSpec", "load_protocol"]
 
@@ -52,12 +52,26 @@ class TaskBase(Model):
 
 
 class PickPlace(TaskBase):
-    """Align both tips, grasp, lift, transport, place, release."""
+    """Align both tips, grasp, lift, transport, place, release.
+
+    The assistive scheme's transport spring (Eq. 10) is the rig's ``k_z``, or the task's;
+    or, with ``transport_height``, the one that holds the sphere at that height: set at the
+    pull-off from the residual force measured then (``dualtip.plugins.detectors.pickplace``).
+    """
 
     kind: Literal["pick_place"]
     feedback: Literal["feel", "assist"] = "assist"
     k_z: Stiffness | None = Field(None, gt=0, description="transport spring, overrides the rig's")
+    transport_height: Length | None = Field(
+        None, gt=0, description="assist: carry the sphere this high above its pick-up height "
+        "(m); k_z is set at the pull-off so that Eq. 10 balances there")
     place_on: Literal["substrate", "spheres"] = "substrate"
+
+    @model_validator(mode="after")
+    def _one_transport_rule(self) -> PickPlace:
+        if self.k_z is not None and self.transport_height is not None:
+            raise ValueError("give k_z or transport_height, not both")
+        return self
 
 
 class Push(TaskBase):

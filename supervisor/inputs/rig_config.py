@@ -203,7 +203,7 @@ class PiezotubeModel(Model):
 class Calibration(Model):
     """The piezotube's identification during coarse positioning (the ``calibrate`` leaf):
     with Tip II over the bare substrate, the nanostage holds the tapping amplitude at the
-    gap ``level`` while the tube sweeps ``leg`` up, down and up again at ``speed``."""
+    gap ``level`` while the tube sweeps ``leg`` down, up and down again at ``speed``."""
 
     enabled: bool = Field(True, description="identify the piezotube in the first task with "
                           "Tip II (else rig.yaml's piezotube_model stays)")

@@ -70,6 +70,7 @@ class Phase:
         sig.grasp_line = task.grasp_line.get(tip, NAN)
         sig.grip_offset = task.grip_offset
         sig.pull_off_height = task.pull_off_height
+        sig.transport_stiffness = task.transport_stiffness
 
     def step(self, reading: Reading, sig: Signals, handle, cmd: Command, dt: float) -> str | None:
         """One tick: select signals, drive the actuator, sum the couplings, run detectors."""

@@ -27,6 +27,8 @@ class Signals:
     ``amplitude`` and ``force`` are the photodiode selected by the current phase (switch S2);
     ``tip_*`` is the driven point (tip or grasped sphere) in the sample frame; ``approach`` is
     +1 when the tip approaches objects towards +x (Tip I) and −1 for Tip II.
+    ``transport_stiffness`` is the task's ``k_z`` set at the pull-off for its transport
+    height (N/m; nan: the coupling's own ``k_z``).
     """
 
     t: float = 0.0
@@ -44,6 +46,7 @@ class Signals:
     grasp_line: float = NAN
     grip_offset: float = NAN
     pull_off_height: float = NAN
+    transport_stiffness: float = NAN
     valid: bool = True
 
 
