@@ -12,10 +12,10 @@
 # Sphere 4 is carried in over the saddle between spheres 1 and 2 (its start lies on that
 # line, at 30°): its bottom must pass R·√3 − R + R = 4.33 µm above the substrate there
 # (plus the ≈ 0.25 µm it hangs below its pick-up height after the pull-off and the slide).
-# Eq. 10 holds it at z_D = z_PO + α_f·F_res/k_z with F_res = 0.25·2πRW the residual bend:
-# 0.69 N nominal, 0.34 N for the weakest adhesion of the ±50 % spread of W. k_z = 7e4 N/m
-# gives z_D − z_PO ≥ 4.9 µm even then; the nanostage's z travel (±5 µm) caps the lift at
-# 5 µm, so sphere 4 crosses the saddle with 0.3–0.4 µm to spare. It is placed onto the
+# The task asks for a transport height of 6 µm: at the pull-off the supervisor measures the
+# residual force F_res and sets Eq. 10's spring to k_z = α_f·|F_res|/(6 µm − z_PO), so the
+# sphere rides at z_D ≈ 6 µm whatever its adhesion (the stage, levelled 1.5 µm up for a
+# stacking task, has 6.5 µm of lift), ≈ 1.4 µm over the saddle. It is placed onto the
 # first layer (`place_on: spheres`) at the pocket's x–y and comes to rest in the pocket
 # (centre 6.574 µm above the glass).
 #
@@ -50,4 +50,4 @@ tasks:
     target: [0 um, 0 um]
     feedback: assist
     place_on: spheres
-    k_z: 7e4 N/m
+    transport_height: 6 um

@@ -77,14 +77,15 @@ scene:
   spheres:
     - {{id: s1, position: [0 um, 0 um], radius: 2.5 um}}
 tasks:
-  - {{kind: pick_place, sphere: s1, target: [12 um, 4 um], feedback: {feedback}{k_z}}}
+  - {{kind: pick_place, sphere: s1, target: [12 um, 4 um], feedback: {feedback}{extra}}}
 """
 
 
 def aligned_run(tmp_path, monkeypatch, *, feedback: str = "assist", seed: int = 1,
-                sim_overrides: dict | None = None, k_z: float | None = None):
+                sim_overrides: dict | None = None, k_z: float | None = None,
+                transport_height: str | None = None):
     """A prepared run whose machine starts at ``grasp``, the tips placed as alignment leaves
-    them."""
+    them (the task's ``k_z`` or ``transport_height`` as given)."""
     import json
 
     from dualtip.supervisor.run import RunOptions, prepare
@@ -93,7 +94,9 @@ def aligned_run(tmp_path, monkeypatch, *, feedback: str = "assist", seed: int = 
     protocol = tmp_path / "pick.yaml"
     protocol.write_text(PROTOCOL.format(
         rig=RIG, sim=SIM, seed=seed, overrides=json.dumps(sim_overrides or {}),
-        feedback=feedback, k_z="" if k_z is None else f", k_z: {k_z}"))
+        feedback=feedback,
+        extra=("" if k_z is None else f", k_z: {k_z}")
+        + ("" if transport_height is None else f", transport_height: {transport_height}")))
     run = prepare(RunOptions(protocol=protocol, max_time=60.0))
     world = run.setup.truth
     reach = section() + GAP

@@ -60,13 +60,16 @@ def test_pocket_is_the_trilateration_of_three_spheres():
 
 
 @pytest.mark.parametrize("seed", SEEDS, ids=[f"seed{s}" for s in SEEDS])
-def test_the_push_goes_along_plus_x_into_the_notch_and_sphere_4_gets_a_softer_spring(seed):
+def test_the_push_goes_along_plus_x_into_the_notch_and_sphere_4_asks_a_transport_height(seed):
     spheres, tasks, _, target = _layout(pyramid_protocol(seed))
     start = np.array(spheres["s3"]["position"])
     assert target["s3"] - start == pytest.approx([PUSH, 0.0])
     assert target["s3"][1] == pytest.approx(target["s2"][1]), "level with sphere 2"
     assert tasks["s4"]["place_on"] == "spheres"
-    assert 1e4 < tasks["s4"]["k_z"] < 1e6, "below the rig's 1e6 N/m"
+    assert "k_z" not in tasks["s4"], "k_z is set on the rig at pull-off, not planned"
+    rig = load_model(RigConfig, ROOT / "config" / "rig.yaml")
+    lift = rig.stages.nanostage.travel[2] / 2 + rig.alignment.stack_level
+    assert lift - 0.5e-6 < tasks["s4"]["transport_height"] < lift, "within the z travel"
 
 
 def test_the_generator_is_deterministic_per_seed():

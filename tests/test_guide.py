@@ -421,3 +421,40 @@ def test_known_radius_error_attains_the_bound_in_monte_carlo():
     rms = math.sqrt(np.mean(np.square(errors)))
     bound = crlb_y0(points, CENTRE_XY, RADIUS, H0, SIGMA)
     assert 0.8 * bound < rms < 1.3 * bound
+
+
+# -- the amplitude read through the identified curve ----------------------------------------
+
+
+def _curve():
+    """A test curve that is not A = gap: the amplitude runs 20 % steeper, from 30 nm at touch."""
+    from dualtip.supervisor.estimation.amplitude import AmplitudeCurve
+
+    gaps = np.linspace(-50 * NM, 400 * NM, 200)
+    return AmplitudeCurve(30 * NM + 1.2 * (gaps + 50 * NM), gaps)
+
+
+@pytest.mark.parametrize("name", ["known_radius", *SPHERE_FITS])
+def test_estimators_read_the_amplitudes_as_the_gaps_of_the_curve(name):
+    """Points whose gaps are the rig geometry's; their amplitudes are the curve's at those
+    gaps. Through the curve the fit is the one of the gaps themselves; read as gaps, the
+    amplitudes would give another."""
+    curve = _curve()
+    points, gaps = rig_points(CENTRE_XY, RADIUS, n=12)
+    amplitudes = curve.amplitude(gaps)
+    through = fit(name, points, amplitudes, radius=RADIUS, curve=curve)
+    direct = fit(name, points, gaps, radius=RADIUS)
+    assert through.y0 == pytest.approx(direct.y0, abs=0.01 * NM)
+    assert through.radius == pytest.approx(direct.radius, abs=0.1 * NM)
+    if name == "known_radius":
+        naive = fit(name, points, amplitudes, radius=RADIUS)
+        assert abs(naive.centre[0] - CENTRE_XY[0]) > 10 * NM
+
+
+def test_a_steeper_curve_tightens_the_bound_by_its_slope():
+    points, _ = rig_points(CENTRE_XY, RADIUS, n=12)
+    one = crlb_y0(points, CENTRE_XY, RADIUS, H0, SIGMA)
+    assert crlb_y0(points, CENTRE_XY, RADIUS, H0, SIGMA, slope=2.0) == pytest.approx(one / 2)
+    slopes = np.full(12, 0.5)
+    assert crlb_y0_unknown_radius(points, CENTRE_XY, RADIUS, H0, SIGMA, slopes) == pytest.approx(
+        2 * crlb_y0_unknown_radius(points, CENTRE_XY, RADIUS, H0, SIGMA))

@@ -113,9 +113,49 @@ def test_the_default_rig_compensates_only_the_piezotube():
     assert adapter.moves[1][1] == pytest.approx(40e-9 / (1 - 0.10))
 
 
-@pytest.mark.parametrize("overrides", [{"piezotube_model": {"compensate": False}},
-                                       {"piezotube_model": {"hysteresis": 0.0}}],
-                         ids=["switched_off", "no_hysteresis"])
-def test_without_a_model_the_adapter_is_used_as_it_is(overrides):
+def test_switched_off_the_adapter_is_used_as_it_is():
     adapter = _Recorder()
-    assert compensated(adapter, _rig(overrides)) is adapter
+    assert compensated(adapter, _rig({"piezotube_model": {"compensate": False}})) is adapter
+
+
+def test_a_model_without_hysteresis_is_an_identity_until_updated():
+    """The wrapper is there for the identified model (the calibrate leaf updates it)."""
+    adapter = _Recorder()
+    rig = compensated(adapter, _rig({"piezotube_model": {"hysteresis": 0.0}}))
+    assert isinstance(rig, CompensatedRig)
+    rig.move("piezotube", 40e-9, -30e-9, 0.0)
+    assert adapter.moves[-1] == ("piezotube", 40e-9, -30e-9, 0.0)
+    rig.inverse.update(width=0.1, span=1e-6, gain=1.0)
+    rig.move("piezotube", 80e-9, -30e-9, 0.0)  # inside the play (at rest at 0): 1/(1 − w)
+    assert adapter.moves[-1][1] == pytest.approx(80e-9 / 0.9)
+
+
+def test_the_inverse_cancels_a_tube_gain():
+    gain = 1.05
+    inverse = PlayInverse(width=WIDTH, span=SPAN, gain=gain, travel=TRAVEL, max_step=MAX_STEP)
+    tube = Piezotube(width=WIDTH, span=SPAN, drift=0.0, rng=np.random.default_rng(0))
+    out = [0.0, 0.0, 0.0]
+    errors = []
+    for x, y, z in _history("triangle"):
+        inverse.command(x, y, z, out)
+        tube.command(*out)
+        tube.step(1e-3)
+        errors.append(np.abs(gain * np.array(tube.position) - (x, y, z)).max())
+        assert inverse.position(0) == pytest.approx(x, abs=1e-12)
+    assert max(errors) < 1e-9
+
+
+def test_an_update_keeps_the_tube_where_the_new_model_believes_it():
+    """After an update the model's belief for the last command is continuous: commanding
+    that belief sends the same command again (no jump)."""
+    inverse = PlayInverse(width=WIDTH, span=SPAN, travel=TRAVEL, max_step=MAX_STEP)
+    out = [0.0, 0.0, 0.0]
+    for x, y, z in _history("triangle")[:900]:
+        inverse.command(x, y, z, out)
+    sent = [inverse.sent(axis) for axis in range(3)]
+    inverse.update(width=0.13, span=1.2e-6, gain=1.04, play={2: sent[2] - 0.6e-6})
+    assert inverse.model == (0.13, 1.2e-6, 1.04)
+    assert inverse.play(2) == pytest.approx(sent[2] - 0.6e-6)
+    belief = [inverse.position(axis) for axis in range(3)]
+    inverse.command(*belief, out)
+    assert out == pytest.approx(sent, abs=1e-15)

@@ -26,7 +26,7 @@ END_STATES = {
                            (1.5, 1.5)),
     "frozen_piezotube": (("frozen_piezotube", 1.0), "piezotube set-point reached its travel",
                          (3.0, 6.0)),
-    "amplitude_drift": (("amplitude_drift", 1.5), "(amplitude drift)", (1.5, 2.1)),
+    "amplitude_drift": (("amplitude_drift", 1.5), "(amplitude drift)", (1.5, 3.0)),
     "force_spike": (("force_spike", 1.5), "force on Tip I", (1.5, 1.5)),
 }
 

@@ -15,7 +15,7 @@ from dualtip.supervisor.run import RunOptions, prepare
 ROOT = Path(__file__).resolve().parents[1]
 PROTOCOL = ROOT / "protocols" / "pick_place.yaml"
 COARSE = [f"task1.coarse.{leaf}" for leaf in ("place", "level", "lowerII", "retractII",
-                                              "lowerI", "retractI")]
+                                              "calibrate", "lowerI", "retractI")]
 CODE = "import sys; from dualtip.supervisor.cli.main import main; sys.exit(main(sys.argv[1:]))"
 
 

@@ -25,9 +25,9 @@ under it, the nanostage (it moves the sample, readback to 0.1 nm):
    where it was and the tube to ``h0`` above the substrate, both along one ramp (the gap
    moves monotonically between its two ends), and ``calibrated`` fires.
 
-The result, or why it was refused (misfit above ``calibration.max_residual``, a span at
-the sweep's limit, a width or gain out of range), is the run's
-``calibration["piezotube"]`` (the summary's ``calibration``). Later tasks, and a run with
+The result, or why it was refused (misfit above ``calibration.max_residual`` or above the
+residuals' white noise, a span at the sweep's limit, a width, span or gain out of range), is
+the run's ``calibration["piezotube"]`` (the summary's ``calibration``). Later tasks, and a run with
 ``calibration.enabled: false``, pass through at once.
 
 Geometry and safety: the tube moves only in z and the sample only in z, the gap under
@@ -69,7 +69,14 @@ ON_LEVEL_UPDATES = 10
 """... for this many consecutive updates before the sweep starts."""
 WIDTH_RANGE = (0.0, 0.5)
 GAIN_RANGE = (0.7, 1.3)
-"""Plausible widths and gains; beyond them the identification is refused."""
+SPAN_RANGE = (0.5, 2.0)
+"""Plausible widths, gains, and spans (relative to the model's before) ; beyond them the
+identification is refused. A sweep whose legs barely exceed the tube's span fits a tiny
+span with a low gain as well as the true one (too little of the data is saturated): the
+span's range refuses that."""
+MISFIT = 1.15
+"""Largest ratio of the fit's rms residual to its white part: above, the model does not
+describe the data (e.g. a span beyond the sweep's reach)."""
 SETTLE = 0.02
 """s: wait at the end before ``calibrated``."""
 
@@ -243,17 +250,23 @@ class Calibrate:
         fit, config = self.fitter.result, self.config
         old = self.tube.model if self.tube is not None else (math.nan, math.nan, 1.0)
         entry = {"hysteresis": fit.width, "span_m": fit.span, "gain": fit.gain,
-                 "residual_rms_m": fit.residual_rms, "drift_m_s": fit.drift,
+                 "residual_rms_m": fit.residual_rms, "noise_rms_m": fit.noise_rms,
+                 "drift_m_s": fit.drift,
                  "samples": fit.samples, "t_s": sig.t, "task": self.task.index,
                  "rig_yaml": {"hysteresis": old[0], "span_m": old[1], "gain": old[2]}}
         reason = None
-        if not fit.residual_rms <= config.max_residual:
-            reason = f"misfit {fit.residual_rms * 1e9:.1f} nm rms"
+        span_ratio = fit.span / old[1] if old[1] > 0 else 1.0
+        if not (fit.residual_rms <= config.max_residual
+                and fit.residual_rms <= MISFIT * fit.noise_rms):
+            reason = (f"misfit {fit.residual_rms * 1e9:.1f} nm rms over "
+                      f"{fit.noise_rms * 1e9:.1f} nm of noise")
         elif self.fitter.at_limit:
             reason = f"span beyond the sweep's reach ({fit.span * 1e6:.2f} µm)"
         elif not (WIDTH_RANGE[0] <= fit.width < WIDTH_RANGE[1]
-                  and GAIN_RANGE[0] <= fit.gain <= GAIN_RANGE[1]):
-            reason = f"width {fit.width:.3f} or gain {fit.gain:.3f} implausible"
+                  and GAIN_RANGE[0] <= fit.gain <= GAIN_RANGE[1]
+                  and SPAN_RANGE[0] <= span_ratio <= SPAN_RANGE[1]):
+            reason = (f"width {fit.width:.3f}, span {fit.span * 1e6:.2f} µm or gain "
+                      f"{fit.gain:.3f} implausible")
         if reason is not None:
             entry["refused"] = reason
         elif self.tube is not None:

@@ -11,10 +11,11 @@ has its guide. The bench, unlike the loop, reads the simulator's truth to score:
   piezotube command, which has no readback, so the hysteresis and creep accumulated while
   exploring are part of the error).
 - ``crlb``: the Cramér–Rao bound on ``y0`` (`dualtip.supervisor.estimation.sphere_fit.crlb_y0`)
-from the trial's own
-  kept points, placed at the tip's true positions, for the true centre, radius and tip
-  height and the amplitude noise alone (``tapping.noise``); aggregated as the rms of the
-  per-trial bounds; ``crlb_ratio`` = ``rms_nm / crlb_nm``.
+  from the trial's own kept points, placed at the tip's true positions, for the true
+  centre, radius and tip height and the amplitude noise alone (``tapping.noise``), each
+  point's information scaled by the amplitude curve's slope there (the tip's curve as the
+  supervisor identified it on its approach: the simulator's own is not read); aggregated as
+  the rms of the per-trial bounds; ``crlb_ratio`` = ``rms_nm / crlb_nm``.
 - ``time_to_localise_s``: simulated time from entering the tip's ``explore`` to the
   accepted fit (median over the trials that localised); ``failures``: trials with no guide
   within ``max_time`` or ending otherwise.
@@ -84,10 +85,12 @@ class _Watch:
             fx, fy = sig.tip_x, sig.tip_y
         fit = task.fits[tip]
         error = fit.y0 + (ty - fy) - sphere.centre[1]
-        points, _ = task.contact_points[tip]
+        points, amplitudes = task.contact_points[tip]
         sample_xy = points[:, :2] + (tx - fx, ty - fy)
+        curve = task.amplitude_curves.get(tip)
+        slope = 1.0 if curve is None else np.array([curve.slope(a) for a in amplitudes])
         bound = crlb_y0(sample_xy, tuple(sphere.centre[:2]), sphere.radius, tz,
-                        world.sim.tapping.noise)
+                        world.sim.tapping.noise, slope)
         return error, bound, sig.t
 
 

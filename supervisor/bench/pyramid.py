@@ -14,15 +14,15 @@ bias, drift). The layout follows ``protocols/pyramid.yaml`` (its header derives 
   sphere 3 starts ``PUSH`` at −x of its notch (pushed along +x); sphere 4 starts
   ``APPROACH`` ± ``JITTER`` from the pocket on the line through the saddle between spheres
   1 and 2 (the lowest pass into the pocket between them, `saddle`);
-- sphere 4's ``k_z`` from Eq. 10: the weakest adhesion of the spread, ``F_res =
-  residual_fraction·2π·r4·W·(1 − spread)``, puts its transport height (``z_D − z_PO =
-  α_f·F_res/k_z``) ``LIFT_BEYOND`` past the lift the z travel allows (half of it plus
-  ``alignment.stack_level``, the level a stacking task starts from): the stage clamps
-  every lift there.
+- sphere 4's ``transport_height``: ``TRAVEL_MARGIN`` inside the lift the z travel allows
+  (half of it plus ``alignment.stack_level``, the level a stacking task starts from); the
+  supervisor sets its ``k_z`` at the pull-off from the residual force it measures there
+  (``dualtip.plugins.detectors.pickplace.pulloff``), nothing is computed from the
+  simulator's adhesion.
 
 A trial that cannot be planned is a failure with its reason, not run: sphere 4's bottom
 must clear the highest point of its path over the first layer by ``MARGIN`` while hanging
-``HANG`` below its pick-up height at that lift; every task's
+``HANG`` below its pick-up height at that transport height; every task's
 displacement and their running sum within the nanostage's x–y travel.
 
 A trial succeeds when the run ends in ``done`` with every sphere ``placed``/``pushed`` within
@@ -65,10 +65,8 @@ S1_SHIFT = (-8e-6, 9.102e-6)
 """m: sphere 1's start minus its target in the shipped protocol."""
 JITTER = 1e-6
 """m: ± uniform jitter of the starts."""
-LIFT_BEYOND = 0.2e-6
-"""m: how far beyond the lift the z travel allows sphere 4's ``k_z`` puts its transport
-height ``z_D − z_PO`` at the weakest adhesion: every sphere is lifted to the end of the
-travel (the stage clamps there)."""
+TRAVEL_MARGIN = 0.1e-6
+"""m: how far inside the lift the z travel allows sphere 4's transport height is asked."""
 HANG = 0.25e-6
 """m: how far a carried sphere hangs below its pick-up height after the pull-off and slide."""
 MARGIN = 50e-9
@@ -150,15 +148,11 @@ def _travel_errors(starts: dict, targets: dict, half: float) -> list[str]:
     return errors
 
 
-def pyramid_protocol(seed: int, feedback: str = "assist", rig: RigConfig | None = None,
-                     sim=None) -> dict:
+def pyramid_protocol(seed: int, feedback: str = "assist", rig: RigConfig | None = None) -> dict:
     """The randomized pyramid of trial ``seed`` as a protocol document (deterministic per
-    seed); raises `PlanRefused` when it cannot be built. ``rig``/``sim``: the configurations
-    it is planned for (default: config/rig.yaml, config/sim.yaml)."""
-    from dualtip.plugins.sim.config import SimConfig
-
+    seed); raises `PlanRefused` when it cannot be built. ``rig``: the configuration it is
+    planned for (default: config/rig.yaml)."""
     rig = rig or load_model(RigConfig, RIG)
-    sim = sim or load_model(SimConfig, SIM)
     rng = np.random.default_rng([seed, 5])
     radii = tuple(float(r) for r in rng.uniform(2e-6, 3e-6, 4))
     layer = _triangle(radii[:3])
@@ -177,28 +171,22 @@ def pyramid_protocol(seed: int, feedback: str = "assist", rig: RigConfig | None 
     }
     errors = _travel_errors(starts, targets, rig.stages.nanostage.travel[0] / 2.0)
     needed = _path_clearance(starts["s4"], targets["s4"], radii[3], layer, radii[:3])
-    lift = rig.stages.nanostage.travel[2] / 2.0 + rig.alignment.stack_level
+    lift = rig.stages.nanostage.travel[2] / 2.0 + rig.alignment.stack_level - TRAVEL_MARGIN
     if lift - HANG - needed < MARGIN:
         errors.append(f"s4 (r = {radii[3] * 1e6:.3f} µm) must pass {needed * 1e6:.3f} µm above "
                       f"the substrate over the first layer (r = "
                       f"{', '.join(f'{r * 1e6:.3f}' for r in radii[:3])} µm); lifted "
-                      f"{lift * 1e6:.3g} µm (the nanostage's z travel) it hangs "
+                      f"{lift * 1e6:.3g} µm (within the nanostage's z travel) it hangs "
                       f"{HANG * 1e6:.3g} µm lower: {(lift - HANG - needed) * 1e9:.0f} nm to "
                       f"spare, {MARGIN * 1e9:.0f} nm needed")
     if errors:
         raise PlanRefused("; ".join(errors))
-    alpha_f = (rig.couplings.alpha_f_assist if feedback == "assist"
-               else rig.couplings.alpha_f_feel)
-    adhesion = sim.adhesion
-    weakest = (sim.grip.residual_fraction * 2.0 * math.pi * radii[3] * adhesion.work
-               * (1.0 - adhesion.spread))
-    k_z = alpha_f * weakest / (lift + LIFT_BEYOND)
     tasks: list[dict] = [
         {"kind": "pick_place", "sphere": "s1", "target": targets["s1"], "feedback": feedback},
         {"kind": "pick_place", "sphere": "s2", "target": targets["s2"], "feedback": feedback},
         {"kind": "push", "sphere": "s3", "target": targets["s3"]},
         {"kind": "pick_place", "sphere": "s4", "target": targets["s4"], "feedback": feedback,
-         "place_on": "spheres", "k_z": k_z},
+         "place_on": "spheres", "transport_height": lift},
     ]
     for task in tasks:
         task["target"] = [float(v) for v in task["target"]]

@@ -53,6 +53,9 @@ class PlayFit:
     residual_rms: float
     play_end: float
     samples: int
+    noise_rms: float = math.nan
+    """m: the residuals' white part, ``std(diff(residual))/√2``: a model that fits leaves
+    only that (``residual_rms ≈ noise_rms``); a larger ``residual_rms`` is misfit."""
 
 
 def _runs(commands: np.ndarray) -> list[tuple[int, int, float]]:
@@ -118,7 +121,7 @@ class PlayFitter:
         design = np.column_stack([self.commands, states, np.ones_like(states), self._times])
         coeffs, *_ = np.linalg.lstsq(design, self.positions, rcond=None)
         residual = self.positions - design @ coeffs
-        return float(residual @ residual), coeffs, states
+        return float(residual @ residual), coeffs, states, residual
 
     def advance(self, evaluations: int = 4) -> bool:
         """Evaluate up to ``evaluations`` candidates; True once the fit is done."""
@@ -149,13 +152,14 @@ class PlayFitter:
 
     def _finish(self) -> None:
         half = min(self._tried, key=self._tried.get)
-        ssr, (a, b, offset, drift), states = self._solve(half)
+        ssr, (a, b, offset, drift), states, residual = self._solve(half)
         gain = a + b
         self.result = PlayFit(
             width=float(b / gain) if gain else math.nan, span=2.0 * half, gain=float(gain),
             offset=float(offset), drift=float(drift),
             residual_rms=math.sqrt(ssr / len(self.positions)),
-            play_end=float(states[-1]), samples=len(self.positions))
+            play_end=float(states[-1]), samples=len(self.positions),
+            noise_rms=float(np.std(np.diff(residual)) / math.sqrt(2.0)))
 
     @property
     def at_limit(self) -> bool:
