@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from dualtip.supervisor.estimation.hysteresis import compensated
+from dualtip.supervisor.estimation.hysteresis import CompensatedRig, compensated
 from dualtip.supervisor.inputs.protocol import Loaded, load_protocol
 from dualtip.supervisor.inputs.rig_config import OverridesAt, RigConfig
 from dualtip.supervisor.inputs.validate import (
@@ -131,6 +131,7 @@ def prepare(options: RunOptions, *, observers: tuple[Callable, ...] = ()) -> Run
     run = RunContext(
         config=rig, registry=registry, tasks=contexts, scene=protocol.scene,
         setpoints={"nanostage": [0.0] * 3, "piezotube": [0.0] * 3, "motorized": [0.0] * 3},
+        piezotube=setup.rig.inverse if isinstance(setup.rig, CompensatedRig) else None,
     )
     events: list[tuple[float, str, str, str]] = []
     event_observers: list[Callable[[float, str, str, str], None]] = []
@@ -192,6 +193,8 @@ def summarise(run: Run) -> dict[str, Any]:
     if sup.rejected:
         summary["invalid_events"] = [{"state": state, "event": event, "count": count}
                                      for (state, event), count in sup.rejected.items()]
+    if sup.run.calibration:
+        summary["calibration"] = sup.run.calibration
     if sup.faults:
         summary["faults"] = [{"t_s": round(t, 6), "reason": why} for t, why in sup.faults]
     if final == "fault":
