@@ -27,8 +27,9 @@ under it, the nanostage (it moves the sample, readback to 0.1 nm):
 
 The result, or why it was refused (misfit above ``calibration.max_residual`` or above the
 residuals' white noise, a span at the sweep's limit, a width, span or gain out of range), is
-the run's ``calibration["piezotube"]`` (the summary's ``calibration``). Later tasks, and a run with
-``calibration.enabled: false``, pass through at once.
+the run's ``calibration["piezotube"]`` (the summary's ``calibration``). Once identified, later tasks
+pass through at once (a refused identification is tried again in the next task), and so
+does a run with ``calibration.enabled: false``.
 
 Geometry and safety: the tube moves only in z and the sample only in z, the gap under
 Tip II stays near the level (≈ 150 nm: the tip never touches), and Tip II is where the
@@ -70,7 +71,7 @@ ON_LEVEL_UPDATES = 10
 WIDTH_RANGE = (0.0, 0.5)
 GAIN_RANGE = (0.7, 1.3)
 SPAN_RANGE = (0.5, 2.0)
-"""Plausible widths, gains, and spans (relative to the model's before) ; beyond them the
+"""Plausible widths, gains, and spans (relative to the model's before); beyond them the
 identification is refused. A sweep whose legs barely exceed the tube's span fits a tiny
 span with a low gain as well as the true one (too little of the data is saturated): the
 span's range refuses that."""
@@ -121,7 +122,8 @@ class Calibrate:
     def _skip_reason(self) -> str | None:
         if not self.config.enabled:
             return "disabled"
-        if "piezotube" in self.run.calibration:
+        identified = self.run.calibration.get("piezotube")
+        if identified is not None and "refused" not in identified:
             return "already identified"
         if self.curve is None:
             return "no amplitude curve for Tip II"
