@@ -92,9 +92,11 @@ class AmplitudeCurve:
         penalty = SMOOTHING * np.diff(np.eye(n), 2, axis=0) @ cumulative
         design = np.vstack([basis @ cumulative, penalty])
         target = np.concatenate([gaps, np.zeros(len(penalty))])
-        lower = np.zeros(n)
-        lower[0] = -np.inf
-        steps = lsq_linear(design, target, bounds=(lower, np.inf)).x
+        steps = np.linalg.lstsq(design, target, rcond=None)[0]
+        if np.any(steps[1:] < 0.0):  # the bounded solve only when the free one is not monotone
+            lower = np.zeros(n)
+            lower[0] = -np.inf
+            steps = lsq_linear(design, target, bounds=(lower, np.inf)).x
         spline = BSpline(knots, cumulative @ steps, 3)
         table = np.linspace(low, top, TABLE)
         return cls(table, np.maximum.accumulate(spline(table)), samples=len(gaps))
