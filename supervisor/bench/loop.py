@@ -69,7 +69,10 @@ class PacedClock:
 
     ``wait_until(t)`` first lets the virtual clock reach ``t`` (the simulator steps there),
     then waits on a ``WallClock`` for the same instant, and records how late it returned
-    (s) in ``late``; ``now()`` is wall time in the virtual clock's time line.
+    (s) in ``late``; ``now()`` is wall time in the virtual clock's time line. The two time
+    lines are tied on the first ``wait_until`` (the loop's first tick), so whatever the loop
+    does before it (the collector's pass, set-up on a loaded machine) is not counted as
+    lateness nor eats the run's ``seconds``.
     """
 
     realtime = True
@@ -77,16 +80,20 @@ class PacedClock:
     def __init__(self, inner, capacity: int):
         self._inner = inner
         self._wall = WallClock()
-        self._origin = self._wall.now() - inner.now()
+        self._origin: float | None = None
         self.late = np.zeros(capacity)
         self.count = 0
 
     def now(self) -> float:
+        if self._origin is None:
+            return self._inner.now()
         return self._wall.now() - self._origin
 
     def wait_until(self, t: float) -> None:
         self._inner.wait_until(t)
         wall = self._wall
+        if self._origin is None:
+            self._origin = wall.now() - t
         target = t + self._origin
         wall.wait_until(target)
         late = wall.now() - target
