@@ -7,14 +7,18 @@ Positions are in metres, forces in newtons, signals in volts, time in seconds.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
 __all__ = [
     "ACTUATORS",
+    "ROLES",
     "Clock",
     "Console",
+    "ForceReadback",
     "Haptic",
+    "Parts",
     "Reading",
     "Rig",
     "Setup",
@@ -22,6 +26,11 @@ __all__ = [
 
 ACTUATORS = ("motorized", "piezotube", "nanostage")
 """Actuators the supervisor commands (the manual stage is set by hand)."""
+
+ROLES = ("haptic", "photodiodes", "nanostage", "motorized", "piezotube", "console", "clock")
+"""What the devices of a rig serve: the handle, the photodiodes' channels of ``Reading``,
+each commanded actuator (with its readback where it has one), the operator's console and the
+loop's clock. A ``Setup`` serves every role; a device adapter's ``Parts`` some of them."""
 
 
 @dataclass(slots=True)
@@ -40,6 +49,10 @@ class Reading:
     deflection_II: float = 0.0
     nanostage: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     motorized: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    fault: str | None = None
+    """Why a device cannot be trusted any more (a stage's controller error, a DAQ read that
+    timed out …), set by a hardware adapter; the interlocks fault on it before any coupling
+    runs. None while every device is healthy."""
 
 
 @runtime_checkable
@@ -69,6 +82,15 @@ class Haptic(Protocol):
 
     def apply_force(self, fx: float, fy: float, fz: float) -> None:
         """Force rendered on the handle, N (already clamped by the supervisor)."""
+        ...
+
+
+@runtime_checkable
+class ForceReadback(Protocol):
+    """Optional: a haptic device that reports the force it renders (``dualtip check``)."""
+
+    def rendered_force(self) -> tuple[float, float, float]:
+        """Force the device renders on the handle now, N, in the handle's frame."""
         ...
 
 
@@ -106,7 +128,8 @@ class Setup:
 
     ``truth`` is for the run summary and benchmarks only (a simulator's ground truth of
     sphere positions); the loop and the couplings never read it. ``duration`` (s) bounds
-    a run whose data ends (a replay).
+    a run whose data ends (a replay). ``close`` releases the devices (real hardware); it is
+    called once the run has ended and the loop has left the rig safe.
     """
 
     rig: Rig
@@ -115,3 +138,28 @@ class Setup:
     clock: Clock
     truth: object | None = None
     duration: float | None = None
+    close: Callable[[], None] | None = None
+
+
+@dataclass(slots=True)
+class Parts:
+    """What a device adapter hands the composite ``rig`` adapter: the ``roles`` it serves.
+
+    ``rig`` serves the photodiode and actuator roles named (its ``read`` fills those fields of
+    the ``Reading``, its ``move`` accepts those actuators); ``haptic``, ``console`` and
+    ``clock`` serve their roles. ``realtime`` says a part is real hardware, so the run must
+    keep wall-clock time. ``engaged`` is the operator's dead-man (False while nobody holds
+    the device: the run is paused, and resumed once it is True again). ``close`` releases
+    the devices; the composite calls it once, on every exit path.
+    """
+
+    roles: frozenset[str]
+    rig: Rig | None = None
+    haptic: Haptic | None = None
+    console: Console | None = None
+    clock: Clock | None = None
+    realtime: bool = False
+    engaged: Callable[[], bool] | None = None
+    close: Callable[[], None] | None = None
+    identity: dict[str, str] = field(default_factory=dict)
+    """What each device said it is (a controller's ``*IDN?``, the haptic device's name)."""

@@ -25,7 +25,8 @@ from dualtip.supervisor.tick.context import RunContext
 from dualtip.supervisor.tick.loop import Loop
 from dualtip.supervisor.tick.signals import Signals
 
-__all__ = ["Run", "RunOptions", "load_checked", "prepare", "setup_request", "summarise"]
+__all__ = ["Run", "RunOptions", "adapter_name", "load_checked", "prepare", "setup_request",
+           "summarise"]
 
 
 @dataclass(slots=True)
@@ -68,15 +69,27 @@ def _check_setup(setup: Setup, name: str) -> None:
                 f"rig adapter {name!r} gave a {part} that is not a {protocol.__name__}")
 
 
-def setup_request(loaded: Loaded, options: RunOptions, seed: int) -> tuple[str, SetupRequest]:
-    """The rig adapter's name and what it is asked to build (``--rig NAME[:ARG]``)."""
+def adapter_name(rig: str) -> tuple[str, str | None]:
+    """``--rig NAME[:ARG]`` → ``(NAME, ARG)``; a chain ``A+B…`` is the composite adapter
+    ``rig`` with the chain as its argument."""
+    name, _, argument = rig.partition(":")
+    if "+" in name:
+        return "rig", rig
+    return name, argument or None
+
+
+def setup_request(loaded: Loaded, options: RunOptions, seed: int,
+                  registry: Registry | None = None) -> tuple[str, SetupRequest]:
+    """The rig adapter's name and what it is asked to build (``--rig NAME[:ARG]``); the
+    ``registry`` is passed on (the composite adapter finds its members there)."""
     protocol = loaded.protocol
-    adapter, _, argument = options.rig.partition(":")
+    adapter, argument = adapter_name(options.rig)
+    extra = {} if registry is None else {"registry": registry}
     request = SetupRequest(
-        sim_path=loaded.sim_path, scene=protocol.scene, seed=seed, argument=argument or None,
+        sim_path=loaded.sim_path, scene=protocol.scene, seed=seed, argument=argument,
         options={"sim_overrides": protocol.sim_overrides, "tasks": protocol.tasks,
                  "sim_overrides_at": OverridesAt(loaded.path, loaded.lines, ("sim_overrides",)),
-                 **options.extra},
+                 **extra, **options.extra},
     )
     return adapter, request
 
@@ -106,11 +119,16 @@ def prepare(options: RunOptions, *, observers: tuple[Callable, ...] = ()) -> Run
     loaded, registry = load_checked(options)
     protocol = loaded.protocol
     seed = protocol.seed if options.seed is None else options.seed
-    adapter, request = setup_request(loaded, options, seed)
+    adapter, request = setup_request(loaded, options, seed, registry)
     factory = registry.get("rig_adapters", adapter)
     check_request(factory, loaded.rig, request)
     setup = factory(loaded.rig, request)
-    _check_setup(setup, adapter)
+    try:
+        _check_setup(setup, adapter)
+    except PluginError:
+        if setup.close is not None:
+            setup.close()
+        raise
     setup.rig = compensated(setup.rig, loaded.rig)
     rig: RigConfig = loaded.rig
     contexts = new_task_contexts(protocol.tasks, rig.couplings)

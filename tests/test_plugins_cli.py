@@ -37,7 +37,8 @@ def test_builtins_are_listed_with_their_entry_points(capsys):
 def test_table_has_a_header_and_one_line_per_name(capsys):
     assert main(["plugins"]) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert lines[0].split() == ["kind", "name", "plugin", "module", "distribution"]
+    assert lines[0].split() == ["kind", "name", "plugin", "module", "distribution", "extra",
+                                "library"]
     assert any(line.split()[:2] == ["couplings", "null"] for line in lines[1:])
 
 
@@ -45,7 +46,8 @@ def test_plugin_module_given_by_option_is_loaded(capsys, monkeypatch):
     monkeypatch.syspath_prepend(str(EXAMPLE))
     viscous = row(listed(capsys, "--plugin", "dualtip_damped_x"), "couplings", "viscous")
     assert viscous == {"kind": "couplings", "name": "viscous", "plugin": "dualtip_damped_x",
-                       "module": "dualtip_damped_x", "distribution": "--plugin"}
+                       "module": "dualtip_damped_x", "distribution": "--plugin",
+                       "extra": "", "library": ""}
 
 
 def test_unknown_plugin_module_is_a_clear_error(capsys):

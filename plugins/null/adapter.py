@@ -49,6 +49,10 @@ class NullRig:
     """Implements ``dualtip.supervisor.rig.Rig``: the same ``sample`` every call, stamped with the
     clock's time; set-points are counted (``moves``), not applied."""
 
+    readbacks = frozenset()
+    """No readback follows the set-points: they are fixed (``dualtip check`` skips the move
+    checks)."""
+
     def __init__(self, rig: RigConfig, clock: NullClock):
         self._clock = clock
         c = rig.cantilevers
@@ -86,6 +90,11 @@ class NullHandle:
     def apply_force(self, fx: float, fy: float, fz: float) -> None:
         force = self.force
         force[0], force[1], force[2] = fx, fy, fz
+
+    def rendered_force(self) -> tuple[float, float, float]:
+        """The last force applied, N: an ideal device renders what it is sent."""
+        force = self.force
+        return force[0], force[1], force[2]
 
 
 class NullConsole:

@@ -42,6 +42,10 @@ class ReplayClock:
 class ReplayRig:
     """Implements ``dualtip.supervisor.rig.Rig`` from recorded columns; records what it is sent."""
 
+    readbacks = frozenset()
+    """The recorded readbacks do not follow what a replay is sent (``dualtip check`` skips
+    the move checks)."""
+
     def __init__(self, ticks: dict[str, np.ndarray], rig: RigConfig, clock: ReplayClock):
         self._clock = clock
         c = rig.cantilevers

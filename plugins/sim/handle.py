@@ -33,6 +33,12 @@ class SimHandle:
         self.force[1] = min(max(fy, -limit), limit)
         self.force[2] = min(max(fz, -limit), limit)
 
+    def rendered_force(self) -> tuple[float, float, float]:
+        """The force the device renders (its own saturation applied), N
+        (``dualtip.supervisor.rig.ForceReadback``)."""
+        f = self.force
+        return f[0], f[1], f[2]
+
     def step(self, dt: float, hand) -> None:
         """Integrate one step (semi-implicit Euler) under the hand's force ``hand`` (N).
 

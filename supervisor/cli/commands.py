@@ -52,7 +52,7 @@ def validate_command(args: argparse.Namespace) -> int:
 
     options = _options(args)
     loaded, registry = load_checked(options)
-    adapter, request = setup_request(loaded, options, loaded.protocol.seed)
+    adapter, request = setup_request(loaded, options, loaded.protocol.seed, registry)
     check_request(registry.get("rig_adapters", adapter), loaded.rig, request)
     protocol = loaded.protocol
     print(f"{loaded.path}: ok: {protocol.name!r}, {len(protocol.tasks)} task(s), "
@@ -78,7 +78,9 @@ def _plugins_options(parser: argparse.ArgumentParser) -> None:
 
 
 def provided_table(registry: Registry) -> list[dict[str, str]]:
-    """One row per provided name: kind, name, plugin, module, distribution."""
+    """One row per provided name: kind, name, plugin, module, distribution; and for a
+    hardware adapter its extra and whether its vendor library is ``present`` (else
+    ``missing``); empty for the rest."""
     manager = registry.manager
     dists = {id(plugin): f"{dist.project_name} {dist.version}"
              for plugin, dist in manager.list_plugin_distinfo()}
@@ -91,8 +93,17 @@ def provided_table(registry: Registry) -> list[dict[str, str]]:
                 "kind": kind, "name": name, "plugin": source,
                 "module": getattr(plugin, "__name__", repr(plugin)),
                 "distribution": dists.get(id(plugin), "--plugin"),
+                **_library(registry.provided[kind][name].factory),
             })
     return rows
+
+
+def _library(factory) -> dict[str, str]:
+    library = getattr(factory, "library", None)
+    if library is None:
+        return {"extra": "", "library": ""}
+    return {"extra": library.extra,
+            "library": f"{library.module} {'present' if library.present() else 'missing'}"}
 
 
 @command("plugins", "list what every plugin provides (couplings, detectors, automations, "
@@ -103,7 +114,7 @@ def plugins_command(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(rows))
         return EXIT_OK
-    columns = ("kind", "name", "plugin", "module", "distribution")
+    columns = ("kind", "name", "plugin", "module", "distribution", "extra", "library")
     widths = {c: max(len(c), *(len(row[c]) for row in rows)) for c in columns}
     for row in ({c: c for c in columns}, *rows):
         print("  ".join(row[c].ljust(widths[c]) for c in columns).rstrip())

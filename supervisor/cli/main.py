@@ -156,6 +156,8 @@ def run_protocol(args: argparse.Namespace, drive: Callable[..., str | None]) -> 
     try:
         reason = drive(run)
     finally:
+        if run.setup.close is not None:
+            run.setup.close()
         summary = summarise(run)
         if reason is not None:
             summary["reason"] = reason
@@ -229,9 +231,9 @@ def _print_summary(summary: dict, *, as_json: bool) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    # register the sub-commands: bench; validate, step, plugins, graph
+    # register the sub-commands: bench; validate, step, plugins, graph; check
     from dualtip.supervisor import bench  # noqa: F401
-    from dualtip.supervisor.cli import commands  # noqa: F401
+    from dualtip.supervisor.cli import check, commands  # noqa: F401
 
     parser = argparse.ArgumentParser(
         prog="dualtip", description="Supervisor for haptic teleoperated 3D microassembly with a "

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal, TypeVar
 
+from dualtip.supervisor.inputs.hardware import Hardware
 from dualtip.supervisor.inputs.units import (
     Dimensionless,
     Force,
@@ -29,6 +30,7 @@ __all__ = [
     "Couplings",
     "Guide",
     "Haptic",
+    "Hardware",
     "Model",
     "OverridesAt",
     "PickPlace",
@@ -202,6 +204,9 @@ class RigConfig(Model):
     safety: Safety
     piezotube_model: PiezotubeModel = Field(default_factory=PiezotubeModel)
     rate: Frequency = Field(gt=0, le=10_000, description="tick rate of the loop, Hz")
+    hardware: Hardware | None = Field(
+        None, description="which device serves which role, for the composite rig adapter "
+        "(docs/hardware.md); none: the adapter --rig names serves everything")
 
 
 M = TypeVar("M", bound=BaseModel)

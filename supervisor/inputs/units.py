@@ -24,6 +24,7 @@ __all__ = [
     "Stiffness",
     "SurfaceEnergy",
     "Time",
+    "Voltage",
     "parse_quantity",
 ]
 
@@ -74,4 +75,5 @@ Damping = Annotated[float, _unit("N*s/m")]
 Mass = Annotated[float, _unit("kg")]
 SurfaceEnergy = Annotated[float, _unit("J/m^2")]
 LengthPerVolt = Annotated[float, _unit("m/V")]
+Voltage = Annotated[float, _unit("V")]
 Dimensionless = Annotated[float, _unit("")]

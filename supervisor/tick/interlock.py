@@ -3,6 +3,8 @@
 Checked by the loop every tick, before the phase runs; a failed check names the cause and
 the loop faults instead of running the phase, so a bad sample never reaches a coupling:
 
+- no device reports a fault (``Reading.fault``, set by a hardware adapter: a stage's
+  controller error, a DAQ read that timed out …);
 - every value of the reading (photodiode volts, stage readbacks, its time stamp) and the
   haptic handle's position is a finite number;
 - the sample is fresh: its time stamp ``Reading.t`` advanced within ``safety.stale_after``
@@ -43,6 +45,8 @@ class Interlock:
 
     def reading_fault(self, reading: Reading, now: float) -> str | None:
         """Why ``reading`` (taken at loop time ``now``, s) must not be used, or None."""
+        if reading.fault is not None:
+            return reading.fault
         try:
             n, m = reading.nanostage, reading.motorized
             total = (reading.t + reading.amplitude_I + reading.amplitude_II
