@@ -185,7 +185,7 @@ def _setup(rig: RigConfig, roles: dict[str, str], built: dict[str, _Built],
     clock = _served(built, roles, "clock", "clock") if "clock" in roles else wall
     if clock is None:
         raise PluginError("no adapter serves the clock role")
-    if realtime and not clock.realtime:
+    if realtime and clock is not wall and not clock.realtime:
         clock = PacedClock(clock, wall)
     shared.clock = clock
     measured = built[roles["photodiodes"]]

@@ -64,6 +64,7 @@ class OmegaHandle:
         "_button",
         "_damping",
         "_dhd",
+        "_drd",
         "_failed",
         "_faults",
         "_held",

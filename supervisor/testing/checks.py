@@ -23,7 +23,6 @@ from __future__ import annotations
 import itertools
 import math
 import statistics
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -59,7 +58,8 @@ class Outcome:
 @dataclass(frozen=True, slots=True)
 class Sample:
     """What one tick read: time (s), readbacks (m), handle (m), rendered force (N) or None,
-    the read's duration (s), whether every value was finite, the device fault if any."""
+    the read's duration (s, on the setup's clock: real on a wall clock), whether every value
+    was finite, the device fault if any."""
 
     t: float
     nanostage: tuple[float, float, float]
@@ -111,9 +111,9 @@ class Bench:
         """Read, send ``target`` (m) to ``actuator`` and ``force`` (N) to the handle, both
         through the supervisor's clamp, then wait for the next tick."""
         setup, cmd = self.setup, self.command
-        began = time.perf_counter()
+        began = setup.clock.now()
         r, self._first = self._first or setup.rig.read(), None
-        cost = time.perf_counter() - began
+        cost = setup.clock.now() - began
         n, m = r.nanostage, r.motorized
         handle = setup.haptic.position()
         finite = _finite(r.t, r.amplitude_I, r.amplitude_II, r.deflection_I, r.deflection_II,
