@@ -9,7 +9,8 @@ signatures, backed by a small model of the device that tests script and inspect:
 - ``FakePIController`` behind ``pipython.GCSDevice``/``GCSError`` (and the socket gateway):
   GCS semantics — servo, referencing, travel range (``TMN?``/``TMX?``), velocity, ``MOV``
   refused outside the range or with the servo off, errors queued for ``ERR?`` or raised at
-  once while ``errcheck`` is on, an error injected at a given ``POS?``;
+  once while ``errcheck`` is on, an error injected at a given ``POS?``; ``gcs_answer``
+  executes the same controller's GCS 2 command lines as text, for the real PIPython;
 - ``FakeDAQ`` behind ``nidaqmx`` (``Task``, ``constants``, ``errors``, ``stream_readers``,
   ``stream_writers``): inputs given per physical channel (a value or a function of the read
   index), outputs recorded, reads that time out (DAQmx error −200284) from a given read.
@@ -38,6 +39,7 @@ __all__ = [
     "absent_modules",
     "daq_modules",
     "free_tips_daq",
+    "gcs_answer",
     "install",
     "omega_modules",
     "pi_modules",
@@ -249,9 +251,11 @@ class FakeGCSError(Exception):
 class FakePIController:
     """A PI controller (E-727 class) with three axes; positions in its unit (µm).
 
-    The stage follows ``MOV`` at once; ``fail_at_read`` (a ``POS?`` count) queues error
-    ``fail_code`` there, as a motion error would; ``not_ready`` polls of
-    ``IsControllerReady`` pass while a reference move runs.
+    GCS semantics: ``MOV`` refused (error 5) with the servo off and (error 7) outside
+    TMN…TMX, else the stage is there at once; ``HLT`` leaves error 10; an error is raised by
+    the command that caused it while ``errcheck`` is on, else kept for ``ERR?``.
+    ``fail_at_read`` (a ``POS?`` count) queues error ``fail_code`` there, as a motion error
+    would; ``not_ready`` polls of ``IsControllerReady`` pass while a reference move runs.
     """
 
     def __init__(self, *, axes=("1", "2", "3"), low: float = 0.0, high: float = 100.0,
@@ -286,17 +290,70 @@ class FakePIController:
             error, self.error = self.error, 0
             raise FakeGCSError(error)
 
+    def set_servo(self, axes, values) -> int:
+        for axis, value in zip(axes, values, strict=True):
+            self.servo[axis] = bool(value)
+        return 0
+
+    def set_velocity(self, axes, values) -> int:
+        for axis, value in zip(axes, values, strict=True):
+            self.velocity[axis] = float(value)
+        return 0
+
+    def move(self, axes, values) -> int:
+        if not all(self.servo[a] for a in axes):
+            return 5
+        if not all(self.low[a] <= v <= self.high[a] for a, v in zip(axes, values, strict=True)):
+            return 7
+        for axis, value in zip(axes, values, strict=True):
+            self.position[axis] = float(value)
+        self.moves.append([float(v) for v in values])
+        return 0
+
+    def positions(self, axes) -> dict[str, float]:
+        self.reads += 1
+        if self.fail_at_read is not None and self.reads >= self.fail_at_read:
+            self.error = self.error or self.fail_code
+            self.fail_at_read = None
+        return {a: self.position[a] for a in axes}
+
+    def reference(self, axes) -> int:
+        self.references += 1
+        for axis in axes:
+            self.referenced[axis] = True
+        return 0
+
+    def halt(self) -> None:
+        self.halts += 1
+        self.error = self.error or 10
+
+    def ready(self) -> bool:
+        if self.not_ready:
+            self.not_ready -= 1
+            return False
+        return True
+
+    def take_error(self) -> int:
+        error, self.error = self.error, 0
+        return error
+
 
 class FakeGCSDevice:
-    """``pipython.GCSDevice`` over the controllers at known addresses."""
+    """``pipython.GCSDevice`` over the controllers at known addresses (``library``: False
+    when PI's GCS library is missing: every connection but the socket gateway fails as
+    PIPython's does)."""
 
-    def __init__(self, controllers: dict[str, FakePIController], gateway=None):
+    def __init__(self, controllers: dict[str, FakePIController], gateway=None,
+                 library: bool = True):
         object.__setattr__(self, "_controllers", controllers)
+        object.__setattr__(self, "_library", library)
         object.__setattr__(self, "_c", None)
         if gateway is not None:
-            self._connect(gateway.host)
+            self._connect(gateway.host, through_library=False)
 
-    def _connect(self, address: str) -> None:
+    def _connect(self, address: str, through_library: bool = True) -> None:
+        if through_library and not self._library:
+            raise OSError("/opt/dualtip/libpi_pi_gcs2.so not found")
         controller = self._controllers.get(address)
         if controller is None:
             raise FakeGCSError(-9, f"no controller at {address}")
@@ -331,24 +388,16 @@ class FakeGCSDevice:
         return list(self._c.axes)
 
     def SVO(self, axes, values=None):
-        for axis, value in zip(axes, values, strict=True):
-            self._c.servo[axis] = bool(value)
-        self._c.command()
+        self._c.command(self._c.set_servo(axes, values))
 
     def qFRF(self, axes=None):
         return {a: self._c.referenced[a] for a in axes}
 
     def FRF(self, axes=None):
-        self._c.references += 1
-        for axis in axes:
-            self._c.referenced[axis] = True
-        self._c.command()
+        self._c.command(self._c.reference(axes))
 
     def IsControllerReady(self):
-        if self._c.not_ready:
-            self._c.not_ready -= 1
-            return False
-        return True
+        return self._c.ready()
 
     def qTMN(self, axes=None):
         return {a: self._c.low[a] for a in axes}
@@ -357,43 +406,60 @@ class FakeGCSDevice:
         return {a: self._c.high[a] for a in axes}
 
     def VEL(self, axes, values=None):
-        for axis, value in zip(axes, values, strict=True):
-            self._c.velocity[axis] = float(value)
-        self._c.command()
+        self._c.command(self._c.set_velocity(axes, values))
 
     def qVEL(self, axes=None):
         return {a: self._c.velocity[a] for a in axes}
 
     def MOV(self, axes, values=None):
-        c = self._c
-        if not all(c.servo[a] for a in axes):
-            c.command(5)
-            return
-        if not all(c.low[a] <= v <= c.high[a] for a, v in zip(axes, values, strict=True)):
-            c.command(7)
-            return
-        for axis, value in zip(axes, values, strict=True):
-            c.position[axis] = float(value)
-        c.moves.append([float(v) for v in values])
-        c.command()
+        self._c.command(self._c.move(axes, values))
 
     def qPOS(self, axes=None):
-        c = self._c
-        c.reads += 1
-        if c.fail_at_read is not None and c.reads >= c.fail_at_read:
-            c.error = c.error or c.fail_code
-            c.fail_at_read = None
-        return {a: c.position[a] for a in axes}
+        return self._c.positions(axes)
 
     def HLT(self, axes=None, noraise=False):
-        self._c.halts += 1
-        self._c.error = self._c.error or 10
+        self._c.halt()
         if not noraise:
             self._c.command()
 
     def qERR(self):
-        error, self._c.error = self._c.error, 0
-        return error
+        return self._c.take_error()
+
+
+def gcs_answer(controller: FakePIController, line: str) -> str | None:
+    """One GCS 2 command line, as a controller's firmware executes it: the answer of a query
+    (lines joined by " \\n", as GCS writes them), None for a command."""
+    if line == chr(7):
+        return chr(177 if controller.ready() else 176)
+    name, *words = line.split()
+    axes = words or controller.axes
+    pairs = words[0::2], words[1::2]
+    queries = {"POS?": lambda: controller.positions(axes), "TMN?": lambda: controller.low,
+               "TMX?": lambda: controller.high, "VEL?": lambda: controller.velocity,
+               "FRF?": lambda: {a: int(v) for a, v in controller.referenced.items()}}
+    if name == "*IDN?":
+        return controller.idn + "\n"
+    if name == "CSV?":
+        return "2.0\n"
+    if name == "ERR?":
+        return f"{controller.take_error()}\n"
+    if name == "SAI?":
+        return " \n".join(controller.axes) + "\n"
+    if name in queries:
+        values = queries[name]()
+        text = {a: str(v) if isinstance(v, int) else f"{v:.6f}" for a, v in values.items()}
+        return " \n".join(f"{a}={text[a]}" for a in axes) + "\n"
+    commands = {
+        "SVO": lambda: controller.set_servo(pairs[0], [v == "1" for v in pairs[1]]),
+        "VEL": lambda: controller.set_velocity(pairs[0], map(float, pairs[1])),
+        "MOV": lambda: controller.move(pairs[0], [float(v) for v in pairs[1]]),
+        "FRF": lambda: controller.reference(axes),
+        "HLT": lambda: controller.halt() or 0,
+    }
+    code = commands[name]() if name in commands else 2
+    if code:
+        controller.error = controller.error or code
+    return None
 
 
 class FakePISocket:
@@ -403,12 +469,13 @@ class FakePISocket:
         self.host, self.port = host, port
 
 
-def pi_modules(controllers: dict[str, FakePIController]) -> dict[str, ModuleType]:
+def pi_modules(controllers: dict[str, FakePIController], *,
+               library: bool = True) -> dict[str, ModuleType]:
     """The ``pipython`` package tree over controllers by address (``host``,
-    ``usb:SERIAL``, ``rs232:PORT``)."""
+    ``usb:SERIAL``, ``rs232:PORT``); ``library``: PI's GCS library is installed."""
 
     def GCSDevice(devname="", gcsdll="", gateway=None):
-        return FakeGCSDevice(controllers, gateway)
+        return FakeGCSDevice(controllers, gateway, library)
 
     pisocket = _module("pipython.pidevice.interfaces.pisocket", PISocket=FakePISocket)
     interfaces = _module("pipython.pidevice.interfaces", pisocket=pisocket)

@@ -9,7 +9,7 @@ import re
 
 import pytest
 from dualtip.plugins.pi.adapter import PIAdapter
-from dualtip.supervisor.devices import DeviceFaults
+from dualtip.supervisor.devices import DeviceFaults, VendorMissing
 from dualtip.supervisor.registry import PluginError, SetupRequest
 from hardware_fakes import NANOSTAGE_PI, FakePIController, install, pi_modules, with_hardware
 
@@ -189,3 +189,15 @@ def test_a_second_controller_serves_the_motorized_stage(monkeypatch, rig_config)
 def test_without_its_settings_the_adapter_says_what_to_add(rig_config):
     with pytest.raises(PluginError, match=re.escape("add hardware.pi to rig.yaml")):
         PIAdapter().validate(rig_config, SetupRequest(None, None, 0))
+
+
+def test_without_pis_library_only_the_socket_gateway_connects(monkeypatch, rig_config):
+    controller = FakePIController()
+    install(monkeypatch, pi_modules({HOST: controller}, library=False))
+    with pytest.raises(VendorMissing) as caught:
+        open_pi(rig_config)
+    assert str(caught.value).startswith("PI's GCS library was not found: install PI's GCS "
+                                        "library for USB")
+    assert "PIPython said: /opt/dualtip/libpi_pi_gcs2.so not found" in str(caught.value)
+    open_pi(rig_config, connection={"kind": "tcpip", "host": HOST, "via": "socket"})
+    assert controller.connected

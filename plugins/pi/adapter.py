@@ -61,7 +61,7 @@ class PIAdapter(DeviceAdapter):
                 if controller is not None:
                     stages[stage] = open_controller(
                         pipython, stage, controller, getattr(rig.stages, stage), rate=rig.rate,
-                        faults=faults, socket_gateway=gateway)
+                        faults=faults, socket_gateway=gateway, library=LIBRARY)
         except BaseException:
             for opened in stages.values():
                 opened.close()

@@ -31,7 +31,7 @@ import math
 import time
 from typing import Any
 
-from dualtip.supervisor.devices import DeviceFaults
+from dualtip.supervisor.devices import DeviceFaults, Library, VendorMissing
 from dualtip.supervisor.inputs.hardware import PIController
 from dualtip.supervisor.inputs.rig_config import Stage
 from dualtip.supervisor.registry import PluginError
@@ -234,13 +234,19 @@ def _where(controller: PIController) -> str:
 
 
 def open_controller(pipython: Any, actuator: str, controller: PIController, stage: Stage, *,
-                    rate: float, faults: DeviceFaults, socket_gateway: Any = None) -> PIAxes:
+                    rate: float, faults: DeviceFaults, socket_gateway: Any = None,
+                    library: Library | None = None) -> PIAxes:
     """Connect and bring one controller up (module docstring, steps 1–4); any refusal is one
-    ``PluginError`` line, with the connection closed again."""
+    ``PluginError`` line, with the connection closed again. PI's GCS library missing (the
+    ``OSError`` PIPython raises for it) is ``library``'s missing driver."""
     where = f"the {actuator}'s PI controller ({_where(controller)})"
     try:
         device = connect(pipython, controller, socket_gateway)
-    except Exception as exc:  # no controller, no library, wrong address …
+    except OSError as exc:
+        if library is not None and type(exc) is OSError and str(exc).endswith(" not found"):
+            raise VendorMissing(library.driver_missing(str(exc))) from None
+        raise PluginError(f"cannot connect to {where}: {exc}") from None
+    except Exception as exc:  # no controller, a wrong address, a GCS error …
         raise PluginError(f"cannot connect to {where}: {exc}") from None
     try:
         identity = " ".join(str(device.qIDN()).split())
