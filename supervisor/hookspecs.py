@@ -77,6 +77,11 @@ def dualtip_rig_adapters() -> Mapping[str, Callable[..., Any]]:
     factory may have a ``validate(rig_config, request)`` attribute that checks the request without
     building anything (no hardware touched) and raises ``InputError``; ``dualtip validate``
     and ``dualtip run`` call it first (the ``sim`` adapter validates ``sim.yaml`` there).
+
+    A *device adapter* (``dualtip.supervisor.devices.DeviceAdapter``: ``omega``, ``pi``,
+    ``daq``, ``terminal``) serves some of the rig's roles only: its ``parts(rig_config,
+    request)`` returns a ``dualtip.supervisor.rig.Parts``, and the composite adapter ``rig``
+    assembles a ``Setup`` from several (``--rig omega+sim``, or rig.yaml's ``hardware:``).
     """
 
 

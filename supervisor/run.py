@@ -126,8 +126,9 @@ def prepare(options: RunOptions, *, observers: tuple[Callable, ...] = ()) -> Run
     try:
         _check_setup(setup, adapter)
     except PluginError:
-        if setup.close is not None:
-            setup.close()
+        close = getattr(setup, "close", None)
+        if close is not None:
+            close()
         raise
     setup.rig = compensated(setup.rig, loaded.rig)
     rig: RigConfig = loaded.rig

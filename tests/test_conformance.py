@@ -119,6 +119,7 @@ def test_every_check_runs_and_passes_on_the_stand_ins(rig_config, devices, closi
         ("move motorized", "skip"), ("move piezotube", "skip"), ("zero force", "pass"),
         ("spring", "pass"), ("stop and hold", "pass"), ("limits", "pass")]
     assert "within the device range of nanostage" in outcomes[-1].detail
+    assert "haptic: omega.3; nanostage: (c)2024 Physik Instrumente" in outcomes[0].detail
     assert devices[1].halts >= 1 and devices[0].forces[-1] == (0.0, 0.0, 0.0)
 
 

@@ -171,6 +171,8 @@ def _setup(rig: RigConfig, roles: dict[str, str], built: dict[str, _Built],
            shared: SharedClock, faults: DeviceFaults, guard: Guard, wall) -> Setup:
     sources = {role: _served(built, roles, role, "rig") for role in RIG_ROLES}
     composite = CompositeRig(sources, faults, rig)
+    composite.devices = {role: built[spec].parts.identity[role] for role, spec in roles.items()
+                         if role in built[spec].parts.identity}
     haptic = _served(built, roles, "haptic", "haptic")
     console = _served(built, roles, "console", "console")
     dead_men = [b.parts.engaged for b in built.values() if b.parts.engaged is not None]
@@ -236,6 +238,8 @@ class CompositeRig:
         self._last_t = [-math.inf] * len(rigs)
         self._faults = faults
         self._reading = Reading()
+        self.devices: dict[str, str] = {}
+        """What each device said it is, by role (a controller's ``*IDN?`` …)."""
         self.readbacks = frozenset(
             actuator for actuator in ("nanostage", "motorized")
             if actuator in _readbacks(sources[actuator], config))

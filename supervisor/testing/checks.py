@@ -14,8 +14,9 @@ handle held lightly with its dead-man button pressed (the checks render at most
 
 Optional capabilities the checks use when an adapter has them: ``rig.readbacks`` (the
 actuators whose readback follows their set-points; default: rig.yaml's closed-loop stages),
-``rig.device_travel(actuator)`` (the device's own range, m per axis) and
-``haptic.rendered_force()`` (``dualtip.supervisor.rig.ForceReadback``).
+``rig.device_travel(actuator)`` (the device's own range, m per axis), ``rig.devices`` (what
+each device said it is, by role: printed) and ``haptic.rendered_force()``
+(``dualtip.supervisor.rig.ForceReadback``).
 """
 
 from __future__ import annotations
@@ -179,8 +180,10 @@ def capabilities(bench: Bench) -> Outcome:
     clock = "wall clock" if setup.clock.realtime else "virtual clock"
     followed = ", ".join(sorted(bench.readbacks)) or "none"
     force = "yes" if bench.force_readback else "no"
+    devices = getattr(setup.rig, "devices", None) or {}
+    named = "".join(f"; {role}: {name}" for role, name in devices.items())
     return Outcome("capabilities", "pass", f"Rig, Haptic, Console, Clock ({clock}); readbacks "
-                   f"following commands: {followed}; force readback: {force}")
+                   f"following commands: {followed}; force readback: {force}{named}")
 
 
 def reads(bench: Bench, ticks: int = 200) -> Outcome:
