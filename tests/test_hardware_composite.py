@@ -5,8 +5,12 @@ the dead-man's pause, a stage's error, a DAQ read timing out (docs/hardware.md).
 
 from __future__ import annotations
 
+import json
 import math
 import re
+import signal
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -282,3 +286,67 @@ def test_a_daq_read_timing_out_faults_the_run(devices, hardware_yaml):
     assert summary["fault"] == ("NI-DAQmx: reading the photodiodes: Some or all of the "
                                 "samples requested have not yet been acquired.")
     assert summary["faults"][0]["t_s"] == pytest.approx(0.2, abs=2e-3)
+
+
+def test_a_paced_clock_keeps_virtual_time_in_step_with_a_wall_started_earlier():
+    inner, wall = FakeClock(), FakeClock(realtime=True)
+    wall.t = 5.0
+    paced = PacedClock(inner, wall)
+    assert paced.now() == 0.0 and paced.realtime
+    paced.wait_until(0.001)
+    assert (inner.t, wall.t) == (0.001, pytest.approx(5.001))
+    wall.t += 0.003
+    assert paced.now() == pytest.approx(0.004)
+
+
+def test_the_guard_closes_newest_first_once_and_turns_sigterm_into_an_exit():
+    from dualtip.plugins.composite.guard import Guard
+
+    previous, closed = signal.getsignal(signal.SIGTERM), []
+    guard = Guard()
+    guard.add(lambda: closed.append("omega"))
+    guard.add(lambda: 1 / 0)
+    guard.add(lambda: closed.append("pi"))
+    with pytest.raises(SystemExit) as caught:
+        signal.getsignal(signal.SIGTERM)(signal.SIGTERM, None)
+    assert caught.value.code == 128 + signal.SIGTERM
+    guard.close()
+    guard.close()
+    assert closed == ["pi", "omega"] and signal.getsignal(signal.SIGTERM) is previous
+
+
+@pytest.mark.parametrize(("signum", "status"), [("SIGTERM", 128 + 15), ("SIGINT", 1)],
+                         ids=["sigterm", "ctrl-c"])
+def test_a_run_stopped_by_a_signal_leaves_the_device_at_zero_force_and_closed(tmp_path, signum,
+                                                                             status):
+    """A run on the real handle (its stand-in; the wall clock virtual, so the machine's load
+    cannot make it late), stopped by a signal after 200 ticks: the loop's hold runs, then the
+    device is closed."""
+    marker = tmp_path / "device.json"
+    code = f"""
+import atexit, json, os, signal, sys
+sys.path.insert(0, {str(Path(__file__).parent)!r})
+import dualtip.supervisor.tick.loop
+from fakes import FakeClock
+from hardware_fakes import FakeOmega, omega_modules
+
+dualtip.supervisor.tick.loop.WallClock = lambda: FakeClock(realtime=True)
+
+def hand(device, step):
+    if step == 200:
+        os.kill(os.getpid(), signal.{signum})
+
+device = FakeOmega(script=hand)
+sys.modules.update(omega_modules(device))
+atexit.register(lambda: open({str(marker)!r}, "w").write(json.dumps(
+    {{"closed": device.closed, "braked": device.braked, "force": device.force,
+      "steps": device.steps}})))
+from dualtip.supervisor.cli.main import main
+sys.exit(main(["run", {str(PROTOCOL)!r}, "--rig", "omega+sim", "--json"]))
+"""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == status, done.stderr
+    state = json.loads(marker.read_text())
+    assert state["closed"] and state["braked"] == 1 and state["force"] == [0.0, 0.0, 0.0]
+    assert 200 <= state["steps"] <= 202

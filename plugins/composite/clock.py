@@ -11,20 +11,32 @@ __all__ = ["PacedClock", "SharedClock"]
 class PacedClock:
     """Implements ``dualtip.supervisor.rig.Clock``: a virtual clock (a simulated rig's,
     which steps its world while it waits) that also waits for the wall clock ``wall``, so a
-    real device in the loop sees real time. ``now`` is the wall's (s): the loop counts its
-    overruns against it."""
+    real device in the loop sees real time.
+
+    Time is the virtual clock's (s), its origin tied to the wall's on first use: ``now`` is
+    the wall's time since then plus the virtual time it started from, so the loop counts its
+    overruns against real time, and the set-up before the loop (however long it took) is not
+    taken for lateness.
+    """
 
     realtime = True
 
     def __init__(self, inner: Clock, wall: Clock):
         self._inner, self._wall = inner, wall
+        self._offset: float | None = None
+
+    def _origin(self) -> float:
+        if self._offset is None:
+            self._offset = self._wall.now() - self._inner.now()
+        return self._offset
 
     def now(self) -> float:
-        return self._wall.now()
+        return self._wall.now() - self._origin()
 
     def wait_until(self, t: float) -> None:
+        offset = self._origin()
         self._inner.wait_until(t)
-        self._wall.wait_until(t)
+        self._wall.wait_until(t + offset)
 
 
 class SharedClock:
