@@ -77,7 +77,7 @@ def plan(rig: RigConfig, request: SetupRequest) -> tuple[dict[str, str], dict[st
     members: dict[str, Member] = {}
     roles: dict[str, str] = {}
     if request.argument:
-        specs = [spec for spec in request.argument.split("+")]
+        specs = request.argument.split("+")
         if any(not spec.strip() for spec in specs):
             raise PluginError(f"rig chain {request.argument!r} has an empty member "
                               "(write NAME+NAME…, e.g. omega+sim)")
