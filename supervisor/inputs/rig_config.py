@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal, TypeVar
 
+from dualtip.supervisor.inputs.hardware import Hardware
 from dualtip.supervisor.inputs.units import (
     Dimensionless,
     Force,
@@ -30,6 +31,7 @@ __all__ = [
     "Couplings",
     "Guide",
     "Haptic",
+    "Hardware",
     "Model",
     "OverridesAt",
     "PickPlace",
@@ -238,6 +240,9 @@ class RigConfig(Model):
     piezotube_model: PiezotubeModel = Field(default_factory=PiezotubeModel)
     calibration: Calibration = Calibration()
     rate: Frequency = Field(gt=0, le=10_000, description="tick rate of the loop, Hz")
+    hardware: Hardware | None = Field(
+        None, description="which device serves which role, for the composite rig adapter "
+        "(docs/hardware.md); none: the adapter --rig names serves everything")
 
 
 M = TypeVar("M", bound=BaseModel)
