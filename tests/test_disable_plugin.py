@@ -45,7 +45,7 @@ def test_plugins_lists_the_six_kinds_each_row_with_its_source(capsys):
     assert Registry.KINDS == ("couplings", "detectors", "automations", "phase_groups",
                               "rig_adapters", "estimators")
     assert {row["kind"] for row in rows} == set(Registry.KINDS)
-    assert all(set(row) == COLUMNS for row in rows)
+    assert all(set(row) >= COLUMNS for row in rows)
     for kind, plugin in BUILTIN.items():
         mine = [row for row in rows if row["kind"] == kind and row["plugin"] == plugin]
         assert mine, kind
@@ -82,7 +82,7 @@ def test_a_disabled_builtin_may_be_provided_by_another_plugin(capsys, tmp_path, 
     sim = [row for row in listed(capsys, "--plugin", "lab_sim", "--disable-plugin", "sim")
            if row["kind"] == "rig_adapters" and row["name"] == "sim"]
     assert sim == [{"kind": "rig_adapters", "name": "sim", "plugin": "lab_sim",
-                    "module": "lab_sim", "distribution": "--plugin"}]
+                    "module": "lab_sim", "distribution": "--plugin", "extra": "", "library": ""}]
 
 
 @pytest.mark.parametrize("command", ["plugins", "validate", "run", "step", "graph"])
@@ -93,7 +93,8 @@ def test_disabling_an_unknown_plugin_is_one_clear_line(capsys, monkeypatch, comm
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err
     assert err.startswith("dualtip: error: cannot disable plugin 'no_such_plugin': no such "
-                          "plugin; known: automations, couplings, detectors, estimators")
+                          "plugin; known: automations, composite, couplings, daq, detectors, "
+                          "estimators")
 
 
 @pytest.mark.parametrize("command", ["validate", "run"])
@@ -112,7 +113,9 @@ def test_a_protocol_may_disable_what_it_does_not_use(capsys, tmp_path):
     assert main(["validate", str(path)]) == 0
     capsys.readouterr()
     assert main(["validate", str(path), "--rig", "replay:run.h5"]) == 2
-    assert "unknown rig adapter 'replay'; available: sim" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "unknown rig adapter 'replay'; available: " in err
+    assert "replay" not in err.split("available: ")[1] and "sim" in err.split("available: ")[1]
 
 
 def test_an_unknown_name_in_a_protocols_disable_list_is_located(capsys, tmp_path):

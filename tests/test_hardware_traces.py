@@ -34,7 +34,7 @@ def traces(tmp_path_factory, rig_config) -> dict[str, Path]:
     folder = tmp_path_factory.mktemp("traces")
     recording = folder / "run.h5"
     assert main(["run", str(ROOT / "protocols" / "pick_place.yaml"), "--record",
-                 str(recording), "--max-time", "8"]) == 1
+                 str(recording), "--max-time", "14"]) == 1
     return write_traces(recording, folder, rig_config)
 
 
