@@ -69,7 +69,9 @@ class PacedClock:
 
     ``wait_until(t)`` first lets the virtual clock reach ``t`` (the simulator steps there),
     then waits on a ``WallClock`` for the same instant, and records how late it returned
-    (s) in ``late``; ``now()`` is wall time in the virtual clock's time line.
+    (s) in ``late``; ``now()`` is wall time in the virtual clock's time line, tied to it on
+    first use (the loop's collection before its first tick — over 0.2 s on a loaded machine —
+    is neither run time nor lateness).
     """
 
     realtime = True
@@ -77,17 +79,23 @@ class PacedClock:
     def __init__(self, inner, capacity: int):
         self._inner = inner
         self._wall = WallClock()
-        self._origin = self._wall.now() - inner.now()
+        self._origin: float | None = None
         self.late = np.zeros(capacity)
         self.count = 0
 
+    def _offset(self) -> float:
+        if self._origin is None:
+            self._origin = self._wall.now() - self._inner.now()
+        return self._origin
+
     def now(self) -> float:
-        return self._wall.now() - self._origin
+        return self._wall.now() - self._offset()
 
     def wait_until(self, t: float) -> None:
+        offset = self._offset()
         self._inner.wait_until(t)
         wall = self._wall
-        target = t + self._origin
+        target = t + offset
         wall.wait_until(target)
         late = wall.now() - target
         if self.count < len(self.late):
