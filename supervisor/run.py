@@ -10,22 +10,33 @@ from pathlib import Path
 from typing import Any
 
 from dualtip.supervisor.estimation.hysteresis import compensated
-from dualtip.supervisor.inputs.protocol import Loaded, load_protocol
+from dualtip.supervisor.inputs.protocol import Loaded, read_protocol
 from dualtip.supervisor.inputs.rig_config import OverridesAt, RigConfig
 from dualtip.supervisor.inputs.validate import (
-    PlanError,
     check_request,
     coupling_errors,
     plugin_errors,
+    plugin_sources,
 )
+from dualtip.supervisor.inputs.yaml_lines import InputErrors
 from dualtip.supervisor.machine.hierarchy import Supervisor, new_task_contexts
+from dualtip.supervisor.plugin_checks import dry_build
 from dualtip.supervisor.registry import PluginError, Registry, SetupRequest, build_registry
 from dualtip.supervisor.rig import Clock, Console, Haptic, Rig, Setup
 from dualtip.supervisor.tick.context import RunContext
 from dualtip.supervisor.tick.loop import Loop
 from dualtip.supervisor.tick.signals import Signals
 
-__all__ = ["Run", "RunOptions", "load_checked", "prepare", "setup_request", "summarise"]
+__all__ = [
+    "Checked",
+    "Run",
+    "RunOptions",
+    "check",
+    "load_checked",
+    "prepare",
+    "setup_request",
+    "summarise",
+]
 
 
 @dataclass(slots=True)
@@ -81,9 +92,22 @@ def setup_request(loaded: Loaded, options: RunOptions, seed: int) -> tuple[str, 
     return adapter, request
 
 
-def load_checked(options: RunOptions) -> tuple[Loaded, Registry]:
-    """The protocol (``--feedback`` applied) and the plugins, with every name checked."""
-    loaded = load_protocol(options.protocol, rig_path=options.config, sim_path=options.sim)
+@dataclass(slots=True)
+class Checked:
+    """A protocol read and its plugins loaded, with every error found on the way."""
+
+    loaded: Loaded
+    registry: Registry | None
+    errors: list[Exception]
+
+
+def check(options: RunOptions) -> Checked:
+    """Read the protocol (``--feedback`` applied), load its plugins and check every name and
+    every factory it will use (``dualtip.supervisor.plugin_checks``), collecting the errors
+    of each step (raising only for a protocol or rig schema error, before any plugin code
+    is imported)."""
+    loaded, errors = read_protocol(options.protocol, rig_path=options.config,
+                                   sim_path=options.sim)
     protocol = loaded.protocol
     if options.feedback:
         tasks = [t.model_copy(update={"feedback": options.feedback})
@@ -91,14 +115,27 @@ def load_checked(options: RunOptions) -> tuple[Loaded, Registry]:
         protocol = protocol.model_copy(update={"tasks": tasks})
         loaded = loaded.model_copy(update={"protocol": protocol})
     missing = plugin_errors(loaded)
-    if missing:
-        raise PlanError(missing)
-    registry = build_registry((*protocol.plugin_modules, *options.plugins),
-                              disable=(*protocol.disabled_plugins, *options.disabled))
-    errors = coupling_errors(loaded, registry)
-    if errors:
-        raise PlanError(errors)
-    return loaded, registry
+    registry = None
+    if not missing:
+        try:
+            registry = build_registry((*plugin_sources(loaded), *options.plugins),
+                                      disable=(*protocol.disabled_plugins, *options.disabled))
+        except PluginError as exc:
+            errors.append(exc)
+    if registry is not None:
+        errors.extend(coupling_errors(loaded, registry))
+    if registry is not None and not errors:  # factories are built only for a possible plan
+        errors.extend(dry_build(loaded, registry))
+    return Checked(loaded, registry, [*errors, *missing])
+
+
+def load_checked(options: RunOptions) -> tuple[Loaded, Registry]:
+    """The protocol and its plugins, every name and factory checked (``check``); raises
+    ``InputErrors`` with every error found."""
+    checked = check(options)
+    if checked.errors:
+        raise InputErrors(checked.errors)
+    return checked.loaded, checked.registry
 
 
 def prepare(options: RunOptions, *, observers: tuple[Callable, ...] = ()) -> Run:
@@ -120,13 +157,12 @@ def prepare(options: RunOptions, *, observers: tuple[Callable, ...] = ()) -> Run
     )
     events: list[tuple[float, str, str, str]] = []
     event_observers: list[Callable[[float, str, str, str], None]] = []
-    hook = registry.manager.hook
 
     def notify(t: float, event: str, source: str, dest: str) -> None:
         events.append((t, event, source, dest))
         for observe in event_observers:
             observe(t, event, source, dest)
-        hook.dualtip_state_entered(state=dest, event=event, t=t)
+        registry.observe("dualtip_state_entered", state=dest, event=event, t=t)
 
     supervisor = Supervisor(run, setup.console, Signals(), notify)
     max_time = options.max_time if setup.duration is None else min(options.max_time,

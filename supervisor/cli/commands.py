@@ -19,7 +19,7 @@ from dualtip.supervisor.cli.main import (
     plugin_options,
     run_protocol,
 )
-from dualtip.supervisor.registry import Registry, build_registry
+from dualtip.supervisor.registry import PluginError, Registry, build_registry
 
 __all__ = ["graph_command", "plugins_command", "step_command", "validate_command"]
 
@@ -48,16 +48,42 @@ def _validate_options(parser: argparse.ArgumentParser) -> None:
          _validate_options)
 def validate_command(args: argparse.Namespace) -> int:
     from dualtip.supervisor.inputs.validate import check_request
-    from dualtip.supervisor.run import load_checked, setup_request
+    from dualtip.supervisor.inputs.yaml_lines import InputError, InputErrors
+    from dualtip.supervisor.run import check, setup_request
 
     options = _options(args)
-    loaded, registry = load_checked(options)
+    checked = check(options)
+    loaded, registry, errors = checked.loaded, checked.registry, checked.errors
     adapter, request = setup_request(loaded, options, loaded.protocol.seed)
-    check_request(registry.get("rig_adapters", adapter), loaded.rig, request)
+    if registry is not None:
+        _print_imported(loaded.path, registry)
+        if adapter in registry.provided["rig_adapters"] or not errors:
+            try:
+                check_request(registry.get("rig_adapters", adapter), loaded.rig, request)
+            except (InputError, PluginError) as exc:
+                errors.append(exc)
+    if errors:
+        raise InputErrors(errors)
     protocol = loaded.protocol
     print(f"{loaded.path}: ok: {protocol.name!r}, {len(protocol.tasks)} task(s), "
           f"{len(protocol.scene.spheres)} sphere(s), rig adapter {adapter!r}")
     return EXIT_OK
+
+
+def _print_imported(path: Path, registry: Registry) -> None:
+    """Say which plugin code validating ran: the modules of ``--plugin`` and the protocol's
+    ``plugins`` (with their files), then the entry-point plugins."""
+    manager = registry.manager
+    dists = {id(plugin): f"{dist.project_name} {dist.version}"
+             for plugin, dist in manager.list_plugin_distinfo()}
+    for name in registry.imported:
+        module = manager.get_plugin(name)
+        print(f"{path}: imported plugin module {name} "
+              f"({getattr(module, '__file__', None) or 'no file'}): its code ran")
+    entry = [f"{name} ({dists[id(plugin)]})" for name, plugin in manager.list_name_plugin()
+             if id(plugin) in dists]
+    if entry:
+        print(f"{path}: imported entry-point plugins: {', '.join(sorted(entry))}")
 
 
 @command("step", "run a protocol, stopping at each phase boundary for a command",
@@ -122,11 +148,12 @@ def _graph_options(parser: argparse.ArgumentParser) -> None:
          _graph_options)
 def graph_command(args: argparse.Namespace) -> int:
     from dualtip.supervisor.inputs.protocol import load_protocol
+    from dualtip.supervisor.inputs.validate import plugin_sources
     from dualtip.supervisor.machine.graph import render
 
     loaded = load_protocol(args.protocol, rig_path=args.config)
     protocol = loaded.protocol
-    registry = build_registry((*protocol.plugin_modules, *args.plugin),
+    registry = build_registry((*plugin_sources(loaded), *args.plugin),
                               disable=(*protocol.disabled_plugins, *args.disable_plugin))
     print(render(protocol.name, protocol.tasks, args.format,
                  registry.table("phase_groups")))

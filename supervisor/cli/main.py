@@ -68,7 +68,7 @@ def length(text: str) -> float:
     from dualtip.supervisor.inputs.units import parse_quantity
 
     try:
-        value = parse_quantity(text, "m")
+        value = parse_quantity(text, "m", unit_required=True)
     except ValueError as exc:
         raise argparse.ArgumentTypeError(f"{exc} (e.g. '0.3 um')") from None
     if not value > 0:
@@ -150,8 +150,8 @@ def run_protocol(args: argparse.Namespace, drive: Callable[..., str | None]) -> 
 
     run = prepare(run_options(args))
     recorder = _recorder(run, args)
-    hook = run.registry.manager.hook
-    hook.dualtip_run_started(protocol=run.loaded.protocol, config=run.loaded.rig)
+    observe = run.registry.observe
+    observe("dualtip_run_started", protocol=run.loaded.protocol, config=run.loaded.rig)
     reason = None
     try:
         reason = drive(run)
@@ -161,7 +161,7 @@ def run_protocol(args: argparse.Namespace, drive: Callable[..., str | None]) -> 
             summary["reason"] = reason
         if recorder is not None:
             recorder.close(summary)
-        hook.dualtip_run_finished(summary=summary)
+        observe("dualtip_run_finished", summary=summary)
     _print_summary(summary, as_json=args.json)
     return EXIT_OK if summary["ok"] else EXIT_FAILED
 

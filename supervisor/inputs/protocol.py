@@ -12,12 +12,28 @@ from typing import Annotated, Any, Literal
 
 from dualtip.supervisor.inputs.rig_config import Model, OverridesAt, RigConfig, load_model
 from dualtip.supervisor.inputs.units import Length, Stiffness
-from dualtip.supervisor.inputs.yaml_lines import InputError, load_yaml
-from pydantic import Field
+from dualtip.supervisor.inputs.yaml_lines import InputError, InputErrors, load_yaml
+from pydantic import Field, field_validator
 
-__all__ = ["Loaded", "PickPlace", "Protocol", "Push", "Scene", "SphereSpec", "load_protocol"]
+__all__ = [
+    "MAX_SPHERES",
+    "RADIUS_RANGE",
+    "Loaded",
+    "PickPlace",
+    "Protocol",
+    "Push",
+    "Scene",
+    "SphereSpec",
+    "load_protocol",
+    "read_protocol",
+]
 
 XY = tuple[Length, Length]
+MAX_SPHERES = 50
+"""Most spheres in a scene: an assembly is a handful; checks and the simulator grow with
+the square of the count."""
+RADIUS_RANGE = (0.1e-6, 50e-6)
+"""Radii (m) a dual-tip AFM gripper handles: a microsphere (SPEC §1: 2–3 µm)."""
 
 
 class SphereSpec(Model):
@@ -26,14 +42,24 @@ class SphereSpec(Model):
     id: str = Field(min_length=1)
     position: tuple[Length, ...] = Field(min_length=2, max_length=3,
                                          description="(x, y) on the substrate or (x, y, z), m")
-    radius: Length = Field(gt=0)
+    radius: Length
+
+    @field_validator("radius")
+    @classmethod
+    def _microsphere(cls, radius: float) -> float:
+        low, high = RADIUS_RANGE
+        if not low <= radius <= high:
+            raise ValueError(f"a radius of {radius:g} m is out of range: a microsphere's lies "
+                             f"within {low * 1e6:g}–{high * 1e6:g} µm (a number without a "
+                             "unit is in metres: write e.g. '2.5 um')")
+        return radius
 
 
 class Scene(Model):
     """The simulated rig's sample; ids are unique and spheres do not overlap (checked by
     ``dualtip.supervisor.inputs.validate``, which can name the offending entry)."""
 
-    spheres: list[SphereSpec] = Field(min_length=1)
+    spheres: list[SphereSpec] = Field(min_length=1, max_length=MAX_SPHERES)
 
     def radius(self, sphere_id: str) -> float:
         return next(s.radius for s in self.spheres if s.id == sphere_id)
@@ -83,7 +109,7 @@ class Protocol(Model):
     sim: str = Field("../config/sim.yaml", description="simulation configuration, relative path")
     rig_overrides: dict[str, Any] = Field(default_factory=dict)
     sim_overrides: dict[str, Any] = Field(default_factory=dict)
-    seed: int = 0
+    seed: int = Field(0, ge=0, lt=2**64, description="seed of the simulated rig's noise")
     plugins: list[str] | Plugins = Field(
         default_factory=list, description="modules to load, or {load: [...], disable: [...]}")
     scene: Scene
@@ -112,31 +138,63 @@ class Loaded(Model):
     lines: dict
 
 
-def load_protocol(path: str | Path, *, rig_path: str | Path | None = None,
-                  sim_path: str | Path | None = None) -> Loaded:
-    """Read, validate and resolve a protocol; ``rig_path``/``sim_path`` replace its own.
+def _rig(path: Path, data: dict, lines, rig_path: str | Path | None) -> RigConfig:
+    """The rig configuration the protocol's ``data`` names (or ``rig_path``), its
+    ``rig_overrides`` merged; raises ``InputError`` located where each error was written."""
+    written = data.get("rig", Protocol.model_fields["rig"].default)
+    rig_file = Path(rig_path) if rig_path else path.parent / str(written)
+    if rig_path is None and not rig_file.is_file():
+        raise InputError(path, lines.get(("rig",)), "rig", f"no such file: {rig_file}")
+    return load_model(RigConfig, rig_file, data.get("rig_overrides") or None,
+                      overrides_at=OverridesAt(path, lines, ("rig_overrides",)))
 
-    Raises ``InputError`` for a schema error (in the protocol, the rig file or an inline
-    override, each located where it was written) and for an impossible plan
-    (``dualtip.supervisor.inputs.validate.plan_errors``).
+
+def read_protocol(path: str | Path, *, rig_path: str | Path | None = None,
+                  sim_path: str | Path | None = None) -> tuple[Loaded, list[InputError]]:
+    """Read, validate and resolve a protocol; ``rig_path``/``sim_path`` replace its own.
+    Returns it with the errors of its plan (``validate.plan_errors``).
+
+    Raises ``InputErrors`` with every schema error found in one pass: in the protocol, and
+    in the rig file or its inline overrides (each located where it was written) when the
+    protocol's ``rig`` and ``rig_overrides`` are readable.
     """
     from dualtip.supervisor.inputs.rig_config import validate_model
-    from dualtip.supervisor.inputs.validate import PlanError, plan_errors
+    from dualtip.supervisor.inputs.validate import plan_errors
 
     path = Path(path)
     data, lines = load_yaml(path)
     if not isinstance(data, dict):
         raise InputError(path, 1, "", "a protocol is a mapping with name, scene and tasks")
-    protocol = validate_model(Protocol, data, path, lines)
-    base = path.parent
-    rig_file = Path(rig_path) if rig_path else base / protocol.rig
-    sim_file = Path(sim_path) if sim_path else base / protocol.sim
-    if rig_path is None and not rig_file.is_file():
-        raise InputError(path, lines.get(("rig",)), "rig", f"no such file: {rig_file}")
-    rig = load_model(RigConfig, rig_file, protocol.rig_overrides or None,
-                     overrides_at=OverridesAt(path, lines, ("rig_overrides",)))
-    errors = plan_errors(path, protocol, lines, rig)
+    errors: list[InputError] = []
+    protocol = rig = None
+    try:
+        protocol = validate_model(Protocol, data, path, lines)
+    except InputErrors as exc:
+        errors.extend(exc.errors)
+    readable = (isinstance(data.get("rig", ""), str)
+                and isinstance(data.get("rig_overrides", {}) or {}, dict))
+    if readable:
+        try:
+            rig = _rig(path, data, lines, rig_path)
+        except InputErrors as exc:
+            errors.extend(exc.errors)
+        except InputError as exc:
+            errors.append(exc)
+    if errors:
+        raise InputErrors(errors)
+    sim_file = Path(sim_path) if sim_path else path.parent / protocol.sim
+    loaded = Loaded(path=path, protocol=protocol, rig=rig,
+                    rig_path=Path(rig_path) if rig_path else path.parent / protocol.rig,
+                    sim_path=sim_file, lines=lines)
+    return loaded, plan_errors(path, protocol, lines, rig)
+
+
+def load_protocol(path: str | Path, *, rig_path: str | Path | None = None,
+                  sim_path: str | Path | None = None) -> Loaded:
+    """``read_protocol``, raising ``validate.PlanError`` for an impossible plan."""
+    from dualtip.supervisor.inputs.validate import PlanError
+
+    loaded, errors = read_protocol(path, rig_path=rig_path, sim_path=sim_path)
     if errors:
         raise PlanError(errors)
-    return Loaded(path=path, protocol=protocol, rig=rig, rig_path=rig_file, sim_path=sim_file,
-                  lines=lines)
+    return loaded

@@ -6,9 +6,10 @@ once loaded; YAML may write units ("0.3 um", "2.8 N/m").
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal, TypeVar
+from typing import Annotated, Any, Literal, TypeVar
 
 from dualtip.supervisor.inputs.units import (
     Dimensionless,
@@ -20,7 +21,13 @@ from dualtip.supervisor.inputs.units import (
     Stiffness,
     Time,
 )
-from dualtip.supervisor.inputs.yaml_lines import InputError, LineMap, load_yaml, locate
+from dualtip.supervisor.inputs.yaml_lines import (
+    InputError,
+    InputErrors,
+    LineMap,
+    load_yaml,
+    locate,
+)
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 __all__ = [
@@ -29,6 +36,7 @@ __all__ = [
     "Couplings",
     "Guide",
     "Haptic",
+    "Limit",
     "Model",
     "OverridesAt",
     "PickPlace",
@@ -45,18 +53,33 @@ Vec3 = tuple[Length, Length, Length]
 
 
 class Model(BaseModel):
-    """Base of every configuration model: unknown keys are errors, values are frozen."""
+    """Base of every configuration model: unknown keys are errors, values are frozen and
+    finite."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+@dataclass(frozen=True, slots=True)
+class Limit:
+    """Marks a safety limit (``Annotated[Force, Limit("lower", "N")]``): an inline override
+    may move it only towards ``safer`` (``"lower"`` or ``"higher"``) from the value of the
+    rig file it overrides, never loosen it. ``unit`` is for messages."""
+
+    safer: Literal["lower", "higher"]
+    unit: str
+
+    def loosens(self, base: float, value: float) -> bool:
+        return value > base if self.safer == "lower" else value < base
 
 
 class Stage(Model):
     """One positioning stage; positions run over ``±travel/2`` about its centre (m)."""
 
-    travel: Vec3 = Field(description="full travel per axis, m")
+    travel: Annotated[Vec3, Limit("lower", "m")] = Field(description="full travel per axis, m")
     resolution: Length = Field(gt=0, description="smallest step, m")
     closed_loop: bool = Field(description="True when the stage reports its position")
-    max_step: Length = Field(gt=0, description="largest set-point change per tick, m")
+    max_step: Annotated[Length, Limit("lower", "m")] = Field(
+        gt=0, description="largest set-point change per tick, m")
 
     @model_validator(mode="after")
     def _positive_travel(self) -> Stage:
@@ -91,7 +114,8 @@ class Haptic(Model):
     """The 3-DoF haptic device and the displacement scaling."""
 
     workspace: Vec3 = Field(description="half-range of the handle per axis, m")
-    force_limit: Force = Field(gt=0, le=3.0, description="per-axis force limit, N (never > 3)")
+    force_limit: Annotated[Force, Limit("lower", "N")] = Field(
+        gt=0, le=3.0, description="per-axis force limit, N (never > 3)")
     alpha_d: Dimensionless = Field(gt=0, description="actuator metres per handle metre")
 
 
@@ -142,7 +166,8 @@ class PickPlace(Model):
     record_time: Time = Field(gt=0, description="averaging of F_I0, F_II0 at grasp, s")
     lift_force: Force = Field(gt=0, description="F_ao this far below F0: lift-off begun, N")
     pull_off_jump: Force = Field(gt=0, description="rise of F_ao within the window: pull-off, N")
-    pull_off_window: Time = Field(gt=0, description="span of the pull-off jump, s")
+    pull_off_window: Time = Field(gt=0, le=1.0,
+                                  description="span of the pull-off jump (≤ 1 s), s")
     lost_force: Force = Field(gt=0, description="both |F_I|, |F_II| below this: lost, N")
     detach_margin: Length = Field(gt=0, description="z beyond z_PO: detached / descending, m")
     transport_start: Length = Field(gt=0, description="horizontal travel: transport begun, m")
@@ -154,14 +179,21 @@ class PickPlace(Model):
 
 
 class Safety(Model):
-    """Limits the supervisor enforces after every coupling."""
+    """Limits the supervisor enforces after every coupling. An inline override may only
+    tighten them (``Limit``); ``fault_ramp`` may only lengthen, up to 1 s (a fault must
+    take the force off the hand promptly, never in one tick)."""
 
-    force_limit: Force = Field(gt=0, le=3.0, description="per-axis haptic force limit, N")
-    stale_after: Time = Field(gt=0, description="a measurement older than this is stale, s")
-    fault_ramp: Time = Field(gt=0, description="time to ramp the haptic force to zero, s")
-    max_overruns: int = Field(ge=1, description="consecutive overruns that raise a fault")
-    max_tip_force: Force = Field(gt=0, description="measured force on a tip that faults, N")
-    amplitude_excess: Length = Field(
+    force_limit: Annotated[Force, Limit("lower", "N")] = Field(
+        gt=0, le=3.0, description="per-axis haptic force limit, N")
+    stale_after: Annotated[Time, Limit("lower", "s")] = Field(
+        gt=0, description="a measurement older than this is stale, s")
+    fault_ramp: Annotated[Time, Limit("higher", "s")] = Field(
+        gt=0, le=1.0, description="time to ramp the haptic force to zero (≤ 1 s), s")
+    max_overruns: Annotated[int, Limit("lower", "")] = Field(
+        ge=1, description="consecutive overruns that raise a fault")
+    max_tip_force: Annotated[Force, Limit("lower", "N")] = Field(
+        gt=0, description="measured force on a tip that faults, N")
+    amplitude_excess: Annotated[Length, Limit("lower", "m")] = Field(
         gt=0, description="amplitude above the latched free amplitude A0 that faults, m")
 
 
@@ -231,22 +263,21 @@ class OverridesAt:
 
 def _without_tags(loc: tuple, data: Any) -> tuple:
     """``loc`` without the parts pydantic inserts for unions: a discriminated union's tag
-    (a non-final part naming no key of its mapping but equal to one of its values, so
-    ``tasks.0.pick_place.target`` is written ``tasks.0.target``) and a union member's type
-    (``tuple[...]``).
+    (``tasks.0.pick_place.target`` is written ``tasks.0.target``) and a union member's name
+    (``plugins.list[str]``, ``plugins.Plugins.load``): a text part that is no key of the
+    mapping it indexes, unless it is the last (a missing key), or indexes no mapping at all.
     """
-    kept, node = [], data
+    kept, node, known = [], data, True
     for position, part in enumerate(loc):
-        unknown = isinstance(part, str) and not (isinstance(node, dict) and part in node)
-        is_tag = (unknown and isinstance(node, dict) and position + 1 < len(loc)
-                  and part in map(str, node.values()))
-        if is_tag or (unknown and "[" in part):
-            continue
+        if known and isinstance(part, str) and not (isinstance(node, dict) and part in node):
+            last = position + 1 == len(loc)
+            if not isinstance(node, dict) or not last or "[" in part:
+                continue
         kept.append(part)
         try:
             node = node[part]
         except (KeyError, IndexError, TypeError):
-            node = None
+            known = False
     return tuple(kept)
 
 
@@ -262,41 +293,101 @@ def _overridden(loc: tuple, overrides: Any) -> bool:
     return True
 
 
+def _message(error: dict) -> str:
+    if error["type"] == "missing":
+        return "required key is missing"
+    if error["type"] == "extra_forbidden":
+        return "unknown key"
+    return error["msg"].removeprefix("Value error, ")
+
+
+def _most_specific(found: dict[tuple, InputError]) -> list[InputError]:
+    """The errors whose key holds no other error's key: an item's error, not the length
+    error of its tuple nor the error of another member of its union."""
+    keys = list(found)
+    return [error for (path, loc), error in found.items()
+            if not any(other[0] == path and len(other[1]) > len(loc)
+                       and other[1][:len(loc)] == loc for other in keys)]
+
+
 def validate_model(model: type[M], data: Any, path: str | Path, lines: LineMap, *,
                    overrides: dict | None = None,
                    overrides_at: OverridesAt | None = None) -> M:
-    """Validate ``data`` as ``model``; the first error becomes an ``InputError`` with its line.
+    """Validate ``data`` as ``model``; every error becomes an ``InputError`` with its line
+    (the most specific: one per key, none for a key holding another error's), raised
+    together as ``InputErrors``.
 
     An error in a key that ``overrides`` wrote is reported where ``overrides_at`` says.
     """
     try:
         return model.model_validate(data)
     except ValidationError as exc:
-        error = exc.errors(include_url=False)[0]
-        loc = _without_tags(error["loc"], data)
-        if overrides_at is not None and overrides and loc and _overridden(loc, overrides):
-            path, lines, loc = overrides_at.path, overrides_at.lines, (*overrides_at.key, *loc)
-        where = locate(loc, lines)
-        message = error["msg"].removeprefix("Value error, ")
-        if error["type"] == "missing":
-            message = "required key is missing"
-        elif error["type"] == "extra_forbidden":
-            message = "unknown key"
-        raise InputError(path, where.line, where.key, message) from None
+        found: dict[tuple, InputError] = {}
+        for error in exc.errors(include_url=False):
+            loc = _without_tags(error["loc"], data)
+            at_path, at_lines = path, lines
+            if overrides_at is not None and overrides and loc and _overridden(loc, overrides):
+                at_path, at_lines = overrides_at.path, overrides_at.lines
+                loc = (*overrides_at.key, *loc)
+            where = locate(loc, at_lines)
+            found.setdefault((str(at_path), loc),
+                             InputError(at_path, where.line, where.key, _message(error)))
+        raise InputErrors(_most_specific(found)) from None
+
+
+def _loosened(base: BaseModel, merged: BaseModel, overrides: dict,
+              loc: tuple = ()) -> Iterator[tuple[tuple, str]]:
+    """Every safety limit (``Limit``) that ``overrides`` moved away from ``base``'s value:
+    its key path and what is wrong."""
+    for name, field in type(merged).model_fields.items():
+        if name not in overrides:
+            continue
+        was, now = getattr(base, name), getattr(merged, name)
+        limit = next((m for m in field.metadata if isinstance(m, Limit)), None)
+        if limit is not None:
+            pairs = zip(was, now, strict=True) if isinstance(now, tuple) else [(was, now)]
+            for index, (a, b) in enumerate(pairs):
+                if limit.loosens(a, b):
+                    key = (*loc, name, index) if isinstance(now, tuple) else (*loc, name)
+                    unit = f" {limit.unit}" if limit.unit else ""
+                    yield key, (f"a safety limit may only be made {limit.safer} by an "
+                                f"override: the rig file has {a:g}{unit}, this asks {b:g}{unit}")
+        elif isinstance(now, BaseModel) and isinstance(overrides[name], dict):
+            yield from _loosened(was, now, overrides[name], (*loc, name))
+
+
+def _check_limits(model: type[M], base_data: Any, merged: M, overrides: dict, path: Path,
+                  lines: LineMap, overrides_at: OverridesAt | None) -> None:
+    try:
+        base = model.model_validate(base_data)
+    except ValidationError:
+        return  # the rig file alone is incomplete: the overrides complete it, nothing to loosen
+    at_path, at_lines, prefix = path, lines, ()
+    if overrides_at is not None:
+        at_path, at_lines, prefix = overrides_at.path, overrides_at.lines, overrides_at.key
+    errors = []
+    for loc, message in _loosened(base, merged, overrides):
+        where = locate((*prefix, *loc), at_lines)
+        errors.append(InputError(at_path, where.line, where.key, message))
+    if errors:
+        raise InputErrors(errors)
 
 
 def load_model(model: type[M], path: str | Path, overrides: dict | None = None, *,
                overrides_at: OverridesAt | None = None) -> M:
     """Load a YAML file as ``model``, with optional inline overrides merged on top.
 
-    ``overrides_at`` says where the overrides were written, for error messages.
+    ``overrides_at`` says where the overrides were written, for error messages. An override
+    that loosens a safety limit (``Limit``) of the file is an error.
     """
     data, lines = load_yaml(path)
     if data is None:
         data = {}
     if not isinstance(data, dict):
         raise InputError(path, 1, "", "expected a mapping at the top level")
-    if overrides:
-        data = _deep_merge(data, overrides)
-    return validate_model(model, data, path, lines, overrides=overrides,
-                          overrides_at=overrides_at)
+    if not overrides:
+        return validate_model(model, data, path, lines)
+    merged = validate_model(model, _deep_merge(data, overrides), path, lines,
+                            overrides=overrides, overrides_at=overrides_at)
+    _check_limits(model, data, merged, overrides, Path(path), lines, overrides_at)
+    return merged

@@ -1,13 +1,20 @@
 """Physical quantities in configuration: "0.3 um", "2.8 N/m", or plain SI numbers.
 
-Units are parsed once, at the edge, with pint; the rest of the code sees plain floats in
-SI (m, N, s, V). A value with the wrong dimension is refused with a message saying which
-unit was expected.
+A quantity is read by a small grammar, never evaluated: a decimal number, then optionally
+a unit made of at most six unit names joined by ``*``, ``/``, ``·`` or a space, each name
+optionally raised to a one-digit integer power (``m^2``, ``m**-1``). Nothing else is
+accepted, so ``1/0 um``, ``9**9**9 um`` or ``(2.5 um`` are errors, and reading takes time
+linear in the text. **A number without a unit is in SI**: a YAML number (``2.5``) or a
+text holding only a number (``12e-6``, which YAML 1.1 reads as a string), so
+``radius: 2.5`` is 2.5 m. pint only converts each unit name to its SI factor; the result
+must be a finite number. The rest of the code sees plain floats in SI (m, N, s, V).
 """
 
 from __future__ import annotations
 
-from functools import cache
+import math
+import re
+from functools import cache, lru_cache
 from typing import Annotated
 
 from pydantic import BeforeValidator
@@ -27,6 +34,20 @@ __all__ = [
     "parse_quantity",
 ]
 
+_NUMBER = re.compile(r"\s*([+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?)\s*", re.ASCII)
+_NAME = re.compile(r"([A-Za-z_µμΩ]{1,40})(?:\s*(?:\^|\*\*)\s*([+-]?\d))?(?![A-Za-z_µμΩ])")
+_JOIN = re.compile(r"\s*([*/·])\s*|\s+")
+_TERMS = 6
+"""Most unit names in one unit (``N*s/m`` has three)."""
+_SHOWN = 40
+"""Longest text quoted back in a message, characters."""
+
+
+def _shown(text: str) -> str:
+    if len(text) <= _SHOWN:
+        return repr(text)
+    return f"{text[:_SHOWN]!r}… ({len(text)} characters)"
+
 
 @cache
 def _registry():
@@ -35,29 +56,94 @@ def _registry():
     return pint.UnitRegistry()
 
 
-def parse_quantity(value: object, unit: str) -> float:
-    """Return ``value`` in the SI unit ``unit``; numbers are taken as already in SI.
+def _unit_terms(text: str) -> tuple[tuple[str, int], ...] | None:
+    """``"N*s/m^2"`` → ``(("N", 1), ("s", 1), ("m", -2))``; None when not of the grammar."""
+    terms, position, sign = [], 0, 1
+    while True:
+        name = _NAME.match(text, position)
+        if name is None:
+            return None
+        power = int(name.group(2)) if name.group(2) else 1
+        terms.append((name.group(1).replace("µ", "u").replace("μ", "u"), sign * power))
+        position = name.end()
+        if len(terms) > _TERMS:
+            return None
+        if position == len(text):
+            return tuple(terms)
+        join = _JOIN.match(text, position)
+        if join is None:
+            return None
+        sign = -1 if join.group(1) == "/" else 1
+        position = join.end()
 
-    Raises ``ValueError`` with a readable message for text that is not a quantity of that
-    dimension (e.g. "3 s" where a length is wanted).
-    """
-    if isinstance(value, bool):
-        raise ValueError(f"expected a quantity in {unit}, got a boolean")
-    if isinstance(value, int | float):
-        return float(value)
-    if not isinstance(value, str):
-        raise ValueError(f"expected a quantity in {unit}, got {type(value).__name__}")
+
+@lru_cache(maxsize=256)
+def _factor(terms: tuple[tuple[str, int], ...], unit: str) -> float:
+    """SI factor of the unit ``terms`` into ``unit``; raises ``LookupError`` for an unknown
+    name and ``ArithmeticError`` for a wrong dimension."""
     import pint
 
     ureg = _registry()
+    quantity = ureg.Quantity(1.0)
+    for name, power in terms:
+        try:
+            quantity = quantity * ureg.Unit(name) ** power
+        except (pint.errors.PintError, AttributeError, TypeError, ValueError):
+            raise LookupError(name) from None
     try:
-        quantity = ureg.Quantity(value.strip().replace("µ", "u"))
-    except (pint.errors.PintError, ValueError, TypeError, AttributeError, SyntaxError) as exc:
-        raise ValueError(f"cannot read {value!r} as a quantity in {unit}") from exc
+        return float(quantity.to(ureg.Unit(unit)).magnitude)
+    except (pint.errors.PintError, TypeError, ValueError):
+        raise ArithmeticError(unit) from None
+
+
+def _finite(value: float, text: str) -> float:
+    if not math.isfinite(value):
+        raise ValueError(f"{text} is out of range (not a finite number)")
+    return value
+
+
+def _example(unit: str) -> str:
+    return "'0.5'" if not unit else "'2.5 um'" if unit == "m" else f"'1.5 {unit}'"
+
+
+def parse_quantity(value: object, unit: str, *, unit_required: bool = False) -> float:
+    """Return ``value`` in the SI unit ``unit``; a number without a unit is taken as SI
+    (unless ``unit_required``: a command-line option that asks for its unit).
+
+    Raises ``ValueError`` with a readable message for anything else: a text outside the
+    grammar, an unknown unit, a unit of another dimension (e.g. "3 s" where a length is
+    wanted), a value that is not finite or beyond the range of a float.
+    """
+    if isinstance(value, bool):
+        raise ValueError(f"expected a quantity in {unit or 'no unit'}, got a boolean")
+    if isinstance(value, int):
+        try:
+            return float(value)
+        except OverflowError:
+            raise ValueError(f"{_shown(str(value))} is out of range (beyond ±1.8e308)") from None
+    if isinstance(value, float):
+        return _finite(value, repr(value))
+    if not isinstance(value, str):
+        raise ValueError(f"expected a quantity in {unit or 'no unit'}, "
+                         f"got {type(value).__name__}")
+    number = _NUMBER.match(value)
+    rest = value[number.end():] if number else value
+    terms = _unit_terms(rest.rstrip()) if rest.strip() else ()
+    if number is None or terms is None:
+        raise ValueError(f"cannot read {_shown(value)} as a quantity in {unit or 'no unit'}: "
+                         f"write a number and a unit, e.g. {_example(unit)}")
+    magnitude = _finite(float(number.group(1)), _shown(value))
+    if not terms and unit_required and unit:
+        raise ValueError(f"{_shown(value)} is not in a unit of {unit} (give its unit)")
+    if not terms:
+        return magnitude
     try:
-        return float(quantity.to(unit).magnitude)
-    except pint.errors.DimensionalityError:
-        raise ValueError(f"{value!r} is not in a unit of {unit}") from None
+        factor = _factor(terms, unit)
+    except LookupError as exc:
+        raise ValueError(f"{_shown(value)}: unknown unit {exc.args[0]!r}") from None
+    except ArithmeticError:
+        raise ValueError(f"{_shown(value)} is not in a unit of {unit or 'no unit'}") from None
+    return _finite(magnitude * factor, _shown(value))
 
 
 def _unit(unit: str):

@@ -7,10 +7,12 @@ plugin registry; ``check_request`` asks the rig adapter to check what it would l
 building anything. ``dualtip validate`` runs all three.
 
 Geometry (sample frame, m): a sphere written without z rests on the substrate (z = radius).
-Two spheres overlap when their centres are closer than the sum of their radii less
-``CONTACT_TOLERANCE``; a sphere touches a surface when it is within that tolerance of it.
-The sample moves under fixed tips, so a task's displacement (target − where the sphere is
-when the task starts) must lie within ±travel/2 of the nanostage in x and y.
+Every sphere lies where the coarse stages can bring both tips (``±travel/2`` of the
+motorized and the manual stage in x and y). Two spheres overlap when their centres are
+closer than the sum of their radii less ``CONTACT_TOLERANCE``; a sphere touches a surface
+when it is within that tolerance of it. The sample moves under fixed tips, so a task's
+displacement (target − where the sphere is when the task starts) must lie within
+±travel/2 of the nanostage in x and y.
 """
 
 from __future__ import annotations
@@ -22,8 +24,9 @@ from pathlib import Path
 
 from dualtip.supervisor.estimation.layout import support_height
 from dualtip.supervisor.inputs.rig_config import RigConfig
-from dualtip.supervisor.inputs.yaml_lines import InputError, LineMap, locate
+from dualtip.supervisor.inputs.yaml_lines import InputError, InputErrors, LineMap, locate
 from dualtip.supervisor.machine.groups import TASK_GROUPS
+from dualtip.supervisor.registry import is_plugin_file
 
 __all__ = [
     "CONTACT_TOLERANCE",
@@ -32,6 +35,7 @@ __all__ = [
     "coupling_errors",
     "plan_errors",
     "plugin_errors",
+    "plugin_sources",
 ]
 
 CONTACT_TOLERANCE = 50e-9
@@ -41,16 +45,8 @@ AXES = ("x", "y", "z")
 UM = 1e6
 
 
-class PlanError(InputError):
-    """Several located errors at once; ``str()`` gives one line per error."""
-
-    def __init__(self, errors: list[InputError]):
-        first = errors[0]
-        super().__init__(first.path, first.line, first.key, first.message)
-        self.errors = errors
-
-    def __str__(self) -> str:
-        return "\n".join(str(error) for error in self.errors)
+class PlanError(InputErrors):
+    """The errors of an impossible plan, all at once; ``str()`` gives one line per error."""
 
 
 class _Report:
@@ -72,6 +68,25 @@ def _centre(sphere) -> tuple[float, float, float]:
 
 def _distance(a, b) -> float:
     return math.dist(a, b)
+
+
+def _reach(rig: RigConfig) -> tuple[float, float]:
+    """Half-range (m) in x and y over which both tips can be brought above a sphere: the
+    coarse stages carrying Tip I (motorized) and Tip II (manual) both reach it."""
+    stages = rig.stages
+    return tuple(min(stages.motorized.travel[axis], stages.manual.travel[axis]) / 2.0
+                 for axis in (0, 1))
+
+
+def _check_reach(report: _Report, scene, rig: RigConfig) -> None:
+    reach = _reach(rig)
+    for index, sphere in enumerate(scene.spheres):
+        for axis in (0, 1):
+            if abs(sphere.position[axis]) > reach[axis]:
+                report.add(("scene", "spheres", index, "position", axis),
+                           f"sphere {sphere.id!r} lies {sphere.position[axis] * UM:+.3g} µm "
+                           f"from the centre in {AXES[axis]}; the coarse stages bring both "
+                           f"tips within ±{reach[axis] * UM:.3g} µm")
 
 
 def _check_scene(report: _Report, scene) -> None:
@@ -193,6 +208,9 @@ def _check_coupling_keys(report: _Report, index: int, task, registry) -> None:
 def plan_errors(path: Path, protocol, lines: LineMap, rig: RigConfig) -> list[InputError]:
     """Everything impossible in the scene and the tasks, in file order of discovery."""
     report = _Report(path, lines)
+    _check_reach(report, protocol.scene, rig)
+    if report.errors:
+        return report.errors
     _check_scene(report, protocol.scene)
     _check_tasks(report, protocol, rig)
     return report.errors
@@ -205,14 +223,25 @@ def _importable(module: str) -> bool:
         return False
 
 
+def plugin_sources(loaded) -> list[str]:
+    """The protocol's plugin modules, a ``.py`` file's path made absolute (a relative one
+    is relative to the protocol file, like its ``rig`` and ``sim``)."""
+    base = loaded.path.parent
+    return [str((base / entry).resolve()) if is_plugin_file(entry) else entry
+            for entry in loaded.protocol.plugin_modules]
+
+
 def plugin_errors(loaded) -> list[InputError]:
-    """Modules of the protocol's ``plugins`` list that cannot be found."""
+    """Modules (or files) of the protocol's ``plugins`` list that cannot be found."""
     report = _Report(loaded.path, loaded.lines)
     protocol = loaded.protocol
     key = ("plugins",) if isinstance(protocol.plugins, list) else ("plugins", "load")
-    for index, module in enumerate(protocol.plugin_modules):
-        if not _importable(module):
-            report.add((*key, index), f"no plugin module {module!r} can be imported")
+    for index, (entry, source) in enumerate(zip(protocol.plugin_modules,
+                                                plugin_sources(loaded), strict=True)):
+        if is_plugin_file(entry) and not Path(source).is_file():
+            report.add((*key, index), f"no plugin file {source}")
+        elif not is_plugin_file(entry) and not _importable(entry):
+            report.add((*key, index), f"no plugin module {entry!r} can be imported")
     return report.errors
 
 

@@ -1,7 +1,14 @@
-"""YAML loading that remembers where every key was written.
+"""YAML loading that remembers where every key was written, in bounded time and memory.
 
 Configuration and protocol errors must name the file, the line and the key, so the
 loader keeps, for every mapping key and sequence item, the 1-based line it came from.
+
+Every file is checked at the edge before anything reads its values: at most
+``MAX_BYTES``, UTF-8 text (not binary), nested at most ``MAX_DEPTH`` levels, at most
+``MAX_VALUES`` values once aliases are expanded (a "billion laughs" file is refused before
+it is built), no alias inside the collection it names, no key written twice in one mapping.
+Each refusal is an ``InputError`` naming the file and the line; a YAML traceback never
+escapes.
 """
 
 from __future__ import annotations
@@ -11,8 +18,29 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from yaml.composer import Composer, ComposerError
+from yaml.constructor import SafeConstructor
+from yaml.events import AliasEvent
+from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
+from yaml.resolver import Resolver
 
-__all__ = ["InputError", "LineMap", "load_yaml", "locate"]
+__all__ = [
+    "MAX_BYTES",
+    "MAX_DEPTH",
+    "MAX_VALUES",
+    "InputError",
+    "InputErrors",
+    "LineMap",
+    "load_yaml",
+    "locate",
+]
+
+MAX_BYTES = 256 * 1024
+"""Largest input file, bytes: a protocol or a configuration is a few kilobytes."""
+MAX_DEPTH = 32
+"""Deepest nesting of collections (a protocol needs six levels)."""
+MAX_VALUES = 50_000
+"""Most values (scalars and collections) in one document, aliases expanded."""
 
 Key = tuple[str | int, ...]
 LineMap = dict[Key, int]
@@ -27,49 +55,220 @@ class InputError(Exception):
         super().__init__(f"{where}: {key}: {message}" if key else f"{where}: {message}")
 
 
-class _LineLoader(yaml.SafeLoader):
-    """SafeLoader that records the line of each node into ``self.lines``."""
+class InputErrors(InputError):
+    """Several errors at once (``InputError``s, or any error with ``path`` and ``line``
+    attributes, such as a plugin's), sorted by file in order of first appearance, then by
+    line; ``str()`` gives one line per error."""
+
+    def __init__(self, errors: list[Exception]):
+        flat: list[Exception] = []
+        for error in errors:
+            flat.extend(error.errors if isinstance(error, InputErrors) else [error])
+        files = list(dict.fromkeys(getattr(error, "path", None) for error in flat))
+        self.errors = sorted(flat, key=lambda e: (files.index(getattr(e, "path", None)),
+                                                  getattr(e, "line", None) or 0))
+        first = self.errors[0]
+        super().__init__(getattr(first, "path", None) or "", getattr(first, "line", None),
+                         getattr(first, "key", ""), getattr(first, "message", str(first)))
+
+    def __str__(self) -> str:
+        return "\n".join(str(error) for error in self.errors)
 
 
-def _walk(node: yaml.Node, path: Key, lines: LineMap) -> None:
+class _Refused(ComposerError):
+    """A document past the loader's bounds (its message needs no "invalid YAML")."""
+
+
+class _Bounded(Composer):
+    """A composer that refuses deep nesting, self-referencing aliases and documents that
+    expand (through aliases) past ``MAX_VALUES`` values, before they are built."""
+
+    def __init__(self):
+        super().__init__()
+        self._depth = 0
+        self._open: set[str] = set()
+        self._extent: dict[int, tuple[int, int]] = {}  # id(node) → (values, depth) expanded
+        self.twice: dict[int, int] = {}
+        """id(key node) → line of that key's first writing, for keys written twice."""
+
+    def compose_node(self, parent, index):
+        event = self.peek_event()
+        if isinstance(event, AliasEvent):
+            if event.anchor in self._open:
+                raise _Refused(None, None, f"alias *{event.anchor} lies inside the "
+                                    "collection it names (a loop)", event.start_mark)
+            return super().compose_node(parent, index)
+        if self._depth >= MAX_DEPTH:
+            raise _Refused(None, None, f"nested deeper than {MAX_DEPTH} levels",
+                                event.start_mark)
+        anchor = getattr(event, "anchor", None)
+        self._depth += 1
+        if anchor is not None:
+            self._open.add(anchor)
+        try:
+            node = super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+            self._open.discard(anchor)
+        self._measure(node)
+        return node
+
+    def _measure(self, node: Node) -> None:
+        children = _children(node)
+        extents = [self._extent[id(child)] for child in children]
+        values = 1 + sum(v for v, _ in extents)
+        depth = 1 + max((d for _, d in extents), default=0)
+        if values > MAX_VALUES:
+            raise _Refused(None, None, f"expands to more than {MAX_VALUES} values "
+                                "(through aliases?)", node.start_mark)
+        if depth > MAX_DEPTH:
+            raise _Refused(None, None, f"nested deeper than {MAX_DEPTH} levels once its "
+                                "aliases are expanded", node.start_mark)
+        self._extent[id(node)] = (values, depth)
+        if isinstance(node, MappingNode):
+            self._note_keys_written_twice(node)
+
+    def _note_keys_written_twice(self, node: MappingNode) -> None:
+        first: dict[Any, int] = {}
+        for key_node, _ in node.value:
+            if not isinstance(key_node, ScalarNode) or key_node.tag.endswith(":merge"):
+                continue
+            line = key_node.start_mark.line + 1
+            try:
+                key = self.construct_object(key_node)
+                if key in first:
+                    self.twice[id(key_node)] = first[key]
+                else:
+                    first[key] = line
+            except (yaml.YAMLError, TypeError):
+                continue
+
+
+def _children(node: Node) -> list[Node]:
+    if isinstance(node, SequenceNode):
+        return list(node.value)
+    if isinstance(node, MappingNode):
+        return [part for pair in node.value for part in pair]
+    return []
+
+
+if yaml.__with_libyaml__:
+    from yaml._yaml import CParser as _Parser
+
+    class _LineLoader(_Bounded, _Parser, SafeConstructor, Resolver):
+        """libyaml's parser under the bounded composer and the safe constructor."""
+
+        def __init__(self, text: str):
+            _Parser.__init__(self, text)
+            _Bounded.__init__(self)
+            SafeConstructor.__init__(self)
+            Resolver.__init__(self)
+
+else:  # pragma: no cover - PyYAML built without libyaml
+    from yaml.parser import Parser
+    from yaml.reader import Reader
+    from yaml.scanner import Scanner
+
+    class _LineLoader(_Bounded, Reader, Scanner, Parser, SafeConstructor, Resolver):
+        """PyYAML's pure-Python parser under the bounded composer and the safe constructor."""
+
+        def __init__(self, text: str):
+            Reader.__init__(self, text)
+            Scanner.__init__(self)
+            Parser.__init__(self)
+            _Bounded.__init__(self)
+            SafeConstructor.__init__(self)
+            Resolver.__init__(self)
+
+
+def _line_of(raw: bytes, offset: int) -> int:
+    return raw.count(b"\n", 0, offset) + 1
+
+
+def _read_text(path: Path) -> str:
+    """The file's text: at most ``MAX_BYTES`` of UTF-8 without NUL bytes."""
+    try:
+        with path.open("rb") as file:
+            raw = file.read(MAX_BYTES + 1)
+    except OSError as exc:
+        raise InputError(path, None, "", f"cannot read file ({exc.strerror})") from None
+    if len(raw) > MAX_BYTES:
+        raise InputError(path, _line_of(raw, MAX_BYTES), "",
+                         f"file is larger than {MAX_BYTES // 1024} KiB; a protocol or a "
+                         "configuration is a few kilobytes")
+    if b"\0" in raw:
+        raise InputError(path, _line_of(raw, raw.index(b"\0")), "",
+                         "a binary file (NUL byte), not YAML text")
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(path, _line_of(raw, exc.start), "",
+                         f"not UTF-8 text (byte 0x{raw[exc.start]:02x})") from None
+
+
+def _compose(path: Path, text: str) -> tuple[_LineLoader, Node | None]:
+    loader = _LineLoader(text)
+    try:
+        return loader, loader.get_single_node()
+    except yaml.MarkedYAMLError as exc:
+        loader.dispose()
+        mark = exc.problem_mark or exc.context_mark
+        line = mark.line + 1 if mark else None
+        prefix = "" if isinstance(exc, _Refused) else "invalid YAML: "
+        raise InputError(path, line, "", f"{prefix}{exc.problem}") from None
+    except yaml.reader.ReaderError as exc:
+        loader.dispose()
+        line = text.count("\n", 0, exc.position) + 1
+        raise InputError(path, line, "", f"invalid YAML: {exc.reason}") from None
+    except yaml.YAMLError as exc:
+        loader.dispose()
+        raise InputError(path, None, "", f"invalid YAML: {exc}") from None
+
+
+def _walk(node: Node, path: Key, lines: LineMap, file: Path, twice: dict[int, int],
+          errors: list[InputError]) -> None:
+    """Record the line of every key path under ``node``; report the keys in ``twice``."""
     lines.setdefault(path, node.start_mark.line + 1)
-    if isinstance(node, yaml.MappingNode):
+    if isinstance(node, MappingNode):
         for key_node, value_node in node.value:
             key = (*path, str(key_node.value))
             lines[key] = key_node.start_mark.line + 1
-            _walk(value_node, key, lines)
-    elif isinstance(node, yaml.SequenceNode):
+            first = twice.pop(id(key_node), None)
+            if first is not None:
+                errors.append(InputError(file, lines[key], ".".join(map(str, key)),
+                                         f"duplicate key: first written on line {first}"))
+            _walk(value_node, key, lines, file, twice, errors)
+    elif isinstance(node, SequenceNode):
         for index, item in enumerate(node.value):
-            _walk(item, (*path, index), lines)
+            _walk(item, (*path, index), lines, file, twice, errors)
 
 
 def load_yaml(path: str | Path) -> tuple[Any, LineMap]:
     """Read a YAML document; return its data and the line of every key path.
 
-    Raises ``InputError`` (never a YAML traceback) for a missing file or bad syntax.
+    Raises ``InputError`` (never a YAML traceback) for a missing, oversized, binary or
+    non-UTF-8 file, bad syntax, or a document past the loader's bounds; ``InputErrors``
+    for keys written twice (each, with the line of its first writing).
     """
     path = Path(path)
+    loader, node = _compose(path, _read_text(path))
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(path, None, "", f"cannot read file ({exc.strerror})") from None
-    try:
-        loader = _LineLoader(text)
+        lines: LineMap = {}
+        if node is None:
+            return None, lines
+        duplicates: list[InputError] = []
+        _walk(node, (), lines, path, loader.twice, duplicates)
+        if duplicates:
+            raise InputErrors(duplicates)
         try:
-            node = loader.get_single_node()
-            data = loader.construct_document(node) if node is not None else None
-        finally:
-            loader.dispose()
-    except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark or exc.context_mark
-        line = mark.line + 1 if mark else None
-        raise InputError(path, line, "", f"invalid YAML: {exc.problem}") from None
-    except yaml.YAMLError as exc:
-        raise InputError(path, None, "", f"invalid YAML: {exc}") from None
-    lines: LineMap = {}
-    if node is not None:
-        _walk(node, (), lines)
-    return data, lines
+            data = loader.construct_document(node)
+        except yaml.MarkedYAMLError as exc:
+            mark = exc.problem_mark or exc.context_mark
+            raise InputError(path, mark.line + 1 if mark else None, "",
+                             f"invalid YAML: {exc.problem}") from None
+        return data, lines
+    finally:
+        loader.dispose()
 
 
 @dataclass(frozen=True, slots=True)
