@@ -54,12 +54,13 @@ class PluginError(Exception):
 
 
 def describe(exc: BaseException) -> str:
-    """``TypeName: message`` of an exception, even one whose ``__str__`` raises."""
+    """``TypeName: message`` of an exception on one line, even one whose ``__str__``
+    raises."""
     try:
         text = str(exc)
     except Exception:  # a plugin's exception may fail to print itself
         text = "(its message cannot be printed)"
-    name = type(exc).__name__
+    name, text = type(exc).__name__, " ".join(text.split())
     return f"{name}: {text}" if text else name
 
 

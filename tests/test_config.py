@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 from dualtip.supervisor.cli.main import main
 from dualtip.supervisor.inputs.rig_config import RigConfig, load_model
-from dualtip.supervisor.inputs.yaml_lines import InputError
+from dualtip.supervisor.inputs.yaml_lines import InputError, InputErrors
 
 ROOT = Path(__file__).resolve().parent.parent
 RIG = (ROOT / "config" / "rig.yaml").read_text()
@@ -70,3 +70,53 @@ def test_units_are_parsed_to_si(tmp_path, text, value):
     path = tmp_path / "rig.yaml"
     path.write_text(RIG.replace("k_n: 2.8 N/m", f"k_n: {text}"))
     assert load_model(RigConfig, path).cantilevers.I.k_n == pytest.approx(value)
+
+
+def test_every_error_of_a_config_file_is_reported(tmp_path):
+    text = RIG.replace("  A_CP: 0.1 um", "  A_CP: 0.1 s").replace("  points: 12",
+                                                                   "  points: twelve")
+    path = tmp_path / "rig.yaml"
+    path.write_text(text)
+    with pytest.raises(InputErrors) as raised:
+        load_model(RigConfig, path)
+    assert [(e.key, e.line) for e in raised.value.errors] == [
+        ("couplings.A_CP", line_of(text, "A_CP")), ("guide.points", line_of(text, "points:"))]
+
+
+@pytest.mark.parametrize(("section", "key", "value"), [
+    ("safety", "max_tip_force", "5 uN"), ("safety", "stale_after", "10 ms"),
+    ("safety", "fault_ramp", "200 ms"), ("safety", "max_overruns", 2),
+    ("safety", "amplitude_excess", "20 nm"), ("haptic", "force_limit", "1 N"),
+], ids=lambda v: str(v))
+def test_an_override_may_tighten_a_safety_limit(tmp_path, section, key, value):
+    path = tmp_path / "rig.yaml"
+    path.write_text(RIG)
+    rig = load_model(RigConfig, path, {section: {key: value}})
+    assert getattr(getattr(rig, section), key) != getattr(
+        getattr(load_model(RigConfig, path), section), key)
+
+
+@pytest.mark.parametrize(("overrides", "key"), [
+    ({"safety": {"max_tip_force": "11 uN"}}, "safety.max_tip_force"),
+    ({"safety": {"max_overruns": 6}}, "safety.max_overruns"),
+    ({"safety": {"fault_ramp": "49 ms"}}, "safety.fault_ramp"),
+    ({"safety": {"fault_ramp": "2 s"}}, "safety.fault_ramp"),
+    ({"stages": {"piezotube": {"max_step": "51 nm"}}}, "stages.piezotube.max_step"),
+    ({"stages": {"motorized": {"travel": ["25 mm", "25 mm", "26 mm"]}}},
+     "stages.motorized.travel.2"),
+], ids=lambda v: v if isinstance(v, str) else "")
+def test_an_override_never_loosens_a_safety_limit(tmp_path, overrides, key):
+    path = tmp_path / "rig.yaml"
+    path.write_text(RIG)
+    with pytest.raises(InputError) as raised:
+        load_model(RigConfig, path, overrides)
+    assert raised.value.key == key
+
+
+def test_non_finite_values_are_refused_everywhere(tmp_path):
+    path = tmp_path / "rig.yaml"
+    path.write_text(RIG.replace("window: [0.15, 0.70]", "window: [.nan, 0.70]"))
+    with pytest.raises(InputError) as raised:
+        load_model(RigConfig, path)
+    assert (raised.value.key, raised.value.message) == ("guide.window.0",
+                                                        "Input should be a finite number")

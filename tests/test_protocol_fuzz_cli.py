@@ -3,6 +3,7 @@ traceback: a hand-written corpus (wrong types, unknown keys, missing spheres, im
 targets) through ``dualtip validate`` and ``dualtip run``, and seeded random mutations."""
 
 import copy
+import math
 import random
 import subprocess
 import sys
@@ -113,6 +114,60 @@ CORPUS = [
      lambda d: d.update(sim_overrides={"tapping": {"free_amplitude": "-1 um"}}),
      "sim_overrides.tapping.free_amplitude"),
     ("integer-key", lambda d: d.update({1: 2}), "1"),
+    # issue 16: values that crashed, hung or validated and faulted at run time
+    ("seed-negative", lambda d: d.update(seed=-1), "seed"),
+    ("radius-plain-metres", lambda d: sphere(d, 0).update(radius=2.5), "scene.spheres.0.radius"),
+    ("radius-division", lambda d: sphere(d, 0).update(radius="1/0 um"),
+     "scene.spheres.0.radius"),
+    ("radius-power-tower", lambda d: sphere(d, 0).update(radius="9**9**9 um"),
+     "scene.spheres.0.radius"),
+    ("radius-open-parenthesis", lambda d: sphere(d, 0).update(radius="(2.5 um"),
+     "scene.spheres.0.radius"),
+    ("radius-400-zeros", lambda d: sphere(d, 0).update(radius=10**400), "scene.spheres.0.radius"),
+    ("radius-inf", lambda d: sphere(d, 0).update(radius=math.inf), "scene.spheres.0.radius"),
+    ("position-nan", lambda d: sphere(d, 0).update(position=[math.nan, "0 um"]),
+     "scene.spheres.0.position.0"),
+    ("position-inf", lambda d: sphere(d, 0).update(position=["0 um", -math.inf]),
+     "scene.spheres.0.position.1"),
+    ("position-1e300", lambda d: sphere(d, 0).update(position=[1e300, "0 um"]),
+     "scene.spheres.0.position.0"),
+    ("position-beyond-reach", lambda d: sphere(d, 1).update(position=["3 mm", "0 um"]),
+     "scene.spheres.1.position.0"),
+    ("target-nan", lambda d: task(d).update(target=["10 um", math.nan]), "tasks.0.target.1"),
+    ("scene-3000-spheres", lambda d: d["scene"].update(spheres=[
+        {"id": f"s{i}", "position": [f"{6 * i} um", "0 um"], "radius": "2.5 um"}
+        for i in range(3000)]), "scene.spheres"),
+    ("override-max-tip-force-inf",
+     lambda d: d.update(rig_overrides={"safety": {"max_tip_force": math.inf}}),
+     "rig_overrides.safety.max_tip_force"),
+    ("override-max-step-inf",
+     lambda d: d.update(rig_overrides={"stages": {"nanostage": {"max_step": math.inf}}}),
+     "rig_overrides.stages.nanostage.max_step"),
+    ("override-travel-nan", lambda d: d.update(rig_overrides={"stages": {"nanostage": {
+        "travel": [math.nan, "50 um", "10 um"]}}}), "rig_overrides.stages.nanostage.travel.0"),
+    ("override-fault-ramp-inf",
+     lambda d: d.update(rig_overrides={"safety": {"fault_ramp": math.inf}}),
+     "rig_overrides.safety.fault_ramp"),
+    ("override-loosens-max-tip-force",
+     lambda d: d.update(rig_overrides={"safety": {"max_tip_force": "20 uN"}}),
+     "rig_overrides.safety.max_tip_force"),
+    ("override-loosens-stale-after",
+     lambda d: d.update(rig_overrides={"safety": {"stale_after": "1 s"}}),
+     "rig_overrides.safety.stale_after"),
+    ("override-loosens-amplitude-excess",
+     lambda d: d.update(rig_overrides={"safety": {"amplitude_excess": "1 um"}}),
+     "rig_overrides.safety.amplitude_excess"),
+    ("override-shortens-fault-ramp",
+     lambda d: d.update(rig_overrides={"safety": {"fault_ramp": "1 ms"}}),
+     "rig_overrides.safety.fault_ramp"),
+    ("override-loosens-travel", lambda d: d.update(rig_overrides={"stages": {"nanostage": {
+        "travel": ["50 um", "80 um", "10 um"]}}}), "rig_overrides.stages.nanostage.travel.1"),
+    ("override-loosens-force-limit",
+     lambda d: d.update(rig_overrides={"haptic": {"force_limit": "3.5 N"}}),
+     "rig_overrides.haptic.force_limit"),
+    ("sim-override-inf",
+     lambda d: d.update(sim_overrides={"tapping": {"free_amplitude": math.inf}}),
+     "sim_overrides.tapping.free_amplitude"),
 ]
 
 

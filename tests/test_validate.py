@@ -133,3 +133,42 @@ def test_adapter_without_validate_is_not_checked():
         raise AssertionError("built")
 
     assert check_request(factory, None, None) is None
+
+
+def test_five_errors_print_five_lines_sorted_by_line(tmp_path, capsys):
+    path = write(tmp_path, [sphere("a", 0.0, 0.0, radius=2.5), sphere("b", "20 um", "1/0 um")],
+                 [pick("a", 10 * UM, 0.0, feedback="magic")], seed=-1,
+                 rig_overrides={"safety": {"max_tip_force": math.inf}})
+    assert main(["validate", str(path)]) == 2
+    lines = capsys.readouterr().err.splitlines()
+    numbers = [int(line.split(": ")[2].rsplit(":", 1)[1]) for line in lines]
+    assert [line.split(": ")[3] for line in lines] == [
+        "scene.spheres.0.radius", "scene.spheres.1.position.1", "tasks.0.feedback", "seed",
+        "rig_overrides.safety.max_tip_force"]
+    assert numbers == sorted(numbers)
+
+
+def test_plain_numbers_are_metres(tmp_path, capsys):
+    path = tmp_path / "plain.yaml"
+    path.write_text(f"name: plain SI\nrig: {ROOT / 'config' / 'rig.yaml'}\n"
+                    f"sim: {ROOT / 'config' / 'sim.yaml'}\n"
+                    "scene: {spheres: [{id: a, position: [0, 0], radius: 2.5e-6}]}\n"
+                    "tasks: [{kind: pick_place, sphere: a, target: [12e-6, 4e-6]}]\n")
+    assert main(["validate", str(path)]) == 0
+    assert load_protocol(path).protocol.tasks[0].target == (12e-6, 4e-6)
+    capsys.readouterr()
+    path.write_text(path.read_text().replace("radius: 2.5e-6", "radius: 2.5"))
+    assert main(["validate", str(path)]) == 2
+    assert "a radius of 2.5 m is out of range" in capsys.readouterr().err
+
+
+def test_validate_says_which_plugin_code_it_imported(tmp_path, capsys):
+    plugin = tmp_path / "lab_null.py"
+    plugin.write_text("from dualtip.supervisor.hookspecs import hookimpl\n\n"
+                      "@hookimpl\ndef dualtip_run_started(protocol, config):\n    pass\n")
+    path = write(tmp_path, [sphere("a", 0.0, 0.0)], [pick("a", 1 * UM, 0.0)],
+                 plugins=["lab_null.py"])
+    assert main(["validate", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert f"imported plugin module {plugin} ({plugin}): its code ran" in out
+    assert "imported entry-point plugins of dualtip" in out

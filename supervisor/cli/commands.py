@@ -11,6 +11,7 @@ import dataclasses
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 from dualtip.supervisor.cli.main import (
     EXIT_OK,
@@ -72,18 +73,21 @@ def validate_command(args: argparse.Namespace) -> int:
 
 def _print_imported(path: Path, registry: Registry) -> None:
     """Say which plugin code validating ran: the modules of ``--plugin`` and the protocol's
-    ``plugins`` (with their files), then the entry-point plugins."""
+    ``plugins`` (with their files), then the entry-point plugins by distribution."""
     manager = registry.manager
-    dists = {id(plugin): f"{dist.project_name} {dist.version}"
-             for plugin, dist in manager.list_plugin_distinfo()}
     for name in registry.imported:
         module = manager.get_plugin(name)
         print(f"{path}: imported plugin module {name} "
               f"({getattr(module, '__file__', None) or 'no file'}): its code ran")
-    entry = [f"{name} ({dists[id(plugin)]})" for name, plugin in manager.list_name_plugin()
-             if id(plugin) in dists]
-    if entry:
-        print(f"{path}: imported entry-point plugins: {', '.join(sorted(entry))}")
+    names = dict(manager.list_name_plugin())
+    by_package: dict[str, tuple[Any, list[str]]] = {}  # top-level package → distribution
+    for plugin, dist in manager.list_plugin_distinfo():
+        package = getattr(plugin, "__name__", "").partition(".")[0]
+        entry = by_package.setdefault(package, (dist, []))
+        entry[1].extend(name for name, p in names.items() if p is plugin)
+    for dist, plugins in by_package.values():
+        print(f"{path}: imported entry-point plugins of {dist.project_name} {dist.version}: "
+              f"{', '.join(sorted(plugins))}")
 
 
 @command("step", "run a protocol, stopping at each phase boundary for a command",
