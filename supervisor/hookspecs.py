@@ -1,9 +1,16 @@
 """The one contract for dualtip plugins: every hook a plugin may implement.
 
 Plugins are found through the entry-point group ``dualtip`` (built-ins register the same
-way) or loaded with ``--plugin MODULE``. Providing hooks return a mapping of *names* to
-factories; all plugins' mappings are merged and a name given twice is an error. Observer
-hooks are called at phase boundaries, never per tick.
+way) or loaded with ``--plugin MODULE`` (or ``--plugin PATH.py``). Providing hooks return
+a mapping of *names* to factories; all plugins' mappings are merged and a name given twice
+is an error. Observer hooks are called at phase boundaries, never per tick; one that
+raises is dropped (with a warning) and the run goes on.
+
+Before anything ticks (and at ``dualtip validate``) every factory is checked against the
+calls documented here (``dualtip.supervisor.plugin_checks``): couplings are dry-built and
+called once; the detectors and automations a protocol's phases use are built with a
+throwaway ``RunContext`` in which what earlier phases latch (free amplitudes, grasp lines)
+is ``nan``, so a factory must not fail on a value not yet measured.
 """
 
 from __future__ import annotations
@@ -30,7 +37,8 @@ def dualtip_couplings() -> Mapping[str, Callable[..., Any]]:
     Each factory is called as ``factory(params, axis)`` with the rig's coupling parameters
     (``dualtip.supervisor.inputs.rig_config.Couplings``, possibly overridden per task) and returns
     a coupling:
-    a callable ``coupling(signals, dt) -> float`` (force on ``axis``, N) with ``reset()``.
+    a callable ``coupling(signals, dt) -> float`` (force on ``axis``, N, finite) with
+    ``reset()`` and a ``__repr__``. ``axis`` is ``"x"``, ``"y"`` or ``"z"``.
     """
 
 

@@ -33,7 +33,7 @@ from dualtip.supervisor.hookspecs import PROJECT
 from dualtip.supervisor.machine.groups import TASK_GROUPS, GroupSpec
 from dualtip.supervisor.machine.hierarchy import new_task_contexts
 from dualtip.supervisor.machine.overrides import with_couplings
-from dualtip.supervisor.registry import PluginError, Registry, describe, source_of
+from dualtip.supervisor.registry import PluginError, Registry, describe, shown, source_of
 from dualtip.supervisor.rig import Reading
 from dualtip.supervisor.tick.context import RunContext
 from dualtip.supervisor.tick.signals import Signals
@@ -63,6 +63,8 @@ class _Check:
     def fail(self, kind: str, name: str, problem: str, culprit: Any = None) -> None:
         provided = self.registry.provided[kind][name]
         path, line = source_of(culprit if culprit is not None else provided.factory)
+        if path is None:  # a builtin: its plugin's hook gave it
+            path, line = provided.hook_at
         self.errors.append(PluginError(
             f"plugin {provided.source!r}: {PROJECT}_{kind} {kind[:-1].replace('_', ' ')} "
             f"{name!r}: {problem}", path=path, line=line))
@@ -131,9 +133,8 @@ def _coupling(check: _Check, name: str, axis: str, params, dt: float) -> None:
         check.fail("couplings", name, f"its coupling raised {describe(exc)} on reset(), a "
                    "first call (signals, dt) or repr()", culprit=coupling)
         return
-    if (isinstance(force, bool) or not isinstance(force, numbers.Real)
-            or not math.isfinite(force)):
-        check.fail("couplings", name, f"its coupling returned {force!r:.60} on a first call: "
+    if not _finite_number(force):
+        check.fail("couplings", name, f"its coupling returned {shown(force)} on a first call: "
                    "a force is a finite number (N)", culprit=coupling)
 
 
@@ -151,10 +152,20 @@ def _named(check: _Check, run: RunContext, group: str, spec) -> Iterator[tuple[s
             yield kind, name
         elif not (kind == "couplings" and name in overridden):
             provider = check.registry.provided["phase_groups"][group]
+            path, line = provider.hook_at
             check.errors.append(PluginError(
                 f"plugin {provider.source!r}: {PROJECT}_phase_groups group {group!r} leaf "
                 f"{spec.name!r} uses the {kind[:-1]} {name!r}, which no plugin provides "
-                "(disabled?)"))
+                "(disabled?)", path=path, line=line))
+
+
+def _finite_number(value: Any) -> bool:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        return False
+    try:
+        return math.isfinite(float(value))
+    except (OverflowError, ValueError, TypeError):
+        return False
 
 
 def _leaf(check: _Check, run: RunContext, group: str, spec) -> None:

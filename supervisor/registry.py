@@ -25,6 +25,7 @@ from typing import Any
 
 import pluggy
 from dualtip.supervisor import hookspecs
+from dualtip.supervisor.inputs.yaml_lines import printable
 
 __all__ = [
     "PluginError",
@@ -33,6 +34,7 @@ __all__ = [
     "build_registry",
     "describe",
     "is_plugin_file",
+    "shown",
     "source_of",
 ]
 
@@ -48,9 +50,9 @@ class PluginError(Exception):
     """
 
     def __init__(self, message: str, *, path: str | None = None, line: int | None = None):
-        self.message, self.path, self.line = message, path, line
+        self.message, self.path, self.line = printable(message), path, line
         where = f"{path}:{line}: " if path and line else f"{path}: " if path else ""
-        super().__init__(f"{where}{message}")
+        super().__init__(printable(f"{where}{message}"))
 
 
 def describe(exc: BaseException) -> str:
@@ -62,6 +64,15 @@ def describe(exc: BaseException) -> str:
         text = "(its message cannot be printed)"
     name, text = type(exc).__name__, " ".join(text.split())
     return f"{name}: {text}" if text else name
+
+
+def shown(value: Any) -> str:
+    """``repr(value)``, shortened to 60 characters, or its type when it cannot be printed."""
+    try:
+        text = repr(value)
+    except Exception:  # a plugin's object may fail to print itself
+        return f"a {type(value).__name__}"
+    return text if len(text) <= 60 else f"{text[:57]}..."
 
 
 def source_of(obj: Any) -> tuple[str | None, int | None]:
@@ -100,10 +111,12 @@ class SetupRequest:
 
 @dataclass(frozen=True, slots=True)
 class Provided:
-    """One provided factory and the plugin it came from."""
+    """One provided factory, the plugin it came from and where that plugin's hook is
+    written (file, line; None when unknown)."""
 
     factory: Callable[..., Any]
     source: str
+    hook_at: tuple[str | None, int | None] = (None, None)
 
 
 class Registry:
@@ -144,15 +157,14 @@ class Registry:
                 if name in table:
                     raise PluginError(
                         f"{kind[:-1].replace('_', ' ')} {name!r} is provided twice: "
-                        f"by {table[name].source} and by {source}"
-                    )
-                table[name] = Provided(factory, source)
+                        f"by {table[name].source} and by {source}", **located)
+                table[name] = Provided(factory, source, (located["path"], located["line"]))
 
     @staticmethod
     def _check_entry(kind: str, hook_name: str, source: str, name: Any, factory: Any,
                      located: dict) -> None:
         if not isinstance(name, str) or not name:
-            raise PluginError(f"plugin {source!r}: {hook_name} gave the name {name!r}: names "
+            raise PluginError(f"plugin {source!r}: {hook_name} gave the name {shown(name)}: names "
                               "are non-empty texts", **located)
         if kind != "phase_groups" and not callable(factory):
             raise PluginError(f"plugin {source!r}: {hook_name} gave {name!r} a "
@@ -234,7 +246,9 @@ def _import(name: str) -> ModuleType:
     except PluginError:
         raise
     except ImportError as exc:
-        raise PluginError(f"cannot load plugin module {name!r}: {exc}") from None
+        path, line = _raised_in(exc, str(Path(name).resolve()) if is_file else None)
+        raise PluginError(f"cannot load plugin module {name!r}: {describe(exc)}",
+                          path=path if is_file else None, line=line) from None
     except (Exception, SystemExit) as exc:
         path, line = _raised_in(exc, str(Path(name).resolve()) if is_file else None)
         raise PluginError(f"cannot load plugin module {name!r}: importing it raised "

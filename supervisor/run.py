@@ -15,6 +15,7 @@ from dualtip.supervisor.inputs.rig_config import OverridesAt, RigConfig
 from dualtip.supervisor.inputs.validate import (
     check_request,
     coupling_errors,
+    estimator_errors,
     plugin_errors,
     plugin_sources,
 )
@@ -114,7 +115,7 @@ def check(options: RunOptions) -> Checked:
                  if t.kind == "pick_place" else t for t in protocol.tasks]
         protocol = protocol.model_copy(update={"tasks": tasks})
         loaded = loaded.model_copy(update={"protocol": protocol})
-    missing = plugin_errors(loaded)
+    missing = plugin_errors(loaded, options.plugins)
     registry = None
     if not missing:
         try:
@@ -123,7 +124,7 @@ def check(options: RunOptions) -> Checked:
         except PluginError as exc:
             errors.append(exc)
     if registry is not None:
-        errors.extend(coupling_errors(loaded, registry))
+        errors.extend([*coupling_errors(loaded, registry), *estimator_errors(loaded, registry)])
     if registry is not None and not errors:  # factories are built only for a possible plan
         errors.extend(dry_build(loaded, registry))
     return Checked(loaded, registry, [*errors, *missing])

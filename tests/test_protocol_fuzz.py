@@ -1,11 +1,22 @@
 """Fuzzed protocol documents: the loader raises InputError or succeeds, never anything else;
-through ``dualtip run`` a bad document exits 2 with a message naming the file, no traceback."""
+through ``dualtip run`` a bad document exits 2 with a message naming the file, no traceback.
+
+The campaign (``hostile``): ≥ 2000 hostile protocols, configurations and plugin modules
+through ``dualtip validate`` (and a few through ``run`` with a tiny time limit), in-process:
+exit 0 or 2, never a traceback, ``file:line`` on every message, ≤ 2 s and ≤ 200 MB each."""
 
 import contextlib
 import io
+import itertools
+import re
+import resource
+import sys
 import tempfile
+import time
+import traceback
 from pathlib import Path
 
+import hostile
 import pytest
 import yaml
 from dualtip.supervisor.cli.main import main
@@ -137,3 +148,103 @@ def test_task_sphere_missing_from_the_scene_is_an_input_error():
         load_protocol(write(document))
     assert error.value.key == "tasks.0.sphere"
     assert "'s9'" in error.value.message
+
+
+# -- the campaign: hostile protocols, configurations and plugins through the CLI ---------
+
+CAMPAIGN = DIRECTORY / "campaign"
+CAMPAIGN.mkdir()
+LOCATED = re.compile(r"^dualtip: (error|warning): (?P<path>[^:]+):(?P<line>\d+): ")
+PER_INPUT_S = 2.0
+PER_INPUT_BYTES = 200 * 2**20
+
+
+def campaign(examples: int):
+    return settings(max_examples=examples, derandomize=True, deadline=None, database=None,
+                    suppress_health_check=list(HealthCheck))
+
+
+def peak_rss() -> int:
+    """Peak resident memory of this process, bytes (Linux reports KiB)."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+
+
+def cli(args: list[str], files: set[Path], statuses=(0, 2)) -> int:
+    """Run ``dualtip ARGS`` in-process: it exits with one of ``statuses`` within the time and
+    memory per input, never raises, and every message it writes names one of ``files`` and a
+    line."""
+    out, err = io.StringIO(), io.StringIO()
+    started, memory = time.process_time(), peak_rss()
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            status = main(args)
+    except BaseException:  # the property: nothing escapes main
+        pytest.fail(f"dualtip {' '.join(args)} raised:\n{traceback.format_exc()}")
+    assert time.process_time() - started < PER_INPUT_S  # CPU time: a loaded machine is slow
+    assert peak_rss() - memory < PER_INPUT_BYTES
+    assert status in statuses, err.getvalue()
+    for line in err.getvalue().split("\n")[:-1]:
+        located = LOCATED.match(line)
+        assert located, line
+        assert Path(located["path"]) in files, line
+    return status
+
+
+def write_input(name: str, content: str | bytes) -> Path:
+    path = CAMPAIGN / name
+    if isinstance(content, bytes):
+        path.write_bytes(content)
+    else:
+        path.write_text(content, encoding="utf-8")
+    return path
+
+
+@campaign(1500)
+@given(hostile.hostile_yaml(hostile.PROTOCOLS))
+def test_validate_on_a_hostile_protocol_exits_0_or_2_with_locations(content):
+    path = write_input("protocol.yaml", content)
+    cli(["validate", str(path)], {path, hostile.ROOT / "config" / "rig.yaml",
+                                  hostile.ROOT / "config" / "sim.yaml"})
+
+
+@campaign(400)
+@given(st.sampled_from(["rig", "sim"]), st.data())
+def test_validate_on_a_hostile_configuration_exits_0_or_2_with_locations(which, data):
+    config = write_input(f"{which}.yaml", data.draw(hostile.hostile_yaml(
+        {which: hostile.CONFIGS[which]})))
+    protocol = dict(hostile.PROTOCOLS["pick_place"], **{which: str(config)})
+    path = write_input("protocol.yaml", yaml.safe_dump(protocol, sort_keys=False))
+    cli(["validate", str(path)], {path, config, hostile.ROOT / "config" / "rig.yaml",
+                                  hostile.ROOT / "config" / "sim.yaml"})
+
+
+PLUGINS = itertools.count()
+
+
+@campaign(250)
+@given(hostile.hostile_plugins())
+def test_validate_with_a_hostile_plugin_exits_0_or_2_with_locations(source):
+    number = next(PLUGINS)
+    plugin = write_input(f"plugin{number}.py", source)
+    try:
+        cli(["validate", str(ROOT / "protocols" / "pick_place.yaml"), "--plugin", str(plugin)],
+            {plugin})
+    finally:
+        sys.modules.pop(f"dualtip_plugin_plugin{number}", None)
+
+
+@campaign(40)
+@given(hostile.hostile_yaml(hostile.PROTOCOLS), st.one_of(st.none(), hostile.hostile_plugins()))
+def test_run_with_a_tiny_time_limit_never_tracebacks(content, source):
+    path = write_input("run.yaml", content)
+    args = ["run", str(path), "--max-time", "0.05", "--json"]
+    files = {path, hostile.ROOT / "config" / "rig.yaml", hostile.ROOT / "config" / "sim.yaml"}
+    number = next(PLUGINS)
+    if source is not None:
+        plugin = write_input(f"plugin{number}.py", source)
+        args += ["--plugin", str(plugin)]
+        files.add(plugin)
+    try:
+        cli(args, files, statuses=(0, 1, 2))
+    finally:
+        sys.modules.pop(f"dualtip_plugin_plugin{number}", None)

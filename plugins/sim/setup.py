@@ -12,7 +12,7 @@ from dualtip.plugins.sim.operator import SimOperator, register
 from dualtip.plugins.sim.rig import Controls, SimRig, VirtualClock, seeded
 from dualtip.plugins.sim.world import Sphere, World
 from dualtip.supervisor.inputs.rig_config import RigConfig, load_model
-from dualtip.supervisor.inputs.yaml_lines import InputError
+from dualtip.supervisor.inputs.yaml_lines import InputError, locate
 from dualtip.supervisor.registry import SetupRequest
 from dualtip.supervisor.rig import Setup
 
@@ -38,7 +38,7 @@ def sim_config(request: SetupRequest) -> SimConfig:
     written_at = request.options.get("sim_overrides_at")
     path = Path(request.sim_path)
     if written_at is not None and not path.is_file():
-        raise InputError(written_at.path, written_at.lines.get(("sim",)), "sim",
+        raise InputError(written_at.path, locate(("sim",), written_at.lines).line, "sim",
                          f"no such file: {path}")
     return load_model(SimConfig, path, overrides, overrides_at=written_at)
 

@@ -250,7 +250,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return COMMANDS.run(args.command, args)
     except (InputError, PluginError) as exc:
-        for line in str(exc).splitlines():
+        for line in str(exc).split("\n"):
             print(f"dualtip: error: {line}", file=sys.stderr)
         return EXIT_INPUT
     except KeyboardInterrupt:

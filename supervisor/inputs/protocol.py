@@ -12,7 +12,7 @@ from typing import Annotated, Any, Literal
 
 from dualtip.supervisor.inputs.rig_config import Model, OverridesAt, RigConfig, load_model
 from dualtip.supervisor.inputs.units import Length, Stiffness
-from dualtip.supervisor.inputs.yaml_lines import InputError, InputErrors, load_yaml
+from dualtip.supervisor.inputs.yaml_lines import InputError, InputErrors, load_yaml, locate
 from pydantic import Field, field_validator
 
 __all__ = [
@@ -144,7 +144,8 @@ def _rig(path: Path, data: dict, lines, rig_path: str | Path | None) -> RigConfi
     written = data.get("rig", Protocol.model_fields["rig"].default)
     rig_file = Path(rig_path) if rig_path else path.parent / str(written)
     if rig_path is None and not rig_file.is_file():
-        raise InputError(path, lines.get(("rig",)), "rig", f"no such file: {rig_file}")
+        raise InputError(path, locate(("rig",), lines).line, "rig",
+                         f"no such file: {rig_file}")
     return load_model(RigConfig, rig_file, data.get("rig_overrides") or None,
                       overrides_at=OverridesAt(path, lines, ("rig_overrides",)))
 

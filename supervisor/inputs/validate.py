@@ -17,12 +17,14 @@ displacement (target − where the sphere is when the task starts) must lie with
 
 from __future__ import annotations
 
+import importlib.metadata
 import importlib.util
 import math
 from collections.abc import Iterator
 from pathlib import Path
 
 from dualtip.supervisor.estimation.layout import support_height
+from dualtip.supervisor.hookspecs import PROJECT
 from dualtip.supervisor.inputs.rig_config import RigConfig
 from dualtip.supervisor.inputs.yaml_lines import InputError, InputErrors, LineMap, locate
 from dualtip.supervisor.machine.groups import TASK_GROUPS
@@ -33,6 +35,7 @@ __all__ = [
     "PlanError",
     "check_request",
     "coupling_errors",
+    "estimator_errors",
     "plan_errors",
     "plugin_errors",
     "plugin_sources",
@@ -197,8 +200,10 @@ def _check_coupling_keys(report: _Report, index: int, task, registry) -> None:
         if group not in groups:
             report.add(where, f"no group {group!r} in a {task.kind} task; its groups: "
                               f"{', '.join(groups)} (write GROUP.LEAF.AXIS)")
-        elif leaf not in (leaves := [spec.name for spec in
-                                     registry.get("phase_groups", group).leaves]):
+        elif group not in registry.provided["phase_groups"]:
+            report.add(where, f"no plugin provides the phase group {group!r} (disabled?)")
+        elif leaf not in (leaves := [spec.name for spec in getattr(
+                registry.provided["phase_groups"][group].factory, "leaves", ())]):
             report.add(where, f"no leaf {leaf!r} in group {group!r}; its leaves: "
                               f"{', '.join(leaves)} (write GROUP.LEAF.AXIS)")
         elif axis not in AXES:
@@ -231,10 +236,18 @@ def plugin_sources(loaded) -> list[str]:
             for entry in loaded.protocol.plugin_modules]
 
 
-def plugin_errors(loaded) -> list[InputError]:
-    """Modules (or files) of the protocol's ``plugins`` list that cannot be found."""
+def plugin_errors(loaded, also_loaded: tuple[str, ...] = ()) -> list[InputError]:
+    """Modules (or files) of the protocol's ``plugins`` list that cannot be found, and names
+    in its ``plugins.disable`` that are no plugin (an entry point, one of its modules or
+    ``also_loaded``, the ``--plugin`` modules)."""
     report = _Report(loaded.path, loaded.lines)
     protocol = loaded.protocol
+    known = {ep.name for ep in importlib.metadata.entry_points(group=PROJECT)}
+    known.update(protocol.plugin_modules, also_loaded)
+    for index, name in enumerate(protocol.disabled_plugins):
+        if name not in known:
+            report.add(("plugins", "disable", index), f"cannot disable plugin {name!r}: no "
+                       f"such plugin; known: {', '.join(sorted(known))}")
     key = ("plugins",) if isinstance(protocol.plugins, list) else ("plugins", "load")
     for index, (entry, source) in enumerate(zip(protocol.plugin_modules,
                                                 plugin_sources(loaded), strict=True)):
@@ -257,6 +270,20 @@ def coupling_errors(loaded, registry) -> list[InputError]:
                 report.add(("tasks", index, "couplings", key),
                            f"unknown coupling {name!r}; available: "
                            f"{', '.join(available) or 'none'}")
+    return report.errors
+
+
+def estimator_errors(loaded, registry) -> list[InputError]:
+    """A task's ``estimator`` (or, for a task without one, the rig's ``guide.estimator``)
+    that no plugin provides."""
+    report = _Report(loaded.path, loaded.lines)
+    available = registry.names("estimators")
+    for index, task in enumerate(loaded.protocol.tasks):
+        name = task.estimator or loaded.rig.guide.estimator
+        if name not in available:
+            whose = "" if task.estimator else " (the rig's guide.estimator)"
+            report.add(("tasks", index, "estimator"), f"unknown estimator {name!r}{whose}; "
+                       f"available: {', '.join(available) or 'none'}")
     return report.errors
 
 

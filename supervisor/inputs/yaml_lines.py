@@ -33,6 +33,7 @@ __all__ = [
     "LineMap",
     "load_yaml",
     "locate",
+    "printable",
 ]
 
 MAX_BYTES = 256 * 1024
@@ -46,11 +47,21 @@ Key = tuple[str | int, ...]
 LineMap = dict[Key, int]
 
 
+def printable(text: str) -> str:
+    """``text`` with every character that is not printable escaped (``\\x1e``), so that
+    a message written from hostile input stays on one line."""
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
 class InputError(Exception):
-    """Bad input: the message names the file, the line and the key."""
+    """Bad input: the message names the file, the line and the key (each on one line)."""
 
     def __init__(self, path: str | Path, line: int | None, key: str, message: str):
-        self.path, self.line, self.key, self.message = str(path), line, key, message
+        self.path, self.line = printable(str(path)), line
+        self.key, self.message = printable(key), printable(message)
+        path, key, message = self.path, self.key, self.message
         where = f"{self.path}:{line}" if line else self.path
         super().__init__(f"{where}: {key}: {message}" if key else f"{where}: {message}")
 
@@ -276,15 +287,16 @@ class Located:
     """A key path and the line it (or its closest written parent) stands on."""
 
     key: str
-    line: int | None
+    line: int
 
 
 def locate(loc: Key, lines: LineMap) -> Located:
-    """Dotted key for a pydantic error location, with the line of its nearest known part."""
+    """Dotted key for a pydantic error location, with the line of its nearest known part
+    (line 1 in an empty document)."""
     parts = tuple(p for p in loc if not (isinstance(p, str) and p.startswith("function-")))
     key = ".".join(str(p) for p in parts)
     for end in range(len(parts), -1, -1):
         line = lines.get(parts[:end])
         if line is not None:
             return Located(key, line)
-    return Located(key, None)
+    return Located(key, 1)  # an empty document: its top
