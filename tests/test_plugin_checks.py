@@ -257,3 +257,11 @@ def test_an_observer_that_raises_is_dropped_and_the_run_goes_on(tmp_path, capsys
         "observer broke; its observers are dropped"]
     assert seen_broken == seen_watcher[:2]  # dropped after its failure, run_finished included
     assert len(seen_watcher) > 2 and '"final_state"' in captured.out
+
+
+def test_a_relative_plugin_path_is_relative_to_the_working_directory(tmp_path, capsys,
+                                                                    monkeypatch):
+    plugin(tmp_path, coupling())
+    monkeypatch.chdir(tmp_path)
+    status, err = validate(capsys, "--plugin", "./lab_plugin.py")
+    assert (status, err) == (0, [])

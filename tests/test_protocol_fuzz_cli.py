@@ -162,9 +162,9 @@ CORPUS = [
      "rig_overrides.safety.fault_ramp"),
     ("override-loosens-travel", lambda d: d.update(rig_overrides={"stages": {"nanostage": {
         "travel": ["50 um", "80 um", "10 um"]}}}), "rig_overrides.stages.nanostage.travel.1"),
-    ("override-loosens-force-limit",
-     lambda d: d.update(rig_overrides={"haptic": {"force_limit": "3.5 N"}}),
-     "rig_overrides.haptic.force_limit"),
+    ("override-loosens-max-step",
+     lambda d: d.update(rig_overrides={"stages": {"piezotube": {"max_step": "51 nm"}}}),
+     "rig_overrides.stages.piezotube.max_step"),
     ("plugins-disable-unknown", lambda d: d.update(plugins={"disable": ["nobody"]}),
      "plugins.disable.0"),
     ("estimator-unknown", lambda d: task(d).update(estimator="oracle"), "tasks.0.estimator"),

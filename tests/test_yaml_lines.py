@@ -5,7 +5,9 @@ import time
 from pathlib import Path
 
 import pytest
+import yaml
 from dualtip.supervisor.cli.main import main
+from dualtip.supervisor.inputs import yaml_lines
 from dualtip.supervisor.inputs.yaml_lines import (
     MAX_BYTES,
     MAX_DEPTH,
@@ -18,6 +20,16 @@ from dualtip.supervisor.inputs.yaml_lines import (
 ROOT = Path(__file__).resolve().parents[1]
 PROTOCOL = (ROOT / "protocols" / "pick_place.yaml").read_text(encoding="utf-8").replace(
     "../config/", f"{ROOT}/config/")
+
+
+LOADERS = [yaml_lines._PythonLoader] + ([yaml_lines._LibyamlLoader]
+                                         if yaml.__with_libyaml__ else [])
+
+
+@pytest.fixture(params=LOADERS, ids=lambda loader: loader.__name__.strip("_"))
+def loader(request, monkeypatch):
+    """Each parser the loader can run on (libyaml's when PyYAML has it, and pure Python)."""
+    monkeypatch.setattr(yaml_lines, "_LineLoader", request.param)
 
 
 def write(tmp_path: Path, content: str | bytes, name: str = "doc.yaml") -> Path:
@@ -53,13 +65,13 @@ def nested_block(depth: int) -> str:
     ("loop: &c [1, *c]\n", 1, "alias *c lies inside the collection it names"),
     ("a: 1\nloop: &m {k: *m}\n", 2, "alias *m lies inside the collection it names"),
     (nested_block(MAX_DEPTH + 5), MAX_DEPTH, f"nested deeper than {MAX_DEPTH} levels"),
-    ("deep: " + "[" * 2000 + "]" * 2000 + "\n", 1, "nesting depth"),
+    ("deep: " + "[" * 2000 + "]" * 2000 + "\n", 1, "nest"),  # libyaml's or ours
     ("a: &a [[[[[[1]]]]]]\n" + "".join(f"b{i}: &b{i} [*{'a' if i == 0 else f'b{i - 1}'}]\n"
                                        for i in range(40)), 27, "once its aliases are expanded"),
     (billion_laughs(9), 5, f"expands to more than {MAX_VALUES} values"),
 ], ids=["not-utf8", "binary", "self-alias", "self-alias-mapping", "deep-block", "deep-flow",
         "deep-through-aliases", "billion-laughs"])
-def test_hostile_file_is_one_located_error(tmp_path, content, line, message):
+def test_hostile_file_is_one_located_error(tmp_path, loader, content, line, message):
     error = refusal(write(tmp_path, content))
     assert error.line == line
     assert message in error.message
@@ -73,7 +85,7 @@ def test_billion_laughs_is_refused_before_it_is_built(tmp_path):
     assert time.perf_counter() - started < 1.0
 
 
-def test_aliases_within_the_bounds_still_load(tmp_path):
+def test_aliases_within_the_bounds_still_load(tmp_path, loader):
     data, _ = load_yaml(write(tmp_path, "base: &b {x: 1 um}\ncopy: *b\nmore: {<<: *b, y: 2}\n"))
     assert data == {"base": {"x": "1 um"}, "copy": {"x": "1 um"},
                     "more": {"x": "1 um", "y": 2}}
@@ -85,7 +97,7 @@ def test_file_past_the_size_cap_is_refused(tmp_path):
     assert error.line == MAX_BYTES // 10 + 1
 
 
-def test_duplicate_keys_name_both_lines(tmp_path):
+def test_duplicate_keys_name_both_lines(tmp_path, loader):
     path = write(tmp_path, "name: a\nseed: 1\nscene:\n  x: 1\n  x: 2\nseed: 2\n"
                            "flow: {k: 1, k: 2}\n")
     with pytest.raises(InputErrors) as error:
@@ -102,7 +114,7 @@ def test_keys_equal_once_read_are_duplicates(tmp_path):
     assert error.value.errors[0].line == 2
 
 
-def test_control_character_names_its_line(tmp_path):
+def test_control_character_names_its_line(tmp_path, loader):
     error = refusal(write(tmp_path, "name: x\nseed: \x01\n"))
     assert (error.line, error.message.startswith("invalid YAML")) == (2, True)
 

@@ -22,7 +22,10 @@ from yaml.composer import Composer, ComposerError
 from yaml.constructor import SafeConstructor
 from yaml.events import AliasEvent
 from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
+from yaml.parser import Parser
+from yaml.reader import Reader
 from yaml.resolver import Resolver
+from yaml.scanner import Scanner
 
 __all__ = [
     "MAX_BYTES",
@@ -163,33 +166,34 @@ def _children(node: Node) -> list[Node]:
     return []
 
 
+class _PythonLoader(_Bounded, Reader, Scanner, Parser, SafeConstructor, Resolver):
+    """PyYAML's pure-Python parser under the bounded composer and the safe constructor."""
+
+    def __init__(self, text: str):
+        Reader.__init__(self, text)
+        Scanner.__init__(self)
+        Parser.__init__(self)
+        _Bounded.__init__(self)
+        SafeConstructor.__init__(self)
+        Resolver.__init__(self)
+
+
 if yaml.__with_libyaml__:
-    from yaml._yaml import CParser as _Parser
+    from yaml._yaml import CParser
 
-    class _LineLoader(_Bounded, _Parser, SafeConstructor, Resolver):
-        """libyaml's parser under the bounded composer and the safe constructor."""
+    class _LibyamlLoader(_Bounded, CParser, SafeConstructor, Resolver):
+        """libyaml's parser (≈ 3× faster) under the bounded composer and the safe
+        constructor."""
 
         def __init__(self, text: str):
-            _Parser.__init__(self, text)
+            CParser.__init__(self, text)
             _Bounded.__init__(self)
             SafeConstructor.__init__(self)
             Resolver.__init__(self)
 
+    _LineLoader: type = _LibyamlLoader
 else:  # pragma: no cover - PyYAML built without libyaml
-    from yaml.parser import Parser
-    from yaml.reader import Reader
-    from yaml.scanner import Scanner
-
-    class _LineLoader(_Bounded, Reader, Scanner, Parser, SafeConstructor, Resolver):
-        """PyYAML's pure-Python parser under the bounded composer and the safe constructor."""
-
-        def __init__(self, text: str):
-            Reader.__init__(self, text)
-            Scanner.__init__(self)
-            Parser.__init__(self)
-            _Bounded.__init__(self)
-            SafeConstructor.__init__(self)
-            Resolver.__init__(self)
+    _LineLoader = _PythonLoader
 
 
 def _line_of(raw: bytes, offset: int) -> int:
@@ -217,23 +221,27 @@ def _read_text(path: Path) -> str:
                          f"not UTF-8 text (byte 0x{raw[exc.start]:02x})") from None
 
 
-def _compose(path: Path, text: str) -> tuple[_LineLoader, Node | None]:
-    loader = _LineLoader(text)
+def _compose(path: Path, text: str) -> tuple[Any, Node | None]:
+    """The loader (to be disposed of) and the document's node graph, within the bounds."""
+    loader = None
     try:
+        loader = _LineLoader(text)  # the pure-Python reader checks the characters here
         return loader, loader.get_single_node()
-    except yaml.MarkedYAMLError as exc:
-        loader.dispose()
-        mark = exc.problem_mark or exc.context_mark
-        line = mark.line + 1 if mark else None
-        prefix = "" if isinstance(exc, _Refused) else "invalid YAML: "
-        raise InputError(path, line, "", f"{prefix}{exc.problem}") from None
-    except yaml.reader.ReaderError as exc:
-        loader.dispose()
-        line = text.count("\n", 0, exc.position) + 1
-        raise InputError(path, line, "", f"invalid YAML: {exc.reason}") from None
     except yaml.YAMLError as exc:
-        loader.dispose()
-        raise InputError(path, None, "", f"invalid YAML: {exc}") from None
+        if loader is not None:
+            loader.dispose()
+        raise _yaml_error(path, text, exc) from None
+
+
+def _yaml_error(path: Path, text: str, exc: yaml.YAMLError) -> InputError:
+    if isinstance(exc, yaml.MarkedYAMLError):
+        mark = exc.problem_mark or exc.context_mark
+        prefix = "" if isinstance(exc, _Refused) else "invalid YAML: "
+        return InputError(path, mark.line + 1 if mark else 1, "", f"{prefix}{exc.problem}")
+    if isinstance(exc, yaml.reader.ReaderError):
+        return InputError(path, text.count("\n", 0, exc.position) + 1, "",
+                          f"invalid YAML: {exc.reason}")
+    return InputError(path, 1, "", f"invalid YAML: {exc}")
 
 
 def _walk(node: Node, path: Key, lines: LineMap, file: Path, twice: dict[int, int],
@@ -273,10 +281,8 @@ def load_yaml(path: str | Path) -> tuple[Any, LineMap]:
             raise InputErrors(duplicates)
         try:
             data = loader.construct_document(node)
-        except yaml.MarkedYAMLError as exc:
-            mark = exc.problem_mark or exc.context_mark
-            raise InputError(path, mark.line + 1 if mark else None, "",
-                             f"invalid YAML: {exc.problem}") from None
+        except yaml.YAMLError as exc:
+            raise _yaml_error(path, "", exc) from None
         return data, lines
     finally:
         loader.dispose()
