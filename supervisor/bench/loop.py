@@ -69,7 +69,9 @@ class PacedClock:
 
     ``wait_until(t)`` first lets the virtual clock reach ``t`` (the simulator steps there),
     then waits on a ``WallClock`` for the same instant, and records how late it returned
-    (s) in ``late``; ``now()`` is wall time in the virtual clock's time line.
+    (s) in ``late``; ``now()`` is wall time in the virtual clock's time line. The two time
+    lines are tied at the first ``now()``, once the loop has set up (``Loop.run`` collects
+    the garbage first: on a large heap that takes longer than a short benchmark).
     """
 
     realtime = True
@@ -77,17 +79,23 @@ class PacedClock:
     def __init__(self, inner, capacity: int):
         self._inner = inner
         self._wall = WallClock()
-        self._origin = self._wall.now() - inner.now()
+        self._origin: float | None = None
         self.late = np.zeros(capacity)
         self.count = 0
 
+    def _tied(self) -> float:
+        """Wall time at the virtual clock's zero, s (fixed at the first call)."""
+        if self._origin is None:
+            self._origin = self._wall.now() - self._inner.now()
+        return self._origin
+
     def now(self) -> float:
-        return self._wall.now() - self._origin
+        return self._wall.now() - self._tied()
 
     def wait_until(self, t: float) -> None:
         self._inner.wait_until(t)
         wall = self._wall
-        target = t + self._origin
+        target = t + self._tied()
         wall.wait_until(target)
         late = wall.now() - target
         if self.count < len(self.late):
