@@ -11,6 +11,7 @@ import dataclasses
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 from dualtip.supervisor.cli.main import (
     EXIT_OK,
@@ -19,7 +20,7 @@ from dualtip.supervisor.cli.main import (
     plugin_options,
     run_protocol,
 )
-from dualtip.supervisor.registry import Registry, build_registry
+from dualtip.supervisor.registry import PluginError, Registry, build_registry
 
 __all__ = ["graph_command", "plugins_command", "step_command", "validate_command"]
 
@@ -48,16 +49,45 @@ def _validate_options(parser: argparse.ArgumentParser) -> None:
          _validate_options)
 def validate_command(args: argparse.Namespace) -> int:
     from dualtip.supervisor.inputs.validate import check_request
-    from dualtip.supervisor.run import load_checked, setup_request
+    from dualtip.supervisor.inputs.yaml_lines import InputError, InputErrors
+    from dualtip.supervisor.run import check, setup_request
 
     options = _options(args)
-    loaded, registry = load_checked(options)
+    checked = check(options)
+    loaded, registry, errors = checked.loaded, checked.registry, checked.errors
     adapter, request = setup_request(loaded, options, loaded.protocol.seed, registry)
-    check_request(registry.get("rig_adapters", adapter), loaded.rig, request)
+    if registry is not None:
+        _print_imported(loaded.path, registry)
+        if adapter in registry.provided["rig_adapters"] or not errors:
+            try:
+                check_request(registry.get("rig_adapters", adapter), loaded.rig, request)
+            except (InputError, PluginError) as exc:
+                errors.append(exc)
+    if errors:
+        raise InputErrors(errors)
     protocol = loaded.protocol
     print(f"{loaded.path}: ok: {protocol.name!r}, {len(protocol.tasks)} task(s), "
           f"{len(protocol.scene.spheres)} sphere(s), rig adapter {adapter!r}")
     return EXIT_OK
+
+
+def _print_imported(path: Path, registry: Registry) -> None:
+    """Say which plugin code validating ran: the modules of ``--plugin`` and the protocol's
+    ``plugins`` (with their files), then the entry-point plugins by distribution."""
+    manager = registry.manager
+    for name in registry.imported:
+        module = manager.get_plugin(name)
+        print(f"{path}: imported plugin module {name} "
+              f"({getattr(module, '__file__', None) or 'no file'}): its code ran")
+    names = dict(manager.list_name_plugin())
+    by_package: dict[str, tuple[Any, list[str]]] = {}  # top-level package → distribution
+    for plugin, dist in manager.list_plugin_distinfo():
+        package = getattr(plugin, "__name__", "").partition(".")[0]
+        entry = by_package.setdefault(package, (dist, []))
+        entry[1].extend(name for name, p in names.items() if p is plugin)
+    for dist, plugins in by_package.values():
+        print(f"{path}: imported entry-point plugins of {dist.project_name} {dist.version}: "
+              f"{', '.join(sorted(plugins))}")
 
 
 @command("step", "run a protocol, stopping at each phase boundary for a command",

@@ -68,7 +68,7 @@ def length(text: str) -> float:
     from dualtip.supervisor.inputs.units import parse_quantity
 
     try:
-        value = parse_quantity(text, "m")
+        value = parse_quantity(text, "m", unit_required=True)
     except ValueError as exc:
         raise argparse.ArgumentTypeError(f"{exc} (e.g. '0.3 um')") from None
     if not value > 0:
@@ -150,8 +150,8 @@ def run_protocol(args: argparse.Namespace, drive: Callable[..., str | None]) -> 
 
     run = prepare(run_options(args))
     recorder = _recorder(run, args)
-    hook = run.registry.manager.hook
-    hook.dualtip_run_started(protocol=run.loaded.protocol, config=run.loaded.rig)
+    observe = run.registry.observe
+    observe("dualtip_run_started", protocol=run.loaded.protocol, config=run.loaded.rig)
     reason = None
     try:
         reason = drive(run)
@@ -163,7 +163,7 @@ def run_protocol(args: argparse.Namespace, drive: Callable[..., str | None]) -> 
             summary["reason"] = reason
         if recorder is not None:
             recorder.close(summary)
-        hook.dualtip_run_finished(summary=summary)
+        observe("dualtip_run_finished", summary=summary)
     _print_summary(summary, as_json=args.json)
     return EXIT_OK if summary["ok"] else EXIT_FAILED
 
@@ -252,7 +252,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return COMMANDS.run(args.command, args)
     except (InputError, PluginError) as exc:
-        for line in str(exc).splitlines():
+        for line in str(exc).split("\n"):
             print(f"dualtip: error: {line}", file=sys.stderr)
         return EXIT_INPUT
     except KeyboardInterrupt:
