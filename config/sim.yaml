@@ -1,9 +1,13 @@
 # The simulated rig (SPEC §4). Every value can be overridden from a protocol's `sim:` block.
-tapping:
+tapping:                   # amplitude vs gap: plugins/sim/tapping.py
   free_amplitude: 0.4 um
-  residual: 20 nm
+  touch_amplitude: 0.1 um  # at touch (gap 0): full contact; rig.yaml's A_CP is calibrated to it
+  residual: 20 nm          # approached as the tip presses on
+  bend: 135 nm             # the knee from the residual to the gap (A ≈ gap near 0.35 um)
+  onset: 80 nm             # the fade into A0 (exactly A0 from a gap of ≈ 0.49 um)
   noise: 2 nm
-  tap_nudge: 3 um/s        # a few nm per ms of touching contact
+  press_depth: 40 nm       # a tip presses this far into a free sphere, then rolls it ahead
+  tap_nudge: 3 nm          # each new press nudges a free sphere away: a few nm per contact
 
 force_noise: 1 nN
 
@@ -34,7 +38,15 @@ piezotube:
 
 sample_drift: 1 nm/s
 microscope:
-  sigma: 0.5 um
+  sigma: 0.5 um            # one look; a longer look averages N frames: σ/√N
+
+# The truth against what the supervisor is told (SPEC §7). 0 here: the map is the truth and
+# the sim's constants are rig.yaml's, until the supervisor plans from its own scene estimate
+# (SPEC's figures: position 0.3 um, radius 0.2 um, calibration_spread 0.03).
+map_error:
+  position: 0 um           # σ per axis (normal) of each true centre's x, y about the map's
+  radius: 0 um             # each true radius uniform within ± this of the map's
+calibration_spread: 0      # relative σ of β, k_n·S_n (per tip), tube hysteresis and gain
 
 handle:
   mass: 0.2 kg

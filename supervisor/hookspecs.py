@@ -38,10 +38,21 @@ def dualtip_rig_adapters() -> Mapping[str, Callable[..., Any]]:
     """Rig adapters by name (``--rig NAME[:ARG]``).
 
     Each factory is called as ``factory(rig_config, request)`` with a
-    ``supervisor.registry.SetupRequest`` and returns a ``supervisor.rig.Setup``. A factory
-    may have a ``validate(rig_config, request)`` attribute that checks the request without
-    building anything (no hardware touched) and raises ``InputError``; ``dualtip validate``
-    and ``dualtip run`` call it first (the ``sim`` adapter validates ``sim.yaml`` there).
+    ``supervisor.registry.SetupRequest`` and returns a ``supervisor.rig.Setup`` — or, for an
+    adapter that knows the ground truth (a simulator), the pair ``(setup, evaluator)``.
+
+    The ``Setup`` is what the supervisor and the operator are handed, and carries no truth:
+    nothing reachable from it may hold the simulated world. The ``evaluator`` (a
+    ``supervisor.rig.Evaluator``: ``report(context)`` gives a task's truth fields) goes to
+    ``Run.evaluator``, read only by the run summary and the benchmarks (at the end, or by a
+    benchmark's observer between ticks); nothing in the loop calls it. Adapters without
+    truth (``replay``, ``null``, real hardware) return the ``Setup`` alone, and their
+    summaries have no truth fields.
+
+    A factory may have a ``validate(rig_config, request)`` attribute that checks the request
+    without building anything (no hardware touched) and raises ``InputError``; ``dualtip
+    validate`` and ``dualtip run`` call it first (the ``sim`` adapter validates ``sim.yaml``
+    there).
     """
 
 

@@ -7,13 +7,15 @@ Positions are in metres, forces in newtons, signals in volts, time in seconds.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 __all__ = [
     "ACTUATORS",
     "Clock",
     "Console",
+    "Evaluator",
     "Haptic",
     "Reading",
     "Rig",
@@ -100,18 +102,30 @@ class Clock(Protocol):
         ...
 
 
+@runtime_checkable
+class Evaluator(Protocol):
+    """A simulated rig's ground truth, for scoring a run: the run summary and benchmarks.
+
+    A rig adapter that has one returns it beside its ``Setup``, never inside it
+    (``supervisor.hookspecs.dualtip_rig_adapters``); the loop, the supervisor and the
+    operator never see it, and it is not called while the run ticks.
+    """
+
+    def report(self, context: Any) -> Mapping[str, Any]:
+        """Truth fields of the run summary for one task (``RunContext`` task ``context``):
+        e.g. ``final_m``, ``radius_m``, ``error_nm``, ``alignment``."""
+        ...
+
+
 @dataclass(slots=True)
 class Setup:
-    """What a rig adapter hands the supervisor: the devices and the clock.
+    """What a rig adapter hands the supervisor: the devices and the clock; no truth.
 
-    ``truth`` is for the run summary and benchmarks only (a simulator's ground truth of
-    sphere positions); the loop and the couplings never read it. ``duration`` (s) bounds
-    a run whose data ends (a replay).
+    ``duration`` (s) bounds a run whose data ends (a replay).
     """
 
     rig: Rig
     haptic: Haptic
     console: Console
     clock: Clock
-    truth: object | None = None
     duration: float | None = None

@@ -16,7 +16,7 @@ from .loop import Loop
 from .machine import Supervisor, new_task_contexts
 from .protocol import Loaded, load_protocol
 from .registry import PluginError, Registry, SetupRequest, build_registry
-from .rig import Clock, Console, Haptic, Rig, Setup
+from .rig import Clock, Console, Evaluator, Haptic, Rig, Setup
 from .signals import Signals
 from .validate import PlanError, check_request, coupling_errors, plugin_errors
 
@@ -40,7 +40,11 @@ class RunOptions:
 
 @dataclass(slots=True)
 class Run:
-    """A prepared run: everything wired, nothing ticked yet."""
+    """A prepared run: everything wired, nothing ticked yet.
+
+    ``evaluator`` is the rig adapter's ground truth when it has one (the simulator): only
+    `summarise` and the benchmarks read it; nothing the loop holds reaches it.
+    """
 
     loaded: Loaded
     registry: Registry
@@ -51,7 +55,18 @@ class Run:
     adapter: str
     events: list[tuple[float, str, str, str]]
     event_observers: list[Callable[[float, str, str, str], None]] = field(default_factory=list)
+    evaluator: Evaluator | None = None
     started: float = field(default_factory=time.time)
+
+
+def _split(built: Any, name: str) -> tuple[Setup, Evaluator | None]:
+    """A rig adapter's result: a ``Setup``, or ``(Setup, Evaluator)``."""
+    setup, evaluator = built if isinstance(built, tuple) else (built, None)
+    if not isinstance(setup, Setup):
+        raise PluginError(f"rig adapter {name!r} gave a {type(setup).__name__}, not a Setup")
+    if evaluator is not None and not isinstance(evaluator, Evaluator):
+        raise PluginError(f"rig adapter {name!r} gave an evaluator without report(context)")
+    return setup, evaluator
 
 
 def _check_setup(setup: Setup, name: str) -> None:
@@ -102,7 +117,7 @@ def prepare(options: RunOptions, *, observers: tuple[Callable, ...] = ()) -> Run
     adapter, request = setup_request(loaded, options, seed)
     factory = registry.get("rig_adapters", adapter)
     check_request(factory, loaded.rig, request)
-    setup = factory(loaded.rig, request)
+    setup, evaluator = _split(factory(loaded.rig, request), adapter)
     _check_setup(setup, adapter)
     setup.rig = compensated(setup.rig, loaded.rig)
     rig: RigConfig = loaded.rig
@@ -127,15 +142,17 @@ def prepare(options: RunOptions, *, observers: tuple[Callable, ...] = ()) -> Run
     loop = Loop(setup, supervisor, rate=rig.rate, observers=observers, max_time=max_time,
                 max_overruns=rig.safety.max_overruns)
     return Run(loaded, registry, setup, supervisor, loop, seed, adapter, events,
-               event_observers)
+               event_observers, evaluator)
 
 
 def summarise(run: Run) -> dict[str, Any]:
-    """The run summary ``dualtip run --json`` prints (see README)."""
+    """The run summary ``dualtip run --json`` prints (see README); the truth fields of each
+    task (``final_m``, ``error_nm``, ``alignment`` …) come from the run's evaluator, and are
+    absent without one (a replay, the null rig)."""
     sup, stats = run.supervisor, run.loop.stats
     final = sup.state
     tasks = []
-    truth = run.setup.truth
+    evaluator = run.evaluator
     for context in sup.run.tasks:
         entry: dict[str, Any] = {
             "sphere": context.task.sphere,
@@ -145,8 +162,8 @@ def summarise(run: Run) -> dict[str, Any]:
         }
         if hasattr(context.task, "feedback"):
             entry["feedback"] = context.task.feedback
-        if truth is not None and hasattr(truth, "report"):
-            entry.update(truth.report(context))
+        if evaluator is not None:
+            entry.update(evaluator.report(context))
         tasks.append(entry)
     summary: dict[str, Any] = {
         "ok": final == "done",

@@ -103,7 +103,7 @@ def aligned_run(tmp_path, monkeypatch, *, feedback: str = "assist", seed: int = 
         rig=RIG, sim=SIM, seed=seed, overrides=json.dumps(sim_overrides or {}),
         feedback=feedback, k_z="" if k_z is None else f", k_z: {k_z}"))
     run = prepare(RunOptions(protocol=protocol, max_time=60.0))
-    world = run.setup.truth
+    world = run.evaluator.world
     reach = section() + GAP
     world.motorized.position[:] = [-reach, 0.0, H0]
     world.motorized.setpoint[:] = world.motorized.position

@@ -30,7 +30,7 @@ def run_until_aligning(seed: int):
 @pytest.mark.parametrize("seed", [0, 1, 2, 3], ids=lambda s: f"seed{s}")
 def test_substrate_detection_leaves_both_tips_at_h0(seed):
     run = run_until_aligning(seed)
-    world, h0 = run.setup.truth, run.loaded.rig.alignment.h0
+    world, h0 = run.evaluator.world, run.loaded.rig.alignment.h0
     entered = [dest for _, _, _, dest in run.events]
     assert entered[:len(COARSE)] == COARSE
     for tip in ("I", "II"):

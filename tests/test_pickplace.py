@@ -112,7 +112,7 @@ def test_lowering_k_z_raises_z_D(tmp_path, monkeypatch):
 def test_weak_grip_raises_lost_within_20_ms(tmp_path, monkeypatch, feedback):
     run, trace = run_recorded(tmp_path, monkeypatch, feedback=feedback,
                               sim_overrides={"operator": {"grip_force": "0.08 uN"}})
-    lost_at = next(t for t, what in run.setup.truth.grip.log if what == "lost")
+    lost_at = next(t for t, what in run.evaluator.world.grip.log if what == "lost")
     raised = next((t for t, event, _, dest in run.events if event == "lost"), None)
     assert raised is not None
     assert 0.0 <= raised - lost_at <= 20e-3

@@ -31,7 +31,7 @@ def push_run(tmp_path, seed: int, distance: float):
     path = tmp_path / "push.yaml"
     path.write_text(PROTOCOL.format(root=ROOT, seed=seed, target=f"{distance} um, 0 um"))
     run = prepare(RunOptions(protocol=path, max_time=60.0))
-    world, sup = run.setup.truth, run.supervisor
+    world, sup = run.evaluator.world, run.supervisor
     samples = []
 
     def observe(reading, sig, handle, cmd):

@@ -77,13 +77,13 @@ def test_sphere_slip_in_transport_is_detected_as_lost():
         clock.wait_until(deadline)
     lost = [t for t, event, _, _ in run.events if event == "lost"]
     assert lost and slip_at <= lost[0] <= slip_at + 0.02
-    assert run.setup.truth.spheres[0].lost
+    assert run.evaluator.world.spheres[0].lost
 
 
 def test_faults_are_armed_only_from_their_time():
     faults = (("frozen_piezotube", 0.01),)
     run = prepare(RunOptions(protocol=PROTOCOL, extra={"sim_faults": faults}))
-    world = run.setup.truth
+    world = run.evaluator.world
     world.step(5e-3)
     assert not world.piezotube.frozen
     world.step(5e-3)

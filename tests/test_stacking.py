@@ -76,7 +76,7 @@ def place_on_layer(tmp_path, seed: int, k_z: str | None, until: str, max_time: f
     path.write_text(PROTOCOL.format(root=ROOT, seed=seed, layer=spheres,
                                     k_z=f"    k_z: {k_z}" if k_z else ""))
     run = prepare(RunOptions(protocol=path, max_time=max_time))
-    loop, sup, world = run.loop, run.supervisor, run.setup.truth
+    loop, sup, world = run.loop, run.supervisor, run.evaluator.world
     clock = run.setup.clock
     loop.start()
     deadline = clock.now()
@@ -95,19 +95,19 @@ def place_on_layer(tmp_path, seed: int, k_z: str | None, until: str, max_time: f
 def test_placing_stops_on_the_first_layer(tmp_path, seed):
     run, stop = place_on_layer(tmp_path, seed, "7e4 N/m", "pickplace.F", 90.0)
     assert stop, "the vertical stop fired"
-    log = [what for _, what in run.setup.truth.grip.log]
+    log = [what for _, what in run.evaluator.world.grip.log]
     assert log[:2] == ["grip", "pulloff"] and log[2] == "snap"
     x, y, z = stop["centre"]
     assert z - R > 4e-6, "the sphere stopped on the layer, not on the substrate"
     assert z == pytest.approx(resting_height(R, x, y, layer()), abs=0.2e-6)
-    for sphere, (lx, ly) in zip(run.setup.truth.spheres[:3], LAYER, strict=True):
+    for sphere, (lx, ly) in zip(run.evaluator.world.spheres[:3], LAYER, strict=True):
         assert sphere.centre == pytest.approx([lx, ly, R], abs=1e-9), "the layer stays put"
 
 
 def test_the_released_sphere_rests_in_the_pocket(tmp_path):
     run, stop = place_on_layer(tmp_path, 1, "7e4 N/m", "done", 120.0)
     assert stop
-    x, y, z = run.setup.truth.sphere("s4").centre
+    x, y, z = run.evaluator.world.sphere("s4").centre
     assert math.hypot(x, y) < 50e-9
     assert z == pytest.approx(POCKET, abs=20e-9)
 
@@ -117,9 +117,9 @@ def test_too_low_a_transport_drags_the_first_layer_apart(tmp_path):
     spheres it meets aside (the grip holds far more than they resist) and the pocket is gone."""
     run, stop = place_on_layer(tmp_path, 1, None, "pickplace.DE", 90.0)
     assert stop, "the transport reached the placing step"
-    log = [what for _, what in run.setup.truth.grip.log]
+    log = [what for _, what in run.evaluator.world.grip.log]
     assert "shoved" in log and "knocked" not in log
     moved = [math.dist(sphere.centre[:2], place) for sphere, place in
-             zip(run.setup.truth.spheres[:3], LAYER, strict=True)]
+             zip(run.evaluator.world.spheres[:3], LAYER, strict=True)]
     assert max(moved) > 0.5e-6
-    assert run.setup.truth.sphere("s4").held
+    assert run.evaluator.world.sphere("s4").held

@@ -30,17 +30,19 @@ def test_amplitude_is_free_far_from_everything(rig_config, quiet_sim, make_world
 def test_amplitude_falls_as_tip_i_approaches_along_x(rig_config, quiet_sim, make_world):
     world = make_world(rig_config, quiet_sim)
     section = (R**2 - (R - H0) ** 2) ** 0.5
-    xs = [-section - gap for gap in (0.6e-6, 0.35e-6, 0.25e-6, 0.15e-6, 0.05e-6)]
+    xs = [-section - gap for gap in (0.9e-6, 0.35e-6, 0.25e-6, 0.15e-6, 0.05e-6)]
     amplitudes = [amplitude_at(world, x, 0.0) for x in xs]
     assert amplitudes[0] == pytest.approx(quiet_sim.tapping.free_amplitude)
     assert all(a > b for a, b in itertools.pairwise(amplitudes[1:]))
-    assert amplitudes[-1] < 0.2 * quiet_sim.tapping.free_amplitude
+    assert amplitudes[-1] < 0.35 * quiet_sim.tapping.free_amplitude
 
 
-def test_amplitude_reaches_the_residual_at_touch(rig_config, quiet_sim, make_world):
+def test_amplitude_reaches_the_touch_amplitude_at_touch(rig_config, quiet_sim, make_world):
     world = make_world(rig_config, quiet_sim)
     section = (R**2 - (R - H0) ** 2) ** 0.5
-    assert amplitude_at(world, -section + 1e-9, 0.0) == pytest.approx(quiet_sim.tapping.residual)
+    touching = amplitude_at(world, -section + 1e-12, 0.0)
+    assert touching == pytest.approx(quiet_sim.tapping.touch_amplitude, abs=0.5e-9)
+    assert touching == pytest.approx(rig_config.couplings.A_CP, abs=2e-9)
 
 
 @pytest.mark.parametrize("centre_y", [0.0, 0.8e-6, -1.3e-6], ids=["on-axis", "plus", "minus"])
@@ -59,18 +61,28 @@ def test_moving_the_nanostage_moves_the_sphere_under_the_tip(rig_config, quiet_s
     world.nanostage.command(-0.1e-6, 0.0, 0.0)
     for _ in range(50):
         world.step(1e-3)
-    expected = ((x + 0.1e-6) ** 2 + (H0 - R) ** 2) ** 0.5 - R
+    gap = ((x + 0.1e-6) ** 2 + (H0 - R) ** 2) ** 0.5 - R
     assert world.amplitude["I"] < before
-    assert world.amplitude["I"] == pytest.approx(expected, abs=1e-9)
+    assert world.amplitude["I"] == pytest.approx(world.curve(gap), abs=1e-12)
+
+
+def test_a_light_press_leaves_the_sphere_but_for_one_nudge(rig_config, quiet_sim, make_world):
+    world = make_world(rig_config, quiet_sim)
+    section = (R**2 - (R - H0) ** 2) ** 0.5
+    place_tip_I(world, -section + 20e-9, 0.0, H0)  # pressed ≈ 12 nm, below press_depth
+    for _ in range(100):
+        world.step(1e-3)
+    assert world.sphere("s1").centre[0] == pytest.approx(quiet_sim.tapping.tap_nudge)
+    assert world.amplitude["I"] < rig_config.couplings.A_CP
 
 
 def test_pressing_too_hard_pushes_the_sphere(rig_config, quiet_sim, make_world):
     world = make_world(rig_config, quiet_sim)
     section = (R**2 - (R - H0) ** 2) ** 0.5
-    place_tip_I(world, -section + 50e-9, 0.0, H0)
+    place_tip_I(world, -section + 150e-9, 0.0, H0)
     assert world.sphere("s1").centre[0] > 50e-9
     gap, _ = world.nearest_surface("I")
-    assert gap >= 0.0
+    assert gap == pytest.approx(-quiet_sim.tapping.press_depth, abs=2e-9)
 
 
 def test_piezotube_has_no_readback_and_lags_its_command(rig_config, sim_config, make_world):

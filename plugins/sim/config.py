@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from supervisor.config import Model
 from supervisor.units import (
@@ -21,12 +21,28 @@ __all__ = ["SimConfig"]
 
 
 class Tapping(Model):
-    """Tapping-mode amplitude versus tip–surface gap."""
+    """Tapping-mode amplitude versus tip–surface gap (``plugins.sim.tapping``), and what a
+    tip pressing on a free sphere does to it."""
 
     free_amplitude: Length = Field(gt=0, description="A0 far from any surface, m")
-    residual: Length = Field(ge=0, description="amplitude left at touch, m")
+    touch_amplitude: Length = Field(gt=0, description="amplitude at touch (gap 0), m")
+    residual: Length = Field(gt=0, description="amplitude approached as the tip presses on, m")
+    bend: Length = Field(gt=0, description="length over which the amplitude bends from the "
+                         "residual (pressed) to the gap (intermittent contact), m")
+    onset: Length = Field(gt=0, description="width of the fade from the gap to A0, m")
     noise: Length = Field(ge=0, description="rms amplitude noise per sample, m")
-    tap_nudge: LengthRate = Field(ge=0, description="sphere push rate while the tip touches, m/s")
+    press_depth: Length = Field(ge=0, description="how far a tip presses into a free sphere "
+                                "before the sphere rolls ahead of it, m")
+    tap_nudge: Length = Field(ge=0, description="nudge a free sphere gets each time a tip "
+                              "starts pressing on it, m")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> Tapping:
+        if not self.residual < self.touch_amplitude < self.free_amplitude - self.onset:
+            raise ValueError("needs residual < touch_amplitude < free_amplitude − onset, got "
+                             f"{self.residual:g} m, {self.touch_amplitude:g} m, "
+                             f"{self.free_amplitude:g} m − {self.onset:g} m")
+        return self
 
 
 class Adhesion(Model):
@@ -64,7 +80,16 @@ class Piezotube(Model):
 
 
 class Microscope(Model):
-    sigma: Length = Field(ge=0, description="per-axis error of the optical estimate, m")
+    sigma: Length = Field(ge=0, description="per-axis error of one look (one frame), m")
+
+
+class MapError(Model):
+    """How far the truth lies from the protocol's map (``plugins.sim.setup``)."""
+
+    position: Length = Field(ge=0, description="σ per axis (normal) of a true centre's x and y "
+                             "about the map's, m")
+    radius: Length = Field(ge=0, description="half-width of the uniform error of a true radius "
+                           "about the map's, m")
 
 
 class HandleDynamics(Model):
@@ -107,6 +132,10 @@ class SimConfig(Model):
     piezotube: Piezotube
     sample_drift: LengthRate = Field(ge=0, description="random-walk drift of the sample, m/√s")
     microscope: Microscope
+    map_error: MapError
+    calibration_spread: Dimensionless = Field(
+        ge=0, lt=0.3, description="relative σ (normal) of each true constant about its "
+        "calibrated value: β, k_n·S_n per tip, the piezotube's hysteresis and gain")
     handle: HandleDynamics
     operator: Operator
     coarse_height: Length = Field(gt=0, description="tip height the operator sets by eye, m")

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["SETTLE_STEP", "resting_height", "separate", "settle"]
+__all__ = ["SETTLE_STEP", "part", "resting_height", "separate", "settle"]
 
 SETTLE_STEP = 5e-9
 """m: the descent per iteration of ``settle`` (the tolerance of the resting height)."""
@@ -20,6 +20,9 @@ _ITERATIONS = 20000
 _TOUCH = 1e-9
 """m: a sphere this close to another counts as touching it (its contact constrains the
 way down)."""
+_PART_MARGIN = 1e-13
+"""m: ``part`` leaves each parted pair this much further apart than touching (so rounding
+cannot leave them interpenetrating)."""
 
 
 def resting_height(radius: float, x: float, y: float, others) -> float:
@@ -68,6 +71,35 @@ def separate(sphere, others, horizontal: bool = False) -> bool:
         c[2] += dz * push
         moved = True
     return moved
+
+
+def part(spheres, iterations: int = 10000) -> None:
+    """Push apart the spheres of ``spheres``, all resting on the substrate, that
+    interpenetrate: each such pair moves apart along its horizontal line of centres, half
+    the overlap each, until no pair overlaps (coincident centres part along x).
+
+    Two spheres on the substrate touch at the horizontal distance ``2·√(r_i·r_j)``.
+    """
+    for _ in range(iterations):
+        moved = False
+        for i, a in enumerate(spheres):
+            for b in spheres[:i]:
+                p, q = a.centre, b.centre
+                dx, dy = p[0] - q[0], p[1] - q[1]
+                need = 2.0 * math.sqrt(a.radius * b.radius)
+                distance = math.hypot(dx, dy)
+                if distance >= need:
+                    continue
+                if distance == 0.0:
+                    dx, dy, distance = 1.0, 0.0, 1.0
+                push = (0.5 * (need - distance) + _PART_MARGIN) / distance
+                p[0] += dx * push
+                p[1] += dy * push
+                q[0] -= dx * push
+                q[1] -= dy * push
+                moved = True
+        if not moved:
+            return
 
 
 def settle(sphere, others) -> None:

@@ -128,7 +128,8 @@ FAULTS: dict[str, type[SimFault]] = {
 
 
 def inject(rig: SimRig, kind: str, at: float) -> SimFault:
-    """Arm fault ``kind`` at time ``at`` (s) on ``rig``'s world; KeyError for an unknown kind."""
+    """Arm fault ``kind`` at time ``at`` (s) on ``rig``'s world (``SimRig.sim_arm``);
+    KeyError for an unknown kind."""
     fault = FAULTS[kind](at, rig)
-    rig.world.faults.append(fault)
+    rig.sim_arm(fault)
     return fault

@@ -42,14 +42,16 @@ from __future__ import annotations
 
 import math
 
-from supervisor.config import RigConfig
-
 from .config import SimConfig
 from .contacts import settle, support
 
 __all__ = ["Grip"]
 
 TIPS = ("I", "II")
+TOUCH_GAP = 20e-9
+"""m: a tip this close to a sphere's surface touches it for the grip (its taps reach it);
+both tips touching one free sphere form the grip, and tips this far off (scaled by the
+contact's slope) have left it."""
 SIDE_CONTACT = 0.5
 """A carried sphere meeting another whose contact normal is more than 60° from the vertical
 (its z below this) meets it from the side: it rolls the other aside, not sets down on it."""
@@ -58,9 +60,9 @@ SIDE_CONTACT = 0.5
 class Grip:
     """The grip hook of ``World``: forms, holds, loses and releases a sphere."""
 
-    def __init__(self, rig: RigConfig, sim: SimConfig):
+    def __init__(self, sim: SimConfig, stiffness: dict[str, float]):
         self.sim = sim
-        self.k_tips = rig.cantilevers.I.k_n + rig.cantilevers.II.k_n
+        self.k_tips = stiffness["I"] + stiffness["II"]
         self.sphere = None
         self.attached = False
         self.pulled_off = False
@@ -93,8 +95,7 @@ class Grip:
         (gap_I, sphere), (gap_II, other) = (world.nearest_surface(tip) for tip in TIPS)
         if sphere is None or sphere is not other or sphere.held or sphere in self.parting.values():
             return
-        touch = self.sim.tapping.residual
-        if gap_I > touch or gap_II > touch:
+        if gap_I > TOUCH_GAP or gap_II > TOUCH_GAP:
             return
         self.sphere = sphere
         self.log.append((self.t, "grip"))
@@ -128,7 +129,7 @@ class Grip:
         rho_I = math.sqrt(max(0.0, radius * radius - dy_I * dy_I - dz_I * dz_I))
         rho_II = math.sqrt(max(0.0, radius * radius - dy_II * dy_II - dz_II * dz_II))
         overlap = rho_I + rho_II - (jx - ix)
-        if overlap < -4.0 * self.sim.tapping.residual * radius / max(min(rho_I, rho_II), 1e-12):
+        if overlap < -4.0 * TOUCH_GAP * radius / max(min(rho_I, rho_II), 1e-12):
             self._let_go(world)
             return
         overlap = max(overlap, 0.0)

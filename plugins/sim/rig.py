@@ -1,12 +1,12 @@
 """The simulated rig adapter: the real rig's signatures over the simulated world.
 
-Measurements leave as photodiode volts (the supervisor applies Eq. 1 and 2). Sim-only
-knobs are prefixed ``sim_``.
+Measurements leave as photodiode volts through the rig's *true* constants (the supervisor
+applies Eq. 1 and 2 with its calibrated ones). Sim-only knobs are prefixed ``sim_``. The
+world stays private to these objects (``_world``): what the supervisor and the operator
+are handed gives measurements and takes commands, never the truth.
 """
 
 from __future__ import annotations
-
-import numpy as np
 
 from supervisor.rig import Reading
 
@@ -19,20 +19,17 @@ class SimRig:
     """Implements ``supervisor.rig.Rig`` on a ``World``."""
 
     def __init__(self, world: World):
-        self.world = world
+        self._world = world
         self._reading = Reading()
-        rig = world.rig
-        self._beta = {"I": rig.cantilevers.I.beta, "II": rig.cantilevers.II.beta}
-        self._gain = {
-            "I": rig.cantilevers.I.k_n * rig.cantilevers.I.S_n,
-            "II": rig.cantilevers.II.k_n * rig.cantilevers.II.S_n,
-        }
+        constants = world.constants
+        self._beta = dict(constants.beta)
+        self._gain = dict(constants.sensitivity)
         self._noise_a = world.sim.tapping.noise
         self._noise_f = world.sim.force_noise
         self.sim_dropout: set[str] = set()
 
     def read(self) -> Reading:
-        w, r = self.world, self._reading
+        w, r = self._world, self._reading
         noise = w.rng.normal(0.0, 1.0, 4).tolist()
         r.t = w.t
         r.amplitude_I = (w.amplitude["I"] + self._noise_a * noise[0]) / self._beta["I"]
@@ -48,62 +45,72 @@ class SimRig:
 
     def move(self, actuator: str, x: float, y: float, z: float) -> None:
         if actuator == "nanostage":
-            self.world.nanostage.command(x, y, z)
+            self._world.nanostage.command(x, y, z)
         elif actuator == "piezotube":
-            self.world.piezotube.command(x, y, z)
+            self._world.piezotube.command(x, y, z)
         elif actuator == "motorized":
-            self.world.motorized.command(x, y, z)
+            self._world.motorized.command(x, y, z)
         else:
             raise ValueError(f"unknown actuator {actuator!r}")
 
     def stop(self) -> None:
-        w = self.world
+        w = self._world
         w.nanostage.command(*w.nanostage.position)
         w.motorized.command(*w.motorized.position)
 
+    def sim_arm(self, fault) -> None:
+        """Arm a ``plugins.sim.faults.SimFault`` on the simulated world."""
+        self._world.faults.append(fault)
+
 
 class Controls:
-    """The rig's hand controls: the motorized stage's jog box and the manual stage knobs."""
+    """The rig's hand controls, as a person has them: the motorized stage's jog box (Tip I)
+    and the manual stage's knobs (Tip II), each moving its tip by a relative amount.
+
+    ``coarse_height`` and ``coarse_clearance`` (m) are the simulation's settings for how the
+    operator places the tips by eye (``sim.yaml``), as plain values.
+    """
+
+    __slots__ = ("_manual", "_motorized", "coarse_clearance", "coarse_height")
 
     def __init__(self, world: World):
-        self.world = world
-        self.sim = world.sim
+        self._motorized, self._manual = world.motorized, world.manual
+        self.coarse_height = world.sim.coarse_height
+        self.coarse_clearance = world.sim.coarse_clearance
 
     def move_tip(self, name: str, dx: float, dy: float, dz: float) -> None:
         """Move Tip I (motorized jog) or Tip II (manual knobs) by a displacement, m."""
-        w = self.world
         if name == "I":
-            p = w.motorized.setpoint
-            w.motorized.command(p[0] + dx, p[1] + dy, p[2] + dz)
+            p = self._motorized.setpoint
+            self._motorized.command(p[0] + dx, p[1] + dy, p[2] + dz)
         else:
-            p = w.manual.position
-            w.manual.turn_to(p[0] + dx, p[1] + dy, p[2] + dz)
+            p = self._manual.position
+            self._manual.turn_to(p[0] + dx, p[1] + dy, p[2] + dz)
 
 
 class VirtualClock:
     """Implements ``supervisor.rig.Clock``: simulated time advanced in steps of ``dt`` (s).
 
     Waiting steps the operator (and so the handle) and the world, so the simulation runs
-    as fast as the computer allows.
+    as fast as the computer allows. Between the two, the console commands the operator
+    pressed in its step go to the world's scorer (``World.witness``): the operator reports
+    nothing else and holds nothing of the world.
     """
 
     realtime = False
 
     def __init__(self, world: World, operator, dt: float):
-        self.world, self.operator, self.dt = world, operator, dt
+        self._world, self._operator, self.dt = world, operator, dt
         self._t = 0.0
 
     def now(self) -> float:
         return self._t
 
     def wait_until(self, t: float) -> None:
-        dt = self.dt
+        dt, world, operator = self.dt, self._world, self._operator
         while self._t + 0.5 * dt <= t:
-            self.operator.step(dt)
-            self.world.step(dt)
+            operator.step(dt)
+            for pressed in operator.take_pressed():
+                world.witness(*pressed)
+            world.step(dt)
             self._t += dt
-
-
-def seeded(seed: int, stream: int) -> np.random.Generator:
-    """An independent random stream per component, reproducible from one seed."""
-    return np.random.default_rng([seed, stream])

@@ -1,4 +1,5 @@
-"""Builds a simulated rig, handle, operator and clock from a protocol's scene."""
+"""Builds a simulated rig, handle, operator and clock from a protocol's scene, and the
+evaluator that alone holds the run's truth."""
 
 from __future__ import annotations
 
@@ -10,26 +11,59 @@ from supervisor.rig import Setup
 from supervisor.yamlio import InputError
 
 from .config import SimConfig
+from .contacts import part, settle
+from .evaluator import SimEvaluator
 from .faults import FAULTS, inject
 from .handle import SimHandle
 from .microscope import Microscope
 from .operator import SimOperator, register
-from .rig import Controls, SimRig, VirtualClock, seeded
+from .rig import Controls, SimRig, VirtualClock
+from .streams import ADHESION, MAP_ERROR, MICROSCOPE, OPERATOR, seeded
 from .world import Sphere, World
 
 __all__ = ["make_setup", "sim_config", "spheres_from_scene"]
 
 
-def spheres_from_scene(scene, sim: SimConfig, rng) -> list[Sphere]:
-    """Spheres of the scene; one without z rests on the substrate; W varies per sphere."""
-    spheres = []
+def spheres_from_scene(scene, sim: SimConfig, rng, map_rng) -> list[Sphere]:
+    """The true spheres of a scene: the protocol's map with ``sim.map_error`` drawn from
+    ``map_rng``, W varying per sphere (drawn from ``rng``).
+
+    Per sphere the true centre's x and y are the map's plus a normal error of σ =
+    ``map_error.position`` each, the true radius the map's plus an error uniform within
+    ``±map_error.radius``. A sphere the map gives no z rests on the substrate (z = its true
+    radius); one with a z (resting on others) keeps it. With any error the truth is then
+    made physical (``resolve``): spheres do not interpenetrate. Without error the truth is
+    the map as written. Both streams draw the same numbers whatever the errors' sizes.
+    """
+    error = sim.map_error
     spread = sim.adhesion.spread
+    spheres, stacked = [], []
     for spec in scene.spheres:
         x, y, *rest = spec.position
-        z = rest[0] if rest else spec.radius
         work = sim.adhesion.work * (1.0 + spread * float(rng.uniform(-1.0, 1.0)))
-        spheres.append(Sphere(spec.id, [x, y, z], spec.radius, work))
+        dx, dy = (float(v) for v in map_rng.normal(0.0, 1.0, 2))
+        radius = spec.radius + error.radius * float(map_rng.uniform(-1.0, 1.0))
+        x, y = x + error.position * dx, y + error.position * dy
+        sphere = Sphere(spec.id, [x, y, rest[0] if rest else radius], radius, work)
+        spheres.append(sphere)
+        if rest:
+            stacked.append(sphere)
+    if error.position or error.radius:
+        resolve(spheres, stacked)
     return spheres
+
+
+def resolve(spheres: list[Sphere], stacked: list[Sphere]) -> None:
+    """Make the true spheres physical: the ones on the substrate that interpenetrate are
+    pushed apart along their line of centres (``contacts.part``); then each sphere of
+    ``stacked`` (resting on others in the map), lowest first, settles onto the spheres under
+    it at its true place (``contacts.settle``: into their pocket, or down to the substrate).
+    """
+    part([s for s in spheres if s not in stacked])
+    placed = [s for s in spheres if s not in stacked]
+    for sphere in sorted(stacked, key=lambda s: s.centre[2]):
+        settle(sphere, placed)
+        placed.append(sphere)
 
 
 def sim_config(request: SetupRequest) -> SimConfig:
@@ -49,27 +83,32 @@ def check_request(rig: RigConfig, request: SetupRequest) -> None:
     sim_config(request)
 
 
-def make_setup(rig: RigConfig, request: SetupRequest) -> Setup:
-    """The ``sim`` rig adapter: a seeded world, its operator and a virtual clock.
+def make_setup(rig: RigConfig, request: SetupRequest) -> tuple[Setup, SimEvaluator]:
+    """The ``sim`` rig adapter: a seeded world, its operator and a virtual clock, and the
+    evaluator of the run (the world's truth, handed back beside the ``Setup``, never in it).
 
+    The operator gets the handle, the protocol as written (its tasks and its map of the
+    scene), a microscope and the hand controls; none of them hands out the world.
     ``request.options["sim_faults"]``: ``(kind, at)`` pairs armed with
     ``plugins.sim.faults.inject`` (``dualtip run --sim-fault KIND@TIME``).
     """
     sim = sim_config(request)
     seed = request.seed
-    world = World(rig, sim, spheres_from_scene(request.scene, sim, seeded(seed, 1)),
-                  seed=seed)
+    spheres = spheres_from_scene(request.scene, sim, seeded(seed, ADHESION),
+                                 seeded(seed, MAP_ERROR))
+    world = World(rig, sim, spheres, seed=seed)
     handle = SimHandle(mass=sim.handle.mass, damping=sim.handle.damping,
                        workspace=rig.haptic.workspace, force_limit=rig.haptic.force_limit)
     register()
-    scene = {s.id: {"position": s.position, "radius": s.radius} for s in request.scene.spheres}
+    scene = {s.id: {"position": tuple(s.position), "radius": s.radius}
+             for s in request.scene.spheres}
     tasks = [task.model_dump() for task in request.options.get("tasks", ())]
     operator = SimOperator(
-        handle=handle, microscope=Microscope(world, sim.microscope.sigma, seeded(seed, 2)),
+        handle=handle,
+        microscope=Microscope(world, sim.microscope.sigma, seeded(seed, MICROSCOPE)),
         controls=Controls(world), tasks=tasks, scene=scene, habits=sim.operator,
-        alpha_d=rig.haptic.alpha_d, rng=seeded(seed, 3),
+        alpha_d=rig.haptic.alpha_d, rng=seeded(seed, OPERATOR),
     )
-    operator.witness = world.witness
     clock = VirtualClock(world, operator, 1.0 / rig.rate)
     sim_rig = SimRig(world)
     for kind, at in request.options.get("sim_faults", ()):
@@ -77,7 +116,8 @@ def make_setup(rig: RigConfig, request: SetupRequest) -> Setup:
             raise InputError("--sim-fault", None, kind,
                              f"unknown fault kind; available: {', '.join(sorted(FAULTS))}")
         inject(sim_rig, kind, at)
-    return Setup(rig=sim_rig, haptic=handle, console=operator, clock=clock, truth=world)
+    setup = Setup(rig=sim_rig, haptic=handle, console=operator, clock=clock)
+    return setup, SimEvaluator(world)
 
 
 make_setup.validate = check_request

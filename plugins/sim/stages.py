@@ -58,19 +58,23 @@ class Piezotube:
 
     Hysteresis is a play operator of half-width ``span/2`` whose output weighs ``width``:
     after a long excursion the tube lags its command by ``width·span/2`` (m), and a
-    reversal sweeps the lag across ``±width·span/2`` over one ``span``. Creep moves the tube
-    at ``drift`` (m/s) in a random direction fixed per run.
+    reversal sweeps the lag across ``±width·span/2`` over one ``span``. The tube moves
+    ``gain`` metres per metre of that (its true sensitivity; 1 when the calibration is
+    exact). Creep moves the tube at ``drift`` (m/s) in a random direction fixed per run.
     """
 
-    __slots__ = ("_drift", "_half", "_play", "_width", "command_xyz", "creep", "frozen", "position")
+    __slots__ = ("_drift", "_gain", "_half", "_play", "_width", "command_xyz", "creep",
+                 "frozen", "position")
 
-    def __init__(self, *, width: float, span: float, drift: float, rng: np.random.Generator):
+    def __init__(self, *, width: float, span: float, drift: float, rng: np.random.Generator,
+                 gain: float = 1.0):
         self.command_xyz = [0.0, 0.0, 0.0]
         self._play = [0.0, 0.0, 0.0]
         self.position = [0.0, 0.0, 0.0]
         self.creep = [0.0, 0.0, 0.0]
         self._half = span / 2.0
         self._width = width
+        self._gain = gain
         self.frozen = False
         direction = rng.normal(size=3)
         direction /= np.linalg.norm(direction)
@@ -81,13 +85,13 @@ class Piezotube:
             self.command_xyz[0], self.command_xyz[1], self.command_xyz[2] = x, y, z
 
     def step(self, dt: float) -> None:
-        half, width = self._half, self._width
+        half, width, gain = self._half, self._width, self._gain
         for axis in range(3):
             command = self.command_xyz[axis]
             play = min(max(self._play[axis], command - half), command + half)
             self._play[axis] = play
             self.creep[axis] += self._drift[axis] * dt
-            self.position[axis] = command + width * (play - command) + self.creep[axis]
+            self.position[axis] = gain * (command + width * (play - command)) + self.creep[axis]
 
 
 class ManualStage:

@@ -5,8 +5,11 @@ Frames: the *lab* frame holds the tips. The *sample* frame is carried by the nan
 plane z = 0 and spheres are stored by their centre in the sample frame. Tip I sits on the
 motorized stage; Tip II on the manual stage plus the piezotube. SI units throughout.
 
-This module is the only owner of ground truth. Adapters expose measurements; the
-simulated operator sees only a microscope estimate; the run summary reads final positions.
+This module is the only owner of ground truth: the true sphere centres and radii (the
+protocol's map is only near them, ``plugins.sim.setup``), the true constants
+(``plugins.sim.calibration``) and the amplitude curve (``plugins.sim.tapping``). Adapters
+expose measurements; the simulated operator sees only noisy microscope looks; the run
+summary and benchmarks read it through the evaluator (``plugins.sim.evaluator``).
 """
 
 from __future__ import annotations
@@ -18,10 +21,13 @@ import numpy as np
 
 from supervisor.config import RigConfig
 
+from .calibration import TrueConstants
 from .config import SimConfig
 from .contacts import separate
-from .grip import Grip
+from .grip import TOUCH_GAP, Grip
 from .stages import ClosedLoopStage, ManualStage, Piezotube
+from .streams import CALIBRATION, seeded
+from .tapping import AmplitudeCurve
 
 __all__ = ["Sphere", "World"]
 
@@ -45,10 +51,17 @@ class Sphere:
 
 
 class World:
-    """Everything physical, stepped by the virtual clock with an explicit ``dt`` (s)."""
+    """Everything physical, stepped by the virtual clock with an explicit ``dt`` (s).
 
-    def __init__(self, rig: RigConfig, sim: SimConfig, spheres: list[Sphere], seed: int):
+    ``constants`` are the true constants; by default drawn about ``rig``'s calibrated ones
+    with ``sim.calibration_spread`` from the seed's ``CALIBRATION`` stream.
+    """
+
+    def __init__(self, rig: RigConfig, sim: SimConfig, spheres: list[Sphere], seed: int,
+                 constants: TrueConstants | None = None):
         self.rig, self.sim = rig, sim
+        self.constants = constants or TrueConstants.draw(rig, sim, seeded(seed, CALIBRATION))
+        self.curve = AmplitudeCurve(sim.tapping)
         self.rng = np.random.default_rng(seed)
         self.t = 0.0
         self.spheres = spheres
@@ -68,7 +81,8 @@ class World:
         )
         self.manual = ManualStage((20e-6, 0.0, 12e-6), resolution=rig.stages.manual.resolution)
         self.piezotube = Piezotube(
-            width=sim.piezotube.hysteresis,
+            width=self.constants.tube_hysteresis,
+            gain=self.constants.tube_gain,
             span=sim.piezotube.hysteresis_span,
             drift=sim.piezotube.drift,
             rng=self.rng,
@@ -76,7 +90,10 @@ class World:
         self.drift = [0.0, 0.0, 0.0]
         self.amplitude = {"I": sim.tapping.free_amplitude, "II": sim.tapping.free_amplitude}
         self.force = {"I": 0.0, "II": 0.0}
-        self.grip = Grip(rig, sim)
+        self.pressing: dict[str, Sphere] = {}
+        """The free sphere each tip is in contact with since it last pressed on it (the
+        contact ends once the tip is ``TOUCH_GAP`` off)."""
+        self.grip = Grip(sim, self.constants.stiffness)
         self.faults: list = []
         self.alignment: dict[tuple[int, str], float] = {}
         """|y_tip − y_centre| (m) when the operator confirmed contact, by (task, tip)."""
@@ -124,39 +141,13 @@ class World:
                 gap, nearest = g, sphere
         return gap, nearest
 
-    def report(self, context) -> dict:
-        """Ground truth for the run summary: where the task's sphere ended up (sample frame).
-
-        ``error_nm`` is the distance in the x–y plane between the final centre and the
-        task's target. Only the summary and benchmarks call this, never the loop.
-        """
-        sphere = self.sphere(context.task.sphere)
-        tx, ty = context.task.target[0], context.task.target[1]
-        x, y, z = sphere.centre
-        report = {
-            "final_m": [x, y, z],
-            "radius_m": sphere.radius,
-            "error_nm": math.hypot(x - tx, y - ty) * 1e9,
-        }
-        alignment = {}
-        for tip in TIPS:
-            fit = context.fits.get(tip)
-            error = self.alignment.get((context.index, tip))
-            if fit is not None or error is not None:
-                alignment[tip] = {
-                    "error_nm": None if error is None else error * 1e9,
-                    "estimator": None if fit is None else fit.estimator,
-                }
-        if alignment:
-            report["alignment"] = alignment
-        return report
-
     def witness(self, task_index: int, sphere_id: str, phase: str, command: str) -> None:
         """The console received ``command`` during ``phase`` (e.g. ``alignI.contact``).
 
         A confirmed alignment contact is scored at that instant: ``alignment`` gets the
-        y distance (m) between the tip apex and the sphere's centre. Truth stays here; the
-        operator only reports what it pressed, and the loop never sees this.
+        y distance (m) between the tip apex and the sphere's centre. The simulated clock
+        passes on what the operator pressed (``SimOperator.take_pressed``); truth stays
+        here until the evaluator reads it, and the loop never sees this.
         """
         group, _, leaf = phase.partition(".")
         if command != "confirm" or leaf != "contact" or group not in ("alignI", "alignII"):
@@ -186,43 +177,53 @@ class World:
             fault.apply(self)
 
     def _tap(self, name: str, dt: float) -> None:
-        """Tapping amplitude of one tip, and the push it gives a sphere it touches."""
-        tapping = self.sim.tapping
+        """Tapping amplitude of one tip, and the push it gives a sphere it presses on.
+
+        A contact with a free sphere begins when the tip first presses on it (gap < 0) and
+        ends once the tip is ``TOUCH_GAP`` off; each new contact nudges the sphere away by
+        ``tapping.tap_nudge``.
+        """
         gap, sphere = self.nearest_surface(name)
-        self.amplitude[name] = min(tapping.free_amplitude, max(gap, tapping.residual))
+        self.amplitude[name] = self.curve(gap)
+        if sphere is None or gap > TOUCH_GAP:
+            self.pressing.pop(name, None)
         if self.grip is not None and self.grip.holds(name):
             return
         if sphere is None:
-            self.force[name] = self.rig_stiffness(name) * max(0.0, -gap)
+            self.force[name] = self.constants.stiffness[name] * max(0.0, -gap)
             return
         self.force[name] = 0.0
-        if gap < tapping.residual and not sphere.held:
-            self._push(sphere, name, -gap, tapping.tap_nudge * dt)
+        if gap < 0.0 and not sphere.held:
+            nudge = 0.0
+            if self.pressing.get(name) is not sphere:
+                self.pressing[name] = sphere
+                nudge = self.sim.tapping.tap_nudge
+            self._push(sphere, name, -gap, nudge)
 
-    def rig_stiffness(self, name: str) -> float:
-        return self.rig.cantilevers.I.k_n if name == "I" else self.rig.cantilevers.II.k_n
+    def _push(self, sphere: Sphere, name: str, press: float, nudge: float) -> None:
+        """Roll a free sphere a tip presses on along the horizontal contact normal.
 
-    def _push(self, sphere: Sphere, name: str, overlap: float, nudge: float) -> None:
-        """Roll a free sphere away from a touching tip along the horizontal contact normal.
-
-        A tapping tip nudges it by ``nudge`` (m) per step; an ``overlap`` (m) is cleared by
-        rolling the sphere until the tip is on its surface, if the contact force (lateral
-        stiffness × overlap, plus the tap) beats rolling resistance (a fraction of the
-        pull-off force). The rolled sphere does not enter another: it slides along it
+        The tip presses ``press`` (m) into the sphere (the tip and the nylon indent, the
+        cantilever bends) up to ``tapping.press_depth``; the first tap of a contact nudges
+        the sphere away by ``nudge`` (m). Pressed deeper, the sphere rolls ahead of the tip
+        until the press is back at ``press_depth``, if the contact force on the excess
+        (lateral stiffness × excess) beats rolling resistance (a fraction of the pull-off
+        force). The rolled sphere does not enter another: it slides along it
         (``contacts.separate``; the other is held by its own adhesion).
         """
+        depth = self.sim.tapping.press_depth
         resistance = self.sim.adhesion.rolling_resistance * sphere.pull_off_force()
-        push = self.sim.grip.lateral_stiffness * (max(overlap, 0.0) + nudge)
-        if push < resistance:
+        rolls = self.sim.grip.lateral_stiffness * (press - depth) >= resistance
+        if not rolls and nudge == 0.0:
             return
         x, y, z = self.tip_in_sample(name)
         c = sphere.centre
         dx, dy, dz = c[0] - x, c[1] - y, c[2] - z
         rho = math.hypot(dx, dy)
-        if rho == 0.0 or abs(dz) >= sphere.radius:
+        reach = sphere.radius - depth
+        if rho == 0.0 or abs(dz) >= reach:
             return
-        clear = math.sqrt(sphere.radius**2 - dz * dz) - rho
-        move = max(clear, 0.0) + nudge
+        move = nudge + (max(math.sqrt(reach * reach - dz * dz) - rho, 0.0) if rolls else 0.0)
         c[0] += move * dx / rho
         c[1] += move * dy / rho
         separate(sphere, self.others(sphere), horizontal=True)

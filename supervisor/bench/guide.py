@@ -3,7 +3,8 @@
 Each trial runs the real supervisor (``dualtip run``'s wiring) on a seeded simulated rig
 with one sphere of random radius (2–3 µm) at a random position, the default noise, drift and
 piezotube hysteresis, and the simulated operator; the run stops once every requested tip
-has its guide. The bench, unlike the loop, reads the simulator's truth to score:
+has its guide. The bench, unlike the loop, reads the simulator's truth to score (the run's
+evaluator, ``Run.evaluator``):
 
 - ``error``: the fitted ``y0`` mapped to the sample frame at the moment of localisation,
   minus the sphere centre's y. The map is the offset between the tip apex's true y and the
@@ -75,19 +76,18 @@ class _Watch:
                 self.scored[tip] = self._score(tip, task, reading, sig)
 
     def _score(self, tip, task, reading, sig) -> tuple[float, float, float]:
-        world = self.run.setup.truth
-        sphere = world.sphere(task.task.sphere)
-        tx, ty, tz = world.tip_in_sample(tip)
+        truth = self.run.evaluator
+        centre, radius = truth.sphere(task.task.sphere)
+        tx, ty, tz = truth.tip(tip)
         if tip == "I":
             fx, fy = -reading.nanostage[0], -reading.nanostage[1]
         else:
             fx, fy = sig.tip_x, sig.tip_y
         fit = task.fits[tip]
-        error = fit.y0 + (ty - fy) - sphere.centre[1]
+        error = fit.y0 + (ty - fy) - centre[1]
         points, _ = task.contact_points[tip]
         sample_xy = points[:, :2] + (tx - fx, ty - fy)
-        bound = crlb_y0(sample_xy, tuple(sphere.centre[:2]), sphere.radius, tz,
-                        world.sim.tapping.noise)
+        bound = crlb_y0(sample_xy, centre[:2], radius, tz, truth.amplitude_noise)
         return error, bound, sig.t
 
 

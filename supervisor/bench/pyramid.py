@@ -3,7 +3,7 @@
 Each trial generates one pyramid protocol from its seed (`pyramid_protocol`), validates it
 as ``dualtip validate`` does (``load_checked``) and runs it headless as ``dualtip run`` does,
 the trial seed also seeding the simulator (noise, the ±50 % spread of W, the microscope's
-bias, drift). The layout follows ``protocols/pyramid.yaml`` (its header derives it):
+noise, drift). The layout follows ``protocols/pyramid.yaml`` (its header derives it):
 
 - radii uniform in 2–3 µm, one per sphere;
 - the first layer a triangle of touching spheres (sides ``r_i + r_j + CLEARANCE``): sphere 3

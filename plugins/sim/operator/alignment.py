@@ -3,14 +3,14 @@ guide onto the grasp line, press to full contact.
 
 The operator thinks in their own picture of the sample: ``u`` is the distance along the
 tip's approach direction and ``v`` the lateral (y) offset, both relative to the sphere's
-centre as the microscope shows it (σ ≈ 0.5 µm off), in metres of tip motion; the handle
-moves the tip by ``α_d`` per metre. Everything they know about the sphere beyond that
-picture comes from the force they feel on the handle.
+centre as a look at the microscope shows it (``LOOK`` frames: σ ≈ 0.25 µm per axis), in
+metres of tip motion; the handle moves the tip by ``α_d`` per metre. Everything they know
+about the sphere beyond that picture comes from the force they feel on the handle.
 """
 
 from __future__ import annotations
 
-from .core import Behaviour, SimOperator, behaviour
+from .core import LOOK, Behaviour, SimOperator, behaviour
 
 __all__ = ["Contact", "Explore", "Guided"]
 
@@ -37,8 +37,8 @@ class _Picture:
         tip = _tip(op)
         self.approach = 1.0 if tip == "I" else -1.0
         sphere = op.task["sphere"]
-        sx, sy, _ = op.microscope.sphere(sphere)
-        tx, ty, _ = op.microscope.tip(tip)
+        sx, sy, _ = op.microscope.sphere(sphere, frames=LOOK)
+        tx, ty, _ = op.microscope.tip(tip, frames=LOOK)
         self.start = (self.approach * (tx - sx), ty - sy)
         self.hand0 = op.hand
         self.alpha_d = op.alpha_d
@@ -66,10 +66,10 @@ def _bring_closer(op: SimOperator) -> None:
     knobs again along x: the piezotube's ±5 µm would not reach it."""
     tip = _tip(op)
     sphere = op.task["sphere"]
-    sx, _, _ = op.microscope.sphere(sphere)
-    tx, _, _ = op.microscope.tip(tip)
+    sx, _, _ = op.microscope.sphere(sphere, frames=LOOK)
+    tx, _, _ = op.microscope.tip(tip, frames=LOOK)
     side = -1.0 if tip == "I" else 1.0
-    reach = op.scene[sphere]["radius"] + op.controls.sim.coarse_clearance
+    reach = op.scene[sphere]["radius"] + op.controls.coarse_clearance
     if side * (tx - sx) > reach + 1e-6:
         op.controls.move_tip(tip, sx + side * reach - tx, 0.0, 0.0)
 

@@ -11,7 +11,11 @@ import numpy as np
 
 from supervisor.machine import AWAITING_CONFIRM
 
-__all__ = ["BEHAVIOURS", "Behaviour", "SimOperator", "behaviour"]
+__all__ = ["BEHAVIOURS", "LOOK", "Behaviour", "SimOperator", "behaviour"]
+
+LOOK = 4
+"""Frames a person averages looking at the microscope before placing or judging by it
+(a moment's look): each look is fresh, σ/2 per axis."""
 
 
 class Behaviour:
@@ -54,8 +58,10 @@ class SimOperator:
     """Implements ``supervisor.rig.Console`` and moves the simulated handle.
 
     ``tasks`` and ``scene`` are the protocol as the researcher wrote it (their plan and their
-    map of the sample); ``microscope`` and ``controls`` are the rig's optics and knobs;
-    ``habits`` the operator configuration (hand stiffness N/m, damping N·s/m, reaction s).
+    map of the sample, not the truth); ``microscope`` gives noisy looks and ``controls`` the
+    knobs (``plugins.sim.rig.Controls``); ``habits`` the operator configuration (hand
+    stiffness N/m, damping N·s/m, reaction s). Besides these, the operator perceives the
+    handle's force and position and the supervisor's screen (``show``).
     """
 
     def __init__(self, *, handle, microscope, controls, tasks: list[Mapping[str, Any]],
@@ -74,9 +80,7 @@ class SimOperator:
         self.elapsed = 0.0
         self.memory: dict[str, Any] = {}
         self._commands: deque[str] = deque()
-        self.witness = None
-        """Called as ``witness(task_index, sphere_id, phase, command)`` on each command
-        pressed (the simulator's scoring; the operator learns nothing from it)."""
+        self._pressed: list[tuple[int, str, str, str]] = []
         self._behaviour: Behaviour = Behaviour()
         self._started = True
 
@@ -122,8 +126,16 @@ class SimOperator:
 
     def press(self, command: str) -> None:
         self._commands.append(command)
-        if self.witness is not None:
-            self.witness(self.task_index, self.task["sphere"], self.phase, command)
+        self._pressed.append((self.task_index, self.task["sphere"], self.phase, command))
+
+    def take_pressed(self) -> list[tuple[int, str, str, str]]:
+        """The commands pressed since the last call, as ``(task_index, sphere_id, phase,
+        command)``: what the console received, for the simulator's scoring (the simulated
+        clock passes them on; the operator learns nothing back)."""
+        if not self._pressed:
+            return []
+        pressed, self._pressed = self._pressed, []
+        return pressed
 
     def poll(self) -> str | None:
         return self._commands.popleft() if self._commands else None
