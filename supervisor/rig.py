@@ -107,7 +107,7 @@ class Evaluator(Protocol):
     """A simulated rig's ground truth, for scoring a run: the run summary and benchmarks.
 
     A rig adapter that has one returns it beside its ``Setup``, never inside it
-    (``supervisor.hookspecs.dualtip_rig_adapters``); the loop, the supervisor and the
+    (``dualtip.supervisor.hookspecs.dualtip_rig_adapters``); the loop, the supervisor and the
     operator never see it, and it is not called while the run ticks.
     """
 

@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-from pydantic import Field, model_validator
-
-from supervisor.config import Model
-from supervisor.units import (
+from dualtip.supervisor.inputs.rig_config import Model
+from dualtip.supervisor.inputs.units import (
     Damping,
     Dimensionless,
     Force,
@@ -16,13 +14,14 @@ from supervisor.units import (
     SurfaceEnergy,
     Time,
 )
+from pydantic import Field, model_validator
 
 __all__ = ["SimConfig"]
 
 
 class Tapping(Model):
-    """Tapping-mode amplitude versus tip–surface gap (``plugins.sim.tapping``), and what a
-    tip pressing on a free sphere does to it."""
+    """Tapping-mode amplitude versus tip–surface gap (``dualtip.plugins.sim.tapping``), and
+    what a tip pressing on a free sphere does to it."""
 
     free_amplitude: Length = Field(gt=0, description="A0 far from any surface, m")
     touch_amplitude: Length = Field(gt=0, description="amplitude at touch (gap 0), m")
@@ -84,7 +83,7 @@ class Microscope(Model):
 
 
 class MapError(Model):
-    """How far the truth lies from the protocol's map (``plugins.sim.setup``)."""
+    """How far the truth lies from the protocol's map (``dualtip.plugins.sim.setup``)."""
 
     position: Length = Field(ge=0, description="σ per axis (normal) of a true centre's x and y "
                              "about the map's, m")
@@ -114,7 +113,7 @@ class Operator(Model):
 
 
 class Faults(Model):
-    """Sizes of the faults ``--sim-fault`` injects (``plugins.sim.faults``)."""
+    """Sizes of the faults ``--sim-fault`` injects (``dualtip.plugins.sim.faults``)."""
 
     drift_rate: LengthRate = Field(gt=0, description="growth of the amplitude offset, m/s")
     spike_force: Force = Field(gt=0, description="deflection spike on Tip I, N")

@@ -1,17 +1,17 @@
 """The evaluator of a simulated run: the ground truth, for whoever scores the run.
 
-``make_setup`` returns it beside the ``Setup`` (``supervisor.hookspecs.dualtip_rig_adapters``);
-``dualtip run``'s summary, the benchmarks and the tests read it; the loop, the supervisor
-and the simulated operator never see it (SPEC §7; tests/test_fence.py proves it). Nothing
-in a run calls it: the summary reads it at the end, a benchmark's tick observer between
-ticks.
+``make_setup`` returns it beside the ``Setup``
+(``dualtip.supervisor.hookspecs.dualtip_rig_adapters``); ``dualtip run``'s summary, the
+benchmarks and the tests read it; the loop, the supervisor and the simulated operator never
+see it (SPEC §7; tests/test_fence.py proves it). Nothing in a run calls it: the summary
+reads it at the end, a benchmark's tick observer between ticks.
 """
 
 from __future__ import annotations
 
 import math
 
-from .world import TIPS, World
+from dualtip.plugins.sim.world import TIPS, World
 
 __all__ = ["SimEvaluator"]
 

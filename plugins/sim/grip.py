@@ -42,8 +42,8 @@ from __future__ import annotations
 
 import math
 
-from .config import SimConfig
-from .contacts import settle, support
+from dualtip.plugins.sim.config import SimConfig
+from dualtip.plugins.sim.contacts import settle, support
 
 __all__ = ["Grip"]
 

@@ -8,15 +8,14 @@ are handed gives measurements and takes commands, never the truth.
 
 from __future__ import annotations
 
-from supervisor.rig import Reading
-
-from .world import World
+from dualtip.plugins.sim.world import World
+from dualtip.supervisor.rig import Reading
 
 __all__ = ["Controls", "SimRig", "VirtualClock"]
 
 
 class SimRig:
-    """Implements ``supervisor.rig.Rig`` on a ``World``."""
+    """Implements ``dualtip.supervisor.rig.Rig`` on a ``World``."""
 
     def __init__(self, world: World):
         self._world = world
@@ -59,7 +58,7 @@ class SimRig:
         w.motorized.command(*w.motorized.position)
 
     def sim_arm(self, fault) -> None:
-        """Arm a ``plugins.sim.faults.SimFault`` on the simulated world."""
+        """Arm a ``dualtip.plugins.sim.faults.SimFault`` on the simulated world."""
         self._world.faults.append(fault)
 
 
@@ -89,7 +88,7 @@ class Controls:
 
 
 class VirtualClock:
-    """Implements ``supervisor.rig.Clock``: simulated time advanced in steps of ``dt`` (s).
+    """Implements ``dualtip.supervisor.rig.Clock``: simulated time advanced in steps of ``dt`` (s).
 
     Waiting steps the operator (and so the handle) and the world, so the simulation runs
     as fast as the computer allows. Between the two, the console commands the operator

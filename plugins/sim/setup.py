@@ -5,21 +5,20 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from supervisor.config import RigConfig, load_model
-from supervisor.registry import SetupRequest
-from supervisor.rig import Setup
-from supervisor.yamlio import InputError
-
-from .config import SimConfig
-from .contacts import part, settle
-from .evaluator import SimEvaluator
-from .faults import FAULTS, inject
-from .handle import SimHandle
-from .microscope import Microscope
-from .operator import SimOperator, register
-from .rig import Controls, SimRig, VirtualClock
-from .streams import ADHESION, MAP_ERROR, MICROSCOPE, OPERATOR, seeded
-from .world import Sphere, World
+from dualtip.plugins.sim.config import SimConfig
+from dualtip.plugins.sim.contacts import part, settle
+from dualtip.plugins.sim.evaluator import SimEvaluator
+from dualtip.plugins.sim.faults import FAULTS, inject
+from dualtip.plugins.sim.handle import SimHandle
+from dualtip.plugins.sim.microscope import Microscope
+from dualtip.plugins.sim.operator import SimOperator, register
+from dualtip.plugins.sim.rig import Controls, SimRig, VirtualClock
+from dualtip.plugins.sim.streams import ADHESION, MAP_ERROR, MICROSCOPE, OPERATOR, seeded
+from dualtip.plugins.sim.world import Sphere, World
+from dualtip.supervisor.inputs.rig_config import RigConfig, load_model
+from dualtip.supervisor.inputs.yaml_lines import InputError
+from dualtip.supervisor.registry import SetupRequest
+from dualtip.supervisor.rig import Setup
 
 __all__ = ["make_setup", "sim_config", "spheres_from_scene"]
 
@@ -90,7 +89,7 @@ def make_setup(rig: RigConfig, request: SetupRequest) -> tuple[Setup, SimEvaluat
     The operator gets the handle, the protocol as written (its tasks and its map of the
     scene), a microscope and the hand controls; none of them hands out the world.
     ``request.options["sim_faults"]``: ``(kind, at)`` pairs armed with
-    ``plugins.sim.faults.inject`` (``dualtip run --sim-fault KIND@TIME``).
+    ``dualtip.plugins.sim.faults.inject`` (``dualtip run --sim-fault KIND@TIME``).
     """
     sim = sim_config(request)
     seed = request.seed

@@ -6,10 +6,11 @@ plane z = 0 and spheres are stored by their centre in the sample frame. Tip I si
 motorized stage; Tip II on the manual stage plus the piezotube. SI units throughout.
 
 This module is the only owner of ground truth: the true sphere centres and radii (the
-protocol's map is only near them, ``plugins.sim.setup``), the true constants
-(``plugins.sim.calibration``) and the amplitude curve (``plugins.sim.tapping``). Adapters
-expose measurements; the simulated operator sees only noisy microscope looks; the run
-summary and benchmarks read it through the evaluator (``plugins.sim.evaluator``).
+protocol's map is only near them, ``dualtip.plugins.sim.setup``), the true constants
+(``dualtip.plugins.sim.calibration``) and the amplitude curve
+(``dualtip.plugins.sim.tapping``). Adapters expose measurements; the simulated operator
+sees only noisy microscope looks; the run summary and benchmarks read it through the
+evaluator (``dualtip.plugins.sim.evaluator``).
 """
 
 from __future__ import annotations
@@ -18,16 +19,14 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-
-from supervisor.config import RigConfig
-
-from .calibration import TrueConstants
-from .config import SimConfig
-from .contacts import separate
-from .grip import TOUCH_GAP, Grip
-from .stages import ClosedLoopStage, ManualStage, Piezotube
-from .streams import CALIBRATION, seeded
-from .tapping import AmplitudeCurve
+from dualtip.plugins.sim.calibration import TrueConstants
+from dualtip.plugins.sim.config import SimConfig
+from dualtip.plugins.sim.contacts import separate
+from dualtip.plugins.sim.grip import TOUCH_GAP, Grip
+from dualtip.plugins.sim.stages import ClosedLoopStage, ManualStage, Piezotube
+from dualtip.plugins.sim.streams import CALIBRATION, seeded
+from dualtip.plugins.sim.tapping import AmplitudeCurve
+from dualtip.supervisor.inputs.rig_config import RigConfig
 
 __all__ = ["Sphere", "World"]
 

@@ -10,7 +10,7 @@ about the sphere beyond that picture comes from the force they feel on the handl
 
 from __future__ import annotations
 
-from .core import LOOK, Behaviour, SimOperator, behaviour
+from dualtip.plugins.sim.operator.core import LOOK, Behaviour, SimOperator, behaviour
 
 __all__ = ["Contact", "Explore", "Guided"]
 

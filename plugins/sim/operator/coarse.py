@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .core import LOOK, Behaviour, SimOperator, behaviour
+from dualtip.plugins.sim.operator.core import LOOK, Behaviour, SimOperator, behaviour
 
 __all__ = ["CoarsePlace", "CoarsePlaceI"]
 

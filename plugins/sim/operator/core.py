@@ -8,8 +8,7 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
-
-from supervisor.machine import AWAITING_CONFIRM
+from dualtip.supervisor.machine.hierarchy import AWAITING_CONFIRM
 
 __all__ = ["BEHAVIOURS", "LOOK", "Behaviour", "SimOperator", "behaviour"]
 
@@ -55,11 +54,11 @@ def behaviour(*phases: str):
 
 
 class SimOperator:
-    """Implements ``supervisor.rig.Console`` and moves the simulated handle.
+    """Implements ``dualtip.supervisor.rig.Console`` and moves the simulated handle.
 
     ``tasks`` and ``scene`` are the protocol as the researcher wrote it (their plan and their
     map of the sample, not the truth); ``microscope`` gives noisy looks and ``controls`` the
-    knobs (``plugins.sim.rig.Controls``); ``habits`` the operator configuration (hand
+    knobs (``dualtip.plugins.sim.rig.Controls``); ``habits`` the operator configuration (hand
     stiffness N/m, damping N·s/m, reaction s). Besides these, the operator perceives the
     handle's force and position and the supervisor's screen (``show``).
     """
