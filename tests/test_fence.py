@@ -7,6 +7,7 @@ from __future__ import annotations
 import ast
 import dataclasses
 import functools
+import io
 import types
 from collections import deque
 from pathlib import Path
@@ -20,6 +21,8 @@ from dualtip.plugins.sim.microscope import Microscope
 from dualtip.plugins.sim.rig import Controls
 from dualtip.plugins.sim.stages import ClosedLoopStage, ManualStage, Piezotube
 from dualtip.plugins.sim.world import Sphere, World
+from dualtip.supervisor.cli.stepper import Stepper, SteppingClock
+from dualtip.supervisor.records.run_recorder import RunRecorder
 from dualtip.supervisor.rig import Setup
 from dualtip.supervisor.run import RunOptions, prepare, summarise
 
@@ -162,6 +165,16 @@ def test_the_walk_finds_the_world_where_it_is_public(prepared):
 @pytest.mark.parametrize("part", ["setup", "supervisor", "loop"])
 def test_nothing_the_loop_holds_reaches_the_truth(prepared, part):
     assert reachable_truth(getattr(prepared, part)) == []
+
+
+def test_stepping_and_recording_a_run_keep_the_fence(tmp_path):
+    """``dualtip step`` wraps the setup's clock around a stepper, ``--record`` the console
+    and the loop's observers around a recorder; both are made from the whole run."""
+    run = prepare(RunOptions(protocol=PICK_PLACE))
+    recorder = RunRecorder(run, tmp_path / "run.h5")
+    run.setup.clock = SteppingClock(run.setup.clock, Stepper(run, lambda: None, io.StringIO()))
+    assert reachable_truth(run.setup, run.supervisor, run.loop) == []
+    recorder.close({})
 
 
 def test_the_operator_holds_the_map_a_microscope_and_knobs(prepared):

@@ -56,7 +56,10 @@ class Stepper:
     """
 
     def __init__(self, run: Run, read: Callable[[], str | None], out: TextIO):
-        self.run, self.read, self.out = run, read, out
+        # the supervisor and the console, not the run: this stepper becomes part of the
+        # setup's clock, and the run holds its evaluator (the simulator's truth)
+        self.supervisor, self.console = run.supervisor, run.setup.console
+        self.read, self.out = read, out
         self.boundary = True
         self.entered_at = 0.0
         self.running_on = False
@@ -77,17 +80,17 @@ class Stepper:
         while self.boundary:
             self.boundary = False
             if self.running_on:
-                self._print(f"== {self.run.supervisor.state}  (t = {self.entered_at:.3f} s)")
+                self._print(f"== {self.supervisor.state}  (t = {self.entered_at:.3f} s)")
                 continue
             self.show()
-            if self.run.supervisor.state in TERMINAL:
+            if self.supervisor.state in TERMINAL:
                 return
             while not self._obey(self._command()):
                 pass
 
     def show(self) -> None:
         """The phase block: state, switches, couplings, key readings, the prompt."""
-        sup = self.run.supervisor
+        sup = self.supervisor
         phase, sig = sup.phase, sup.signals
         self._print(f"== {sup.state}  (t = {self.entered_at:.3f} s)")
         if phase is not None and sup.state not in TERMINAL:
@@ -100,7 +103,7 @@ class Stepper:
                     f"A_II {sig.amplitude_II * NM:.1f} nm  F_I {sig.force_I * NN:.1f} nN  "
                     f"F_II {sig.force_II * NN:.1f} nN  tip (x,y,z) ({sig.tip_x * UM:.3f}, "
                     f"{sig.tip_y * UM:.3f}, {sig.tip_z * UM:.3f}) µm")
-        prompt = getattr(self.run.setup.console, "prompt", "")
+        prompt = getattr(self.console, "prompt", "")
         if prompt:
             self._print(f"   prompt: {prompt}")
 
@@ -112,7 +115,7 @@ class Stepper:
 
     def _obey(self, command: str) -> bool:
         """Carry out ``command``; True when the run should tick on."""
-        sup = self.run.supervisor
+        sup = self.supervisor
         if command == "next":
             return True
         if command == "continue":
@@ -138,20 +141,25 @@ class Stepper:
 
 
 class SteppingClock:
-    """Wraps a virtual clock: gives the ``Stepper`` the floor before time advances."""
+    """Wraps a virtual clock: gives the ``Stepper`` the floor before time advances.
+
+    It becomes the setup's clock, so what it wraps stays private: the stepper holds the
+    whole run, its evaluator (the simulator's truth) included, which nothing the loop holds
+    may hand out.
+    """
 
     def __init__(self, clock, stepper: Stepper):
         if clock.realtime:
             raise PluginError("dualtip step needs a rig adapter with a virtual clock")
-        self.clock, self.stepper = clock, stepper
+        self._clock, self._stepper = clock, stepper
         self.realtime = False
 
     def now(self) -> float:
-        return self.clock.now()
+        return self._clock.now()
 
     def wait_until(self, t: float) -> None:
-        self.stepper.at_boundary()
-        self.clock.wait_until(t)
+        self._stepper.at_boundary()
+        self._clock.wait_until(t)
 
 
 def line_reader(stream: TextIO, out: TextIO) -> Callable[[], str | None]:

@@ -75,7 +75,9 @@ class RunRecorder:
 
     def __init__(self, run, path: str | Path, *, force: bool = False,
                  argv: list[str] | None = None):
-        self.run = run
+        # the supervisor, not the run: this recorder observes the loop, and the run holds its
+        # evaluator (the simulator's truth)
+        self.supervisor = run.supervisor
         self.recorder = Recorder(path, metadata=run_metadata(run, argv), force=force,
                                  chunk_ticks=1024)
         self.t = 0.0
@@ -87,14 +89,14 @@ class RunRecorder:
         run.event_observers.append(self.event)
 
     def _codes(self) -> None:
-        sup = self.run.supervisor
+        sup = self.supervisor
         self._state = self.recorder.code(sup.state)
         self._couplings = self.recorder.code(couplings_label(sup.phase))
 
     def tick(self, reading, sig, handle, cmd) -> None:
         """Tick observer: one row per tick."""
         self.t = reading.t
-        setpoints = self.run.supervisor.run.setpoints
+        setpoints = self.supervisor.run.setpoints
         n, p = setpoints["nanostage"], setpoints["piezotube"]
         r, m, f = reading.nanostage, reading.motorized, cmd.force
         self.recorder.append_tick(
@@ -112,7 +114,7 @@ class RunRecorder:
             self._guide(t, dest)
 
     def _guide(self, t: float, dest: str) -> None:
-        task = self.run.supervisor.run.task
+        task = self.supervisor.run.task
         tip = "II" if ".alignII." in dest else "I"
         collector, fit = task.collectors.get(tip), task.fits.get(tip)
         if collector is None:
