@@ -91,12 +91,20 @@ class Grip:
             self._hold(world)
 
     def _form(self, world) -> None:
-        """Both tips pressing one free sphere: the grip forms where the sphere rests."""
+        """Both tips pressing one free sphere: the grip forms where the sphere rests.
+
+        Not on a sphere just placed while the tips part from it; a sphere the tips let go
+        of unplaced (lost) may be gripped again while one of them still presses on it
+        (e.g. formed by both alignment presses, dropped as Tip II backs off).
+        """
         (gap_I, sphere), (gap_II, other) = (world.nearest_surface(tip) for tip in TIPS)
-        if sphere is None or sphere is not other or sphere.held or sphere in self.parting.values():
+        if sphere is None or sphere is not other or sphere.held:
+            return
+        if sphere in self.parting.values() and not sphere.lost:
             return
         if gap_I > TOUCH_GAP or gap_II > TOUCH_GAP:
             return
+        self.parting = {tip: s for tip, s in self.parting.items() if s is not sphere}
         self.sphere = sphere
         self.log.append((self.t, "grip"))
         sphere.held, sphere.lost = True, False
