@@ -53,7 +53,9 @@ def dualtip_automations() -> Mapping[str, Callable[..., Any]]:
     Each factory is called as ``factory(spec, run, reading)`` when the leaf is entered and
     returns ``automation(reading, signals, command, dt)``, called every tick: it writes the
     leaf actuator's set-point (m) into ``command.setpoint`` and returns an event name or
-    None. Shared motions: ``dualtip.supervisor.tick.motion``.
+    None. It may drive another actuator on a tick by setting ``command.actuator`` (the
+    ``calibrate`` leaf alternates the piezotube and the nanostage). Shared motions:
+    ``dualtip.supervisor.tick.motion``.
     """
 
 
@@ -89,12 +91,24 @@ def dualtip_rig_adapters() -> Mapping[str, Callable[..., Any]]:
     without building anything (no hardware touched) and raises ``InputError``; ``dualtip
     validate`` and ``dualtip run`` call it first (the ``sim`` adapter validates ``sim.yaml``
     there).
+
+    A *device adapter* (``dualtip.supervisor.devices.DeviceAdapter``: ``omega``, ``pi``,
+    ``daq``, ``terminal``) serves some of the rig's roles only: its ``parts(rig_config,
+    request)`` returns a ``dualtip.supervisor.rig.Parts``, and the composite adapter ``rig``
+    assembles a ``Setup`` from several (``--rig omega+sim``, or rig.yaml's ``hardware:``).
     """
 
 
 @hookspec
 def dualtip_estimators() -> Mapping[str, Callable[..., Any]]:
-    """Guide estimators by name: ``fit(points, amplitudes, **known) -> GuideFit``."""
+    """Guide estimators by name: ``fit(points, amplitudes, **known) -> GuideFit``.
+
+    ``known`` is what the supervisor knows besides the points: ``nominal_radius`` (m, the
+    scene's), ``tip_height`` (m, measured at the substrate detection) and ``curve`` (the
+    tip's identified ``dualtip.supervisor.estimation.amplitude.AmplitudeCurve``, or None:
+    ``curve.gap(amplitudes)`` gives the gaps the amplitudes mean). An estimator takes what
+    it uses as keyword arguments and must accept the others (``**known``).
+    """
 
 
 # -- observing: called at phase boundaries; results are ignored --------------------------
@@ -108,6 +122,13 @@ def dualtip_run_started(protocol: Any, config: Any) -> None:
 @hookspec
 def dualtip_state_entered(state: str, event: str, t: float) -> None:
     """The machine entered leaf ``state`` on ``event`` at time ``t`` (s)."""
+
+
+@hookspec
+def dualtip_event_rejected(event: str, state: str, t: float) -> None:
+    """``event`` was fired at time ``t`` (s) in ``state``, which does not accept it; the
+    state is kept and the run records ``invalid:<event>``. Called once per event and visit
+    of a state."""
 
 
 @hookspec

@@ -9,23 +9,39 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from dualtip.supervisor.estimation.hysteresis import compensated
+from dualtip.supervisor.estimation.hysteresis import CompensatedRig, compensated
 from dualtip.supervisor.inputs.protocol import Loaded, load_protocol
 from dualtip.supervisor.inputs.rig_config import OverridesAt, RigConfig
 from dualtip.supervisor.inputs.validate import (
     PlanError,
     check_request,
-    coupling_errors,
     plugin_errors,
+    registry_errors,
 )
-from dualtip.supervisor.machine.hierarchy import Supervisor, new_task_contexts
-from dualtip.supervisor.registry import PluginError, Registry, SetupRequest, build_registry
-from dualtip.supervisor.rig import Clock, Console, Evaluator, Haptic, Rig, Setup
+from dualtip.supervisor.inputs.yaml_lines import InputError, locate
+from dualtip.supervisor.machine.hierarchy import INVALID, Supervisor, new_task_contexts
+from dualtip.supervisor.registry import (
+    PluginError,
+    Registry,
+    SetupRequest,
+    UnknownPlugin,
+    build_registry,
+)
+from dualtip.supervisor.rig import (
+    Clock,
+    Console,
+    Evaluator,
+    Haptic,
+    Rig,
+    Setup,
+    split_built,
+)
 from dualtip.supervisor.tick.context import RunContext
 from dualtip.supervisor.tick.loop import Loop
 from dualtip.supervisor.tick.signals import Signals
 
-__all__ = ["Run", "RunOptions", "load_checked", "prepare", "setup_request", "summarise"]
+__all__ = ["Run", "RunOptions", "adapter_name", "load_checked", "prepare", "setup_request",
+           "summarise"]
 
 
 @dataclass(slots=True)
@@ -67,7 +83,7 @@ class Run:
 
 def _split(built: Any, name: str) -> tuple[Setup, Evaluator | None]:
     """A rig adapter's result: a ``Setup``, or ``(Setup, Evaluator)``."""
-    setup, evaluator = built if isinstance(built, tuple) else (built, None)
+    setup, evaluator = split_built(built)
     if not isinstance(setup, Setup):
         raise PluginError(f"rig adapter {name!r} gave a {type(setup).__name__}, not a Setup")
     if evaluator is not None and not isinstance(evaluator, Evaluator):
@@ -83,15 +99,27 @@ def _check_setup(setup: Setup, name: str) -> None:
                 f"rig adapter {name!r} gave a {part} that is not a {protocol.__name__}")
 
 
-def setup_request(loaded: Loaded, options: RunOptions, seed: int) -> tuple[str, SetupRequest]:
-    """The rig adapter's name and what it is asked to build (``--rig NAME[:ARG]``)."""
+def adapter_name(rig: str) -> tuple[str, str | None]:
+    """``--rig NAME[:ARG]`` → ``(NAME, ARG)``; a chain ``A+B…`` is the composite adapter
+    ``rig`` with the chain as its argument."""
+    name, _, argument = rig.partition(":")
+    if "+" in name:
+        return "rig", rig
+    return name, argument or None
+
+
+def setup_request(loaded: Loaded, options: RunOptions, seed: int,
+                  registry: Registry | None = None) -> tuple[str, SetupRequest]:
+    """The rig adapter's name and what it is asked to build (``--rig NAME[:ARG]``); the
+    ``registry`` is passed on (the composite adapter finds its members there)."""
     protocol = loaded.protocol
-    adapter, _, argument = options.rig.partition(":")
+    adapter, argument = adapter_name(options.rig)
+    extra = {} if registry is None else {"registry": registry}
     request = SetupRequest(
-        sim_path=loaded.sim_path, scene=protocol.scene, seed=seed, argument=argument or None,
+        sim_path=loaded.sim_path, scene=protocol.scene, seed=seed, argument=argument,
         options={"sim_overrides": protocol.sim_overrides, "tasks": protocol.tasks,
                  "sim_overrides_at": OverridesAt(loaded.path, loaded.lines, ("sim_overrides",)),
-                 **options.extra},
+                 **extra, **options.extra},
     )
     return adapter, request
 
@@ -108,9 +136,16 @@ def load_checked(options: RunOptions) -> tuple[Loaded, Registry]:
     missing = plugin_errors(loaded)
     if missing:
         raise PlanError(missing)
-    registry = build_registry((*protocol.plugin_modules, *options.plugins),
-                              disable=(*protocol.disabled_plugins, *options.disabled))
-    errors = coupling_errors(loaded, registry)
+    disabled = protocol.disabled_plugins
+    try:
+        registry = build_registry((*protocol.plugin_modules, *options.plugins),
+                                  disable=(*disabled, *options.disabled))
+    except UnknownPlugin as exc:
+        if exc.name not in disabled:
+            raise
+        where = locate(("plugins", "disable", disabled.index(exc.name)), loaded.lines)
+        raise InputError(loaded.path, where.line, where.key, str(exc)) from None
+    errors = registry_errors(loaded, registry)
     if errors:
         raise PlanError(errors)
     return loaded, registry
@@ -121,17 +156,24 @@ def prepare(options: RunOptions, *, observers: tuple[Callable, ...] = ()) -> Run
     loaded, registry = load_checked(options)
     protocol = loaded.protocol
     seed = protocol.seed if options.seed is None else options.seed
-    adapter, request = setup_request(loaded, options, seed)
+    adapter, request = setup_request(loaded, options, seed, registry)
     factory = registry.get("rig_adapters", adapter)
     check_request(factory, loaded.rig, request)
     setup, evaluator = _split(factory(loaded.rig, request), adapter)
-    _check_setup(setup, adapter)
+    try:
+        _check_setup(setup, adapter)
+    except PluginError:
+        close = getattr(setup, "close", None)
+        if close is not None:
+            close()
+        raise
     setup.rig = compensated(setup.rig, loaded.rig)
     rig: RigConfig = loaded.rig
     contexts = new_task_contexts(protocol.tasks, rig.couplings)
     run = RunContext(
         config=rig, registry=registry, tasks=contexts, scene=protocol.scene,
         setpoints={"nanostage": [0.0] * 3, "piezotube": [0.0] * 3, "motorized": [0.0] * 3},
+        piezotube=setup.rig.inverse if isinstance(setup.rig, CompensatedRig) else None,
     )
     events: list[tuple[float, str, str, str]] = []
     event_observers: list[Callable[[float, str, str, str], None]] = []
@@ -143,7 +185,14 @@ def prepare(options: RunOptions, *, observers: tuple[Callable, ...] = ()) -> Run
             observe(t, event, source, dest)
         hook.dualtip_state_entered(state=dest, event=event, t=t)
 
-    supervisor = Supervisor(run, setup.console, Signals(), notify)
+    def reject(t: float, event: str, state: str) -> None:
+        record = (t, f"{INVALID}{event}", state, state)
+        events.append(record)
+        for observe in event_observers:
+            observe(*record)
+        hook.dualtip_event_rejected(event=event, state=state, t=t)
+
+    supervisor = Supervisor(run, setup.console, Signals(), notify, reject)
     max_time = options.max_time if setup.duration is None else min(options.max_time,
                                                                   setup.duration)
     loop = Loop(setup, supervisor, rate=rig.rate, observers=observers, max_time=max_time,
@@ -185,6 +234,11 @@ def summarise(run: Run) -> dict[str, Any]:
         "tasks": tasks,
         "clamps": dict(run.loop.safety.reports),
     }
+    if sup.rejected:
+        summary["invalid_events"] = [{"state": state, "event": event, "count": count}
+                                     for (state, event), count in sup.rejected.items()]
+    if sup.run.calibration:
+        summary["calibration"] = sup.run.calibration
     if sup.faults:
         summary["faults"] = [{"t_s": round(t, 6), "reason": why} for t, why in sup.faults]
     if final == "fault":

@@ -87,7 +87,7 @@ def test_the_scan_catches_a_reach_for_the_world(tmp_path):
 
 def test_setup_has_no_truth_field():
     assert {f.name for f in dataclasses.fields(Setup)} == {"rig", "haptic", "console", "clock",
-                                                          "duration"}
+                                                          "duration", "close"}
 
 
 # -- dynamic: nothing reachable from what the supervisor and operator hold ----------------

@@ -1,8 +1,9 @@
 """Behaviour is kept across refactors: the pick-and-place (both schemes) and pyramid runs
-reproduce, for seed 1, the summaries in ``tests/fixtures`` (wall-clock time aside). Taken
-before the namespace move, then again when ``honest-sim`` merged it: that branch's physics
-(the amplitude curve, fresh microscope noise) changes the runs by design, and its summaries
-taken before the merge were reproduced exactly after it."""
+reproduce, for seed 1, the summaries in ``tests/fixtures`` (wall-clock time aside). Retaken
+whenever behaviour changes on purpose; last when ``honest-sim`` (the simulator's own
+amplitude curve, press depth, fresh microscope looks) met main's identification on the rig
+(approach-curve substrate detection, the calibrate leaf, transport_height): neither side's
+summaries can hold for the two together."""
 
 from __future__ import annotations
 
