@@ -7,9 +7,9 @@ Positions are in metres, forces in newtons, signals in volts, time in seconds.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 if TYPE_CHECKING:
     from dualtip.supervisor.tick.signals import Signals
@@ -19,12 +19,14 @@ __all__ = [
     "ROLES",
     "Clock",
     "Console",
+    "Evaluator",
     "ForceReadback",
     "Haptic",
     "Parts",
     "Reading",
     "Rig",
     "Setup",
+    "split_built",
 ]
 
 ACTUATORS = ("motorized", "piezotube", "nanostage")
@@ -150,23 +152,33 @@ class Clock(Protocol):
         ...
 
 
+@runtime_checkable
+class Evaluator(Protocol):
+    """A simulated rig's ground truth, for scoring a run: the run summary and benchmarks.
+
+    A rig adapter that has one returns it beside its ``Setup``, never inside it
+    (``dualtip.supervisor.hookspecs.dualtip_rig_adapters``); the loop, the supervisor and the
+    operator never see it, and it is not called while the run ticks.
+    """
+
+    def report(self, context: Any) -> Mapping[str, Any]:
+        """Truth fields of the run summary for one task (``RunContext`` task ``context``):
+        e.g. ``final_m``, ``radius_m``, ``error_nm``, ``alignment``."""
+        ...
+
+
 @dataclass(slots=True)
 class Setup:
-    """What a rig adapter hands the supervisor: the devices and the clock.
+    """What a rig adapter hands the supervisor: the devices and the clock; no truth.
 
-    ``truth`` is for the run summary and benchmarks only (a simulator's ground truth of
-    sphere positions); the loop and the couplings never read it. If it has
-    ``report(task_context) -> dict``, the summary merges that into each task's entry (the
-    simulator's ``final_m``, ``error_nm``). ``duration`` (s) bounds a run whose data ends
-    (a replay). ``close`` releases the devices (real hardware); it is called once the run has
-    ended and the loop has left the rig safe.
+    ``duration`` (s) bounds a run whose data ends (a replay). ``close`` releases the devices
+    (real hardware); it is called once the run has ended and the loop has left the rig safe.
     """
 
     rig: Rig
     haptic: Haptic
     console: Console
     clock: Clock
-    truth: object | None = None
     duration: float | None = None
     close: Callable[[], None] | None = None
 
@@ -193,3 +205,12 @@ class Parts:
     close: Callable[[], None] | None = None
     identity: dict[str, str] = field(default_factory=dict)
     """What each device said it is (a controller's ``*IDN?``, the haptic device's name)."""
+
+
+def split_built(built: Any) -> tuple[Any, Evaluator | None]:
+    """A rig adapter factory's result as ``(setup, evaluator)``: a ``Setup`` alone, or the
+    pair an adapter with ground truth returns (``hookspecs.dualtip_rig_adapters``)."""
+    if isinstance(built, tuple):
+        setup, evaluator = built
+        return setup, evaluator
+    return built, None

@@ -96,7 +96,7 @@ def _approach_truth(seed: int):
         state = run.supervisor.state
         for tip in truth:
             if state.endswith(f"lower{tip}"):
-                gap, _ = run.setup.truth.nearest_surface(tip)
+                gap, _ = run.evaluator.world.nearest_surface(tip)
                 truth[tip].append((gap, sig.amplitude))
 
     run = prepare(RunOptions(protocol=ROOT / "protocols" / "pick_place.yaml", seed=seed),

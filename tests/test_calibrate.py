@@ -56,7 +56,7 @@ def test_the_tube_s_hysteresis_span_and_gain_are_identified_and_compensated(tmp_
     _tube_gain(monkeypatch, 1.04)
     run = prepare(RunOptions(protocol=_protocol(
         tmp_path, {"piezotube": {"hysteresis": 0.13, "hysteresis_span": "1.2 um"}})))
-    world, sup = run.setup.truth, run.supervisor
+    world, sup = run.evaluator.world, run.supervisor
     clearance = []
 
     def observe():
@@ -92,13 +92,13 @@ def test_a_tube_whose_span_the_sweep_cannot_reach_keeps_rig_yaml_s_model(tmp_pat
     entry = run.supervisor.run.calibration["piezotube"]
     assert entry["refused"] and not entry["applied"]
     assert run.supervisor.run.piezotube.model == (0.10, 1e-6, 1.0)
-    assert run.setup.truth.tip_in_sample("II")[2] == pytest.approx(H0, abs=60e-9)
+    assert run.evaluator.world.tip_in_sample("II")[2] == pytest.approx(H0, abs=60e-9)
 
 
 def _alignment_II(tmp_path, sim: dict, rig: dict | None = None) -> float:
     """Tip II's y distance from the sphere's centre when contact was confirmed (m)."""
     run = prepare(RunOptions(protocol=_protocol(tmp_path, sim, rig)))
-    world = run.setup.truth
+    world = run.evaluator.world
     _run_until(run, lambda: (0, "II") in world.alignment)
     return world.alignment[(0, "II")]
 

@@ -29,7 +29,7 @@ from dualtip.supervisor.hookspecs import hookimpl
 
 def mirrored(rig, request):
     """The simulated rig with its nanostage readback mirrored in x (a wiring mistake)."""
-    setup = make_setup(rig, request)
+    setup, evaluator = make_setup(rig, request)
     read = setup.rig.read
 
     def mirrored_read():
@@ -38,7 +38,7 @@ def mirrored(rig, request):
         return reading
 
     setup.rig.read = mirrored_read
-    return setup
+    return setup, evaluator
 
 
 @hookimpl

@@ -10,10 +10,11 @@ from pathlib import Path
 import pytest
 from dualtip.plugins.null.adapter import make_setup as null_setup
 from dualtip.plugins.replay.adapter import make_setup as replay_setup
-from dualtip.plugins.sim.setup import make_setup as sim_setup
+from dualtip.plugins.sim.setup import make_setup
 from dualtip.supervisor.cli.main import main
 from dualtip.supervisor.inputs.protocol import Scene, SphereSpec
 from dualtip.supervisor.registry import SetupRequest, build_registry
+from dualtip.supervisor.rig import split_built
 from dualtip.supervisor.testing import Bench, RigConformance, run_checks
 from dualtip.supervisor.testing.checks import hold, move, reads, spring
 from fakes import FakeClock
@@ -34,6 +35,12 @@ from hardware_fakes import (
 ROOT = Path(__file__).resolve().parents[1]
 SIM = ROOT / "config" / "sim.yaml"
 SCENE = Scene(spheres=[SphereSpec(id="s1", position=(0.0, 0.0), radius=2.5e-6)])
+
+
+def sim_setup(rig_config, setup_request):
+    """The sim adapter's ``Setup`` (its evaluator is for scoring runs, not for the checks)."""
+    setup, _ = make_setup(rig_config, setup_request)
+    return setup
 
 
 def request(argument=None, **options) -> SetupRequest:
@@ -92,8 +99,8 @@ def composite(rig_config, chain: str, closing):
     rig = with_hardware(rig_config, roles={"haptic": "omega"},
                         pi={"nanostage": NANOSTAGE_PI},
                         daq={"photodiodes": DIODE_CHANNELS, "piezotube": TUBE_CHANNELS})
-    setup = assemble(rig, request(chain, registry=build_registry(),
-                                  wall_clock=FakeClock(realtime=True)))
+    setup, _ = split_built(assemble(rig, request(chain, registry=build_registry(),
+                                                 wall_clock=FakeClock(realtime=True))))
     closing(setup)
     return setup
 
@@ -142,13 +149,13 @@ def test_a_readback_of_the_wrong_sign_fails_the_move_check(rig_config):
 
 
 def test_a_stage_that_creeps_after_stop_fails_the_hold_check(rig_config):
-    setup = sim_setup(rig_config, request())
-    rig, stopped = setup.rig, []
+    setup, evaluator = make_setup(rig_config, request())
+    rig, stopped, nanostage = setup.rig, [], evaluator.world.nanostage
     read, stop = rig.read, rig.stop
 
     def creeping():
         if stopped:
-            rig.world.nanostage.setpoint[2] += 0.1e-9
+            nanostage.setpoint[2] += 0.1e-9
         return read()
 
     rig.read, rig.stop = creeping, lambda: (stop(), stopped.append(True))

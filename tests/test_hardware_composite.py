@@ -135,12 +135,12 @@ def test_a_device_adapter_alone_says_what_to_combine_it_with(rig_config):
 
 
 def test_the_real_handle_on_the_simulated_rig(devices, rig_config):
-    setup = assemble(rig_config, request("omega+sim"))
+    setup, evaluator = assemble(rig_config, request("omega+sim"))
     try:
         assert isinstance(setup.haptic, OmegaHandle)
         assert isinstance(setup.console, DeadmanConsole)
         assert isinstance(setup.clock, PacedClock) and setup.clock.realtime
-        assert setup.truth is not None
+        assert evaluator is not None and not hasattr(setup, "truth")
         first = setup.rig.read()
         assert first.fault is None and math.isfinite(first.amplitude_I)
     finally:

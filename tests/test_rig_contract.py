@@ -54,9 +54,9 @@ class ScriptedConsole:
 
 
 def scripted(rig, request):
-    setup = make_setup(rig, request)
+    setup, evaluator = make_setup(rig, request)
     setup.console = ScriptedConsole({"task1.coarse.place": "confirm"}, after=100)
-    return setup
+    return setup, evaluator
 
 
 scripted.validate = make_setup.validate
@@ -109,10 +109,10 @@ def only(device, protocol):
 
 
 def strict(rig, request):
-    setup = make_setup(rig, request)
+    setup, evaluator = make_setup(rig, request)
     setup.rig, setup.haptic = only(setup.rig, Rig), only(setup.haptic, Haptic)
     setup.console, setup.clock = only(setup.console, Console), only(setup.clock, Clock)
-    return setup
+    return setup, evaluator
 
 
 strict.validate = make_setup.validate

@@ -1,6 +1,9 @@
 """Behaviour is kept across refactors: the pick-and-place (both schemes) and pyramid runs
-reproduce, for seed 1, the summaries in ``tests/fixtures`` (taken before the namespace move;
-wall-clock time aside)."""
+reproduce, for seed 1, the summaries in ``tests/fixtures`` (wall-clock time aside). Retaken
+whenever behaviour changes on purpose; last when ``honest-sim`` (the simulator's own
+amplitude curve, press depth, fresh microscope looks) met main's identification on the rig
+(approach-curve substrate detection, the calibrate leaf, transport_height): neither side's
+summaries can hold for the two together."""
 
 from __future__ import annotations
 

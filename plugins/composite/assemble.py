@@ -14,7 +14,9 @@ stamp their samples with the loop's clock and report faults to one shared latch.
 part is real hardware the run keeps wall-clock time: a simulated rig's virtual clock is
 paced by the wall (``PacedClock``). A part with a dead-man (``Parts.engaged``) pauses the run
 while it is released (``DeadmanConsole``). Every device is closed once, on every exit path
-(``Guard``); if building fails half-way, what was opened is closed before the error.
+(``Guard``); if building fails half-way, what was opened is closed before the error. The
+evaluator of the adapter serving the photodiodes (the simulator's truth), if it has one, is
+returned beside the ``Setup``, never in it.
 """
 
 from __future__ import annotations
@@ -30,7 +32,16 @@ from dualtip.plugins.composite.guard import Guard
 from dualtip.supervisor.devices import DeviceFaults
 from dualtip.supervisor.inputs.rig_config import RigConfig
 from dualtip.supervisor.registry import PluginError, Registry, SetupRequest, build_registry
-from dualtip.supervisor.rig import ACTUATORS, ROLES, Parts, Reading, Rig, Setup
+from dualtip.supervisor.rig import (
+    ACTUATORS,
+    ROLES,
+    Evaluator,
+    Parts,
+    Reading,
+    Rig,
+    Setup,
+    split_built,
+)
 
 __all__ = ["CompositeRig", "Member", "assemble", "plan"]
 
@@ -126,21 +137,21 @@ def check(rig: RigConfig, request: SetupRequest) -> None:
 @dataclasses.dataclass(slots=True)
 class _Built:
     parts: Parts
-    truth: object | None = None
+    evaluator: Evaluator | None = None
     duration: float | None = None
 
 
 def _build(member: Member, rig: RigConfig, request: SetupRequest) -> _Built:
     if hasattr(member.factory, "parts"):
         return _Built(member.factory.parts(rig, request))
-    setup = member.factory(rig, request)
+    setup, evaluator = split_built(member.factory(rig, request))
     whole = Parts(roles=frozenset(ROLES), rig=setup.rig, haptic=setup.haptic,
                   console=setup.console, clock=setup.clock, realtime=setup.clock.realtime,
                   close=setup.close)
-    return _Built(whole, setup.truth, setup.duration)
+    return _Built(whole, evaluator, setup.duration)
 
 
-def assemble(rig: RigConfig, request: SetupRequest) -> Setup:
+def assemble(rig: RigConfig, request: SetupRequest) -> Setup | tuple[Setup, Evaluator]:
     """The ``rig`` adapter's factory (see the module docstring)."""
     roles, members = plan(rig, request)
     shared, faults, guard = SharedClock(), DeviceFaults(), Guard()
@@ -168,7 +179,8 @@ def _served(built: dict[str, _Built], roles: dict[str, str], role: str, part: st
 
 
 def _setup(rig: RigConfig, roles: dict[str, str], built: dict[str, _Built],
-           shared: SharedClock, faults: DeviceFaults, guard: Guard, wall) -> Setup:
+           shared: SharedClock, faults: DeviceFaults, guard: Guard,
+           wall) -> Setup | tuple[Setup, Evaluator]:
     sources = {role: _served(built, roles, role, "rig") for role in RIG_ROLES}
     composite = CompositeRig(sources, faults, rig)
     composite.devices = {role: built[spec].parts.identity[role] for role, spec in roles.items()
@@ -192,9 +204,9 @@ def _setup(rig: RigConfig, roles: dict[str, str], built: dict[str, _Built],
     shared.clock = clock
     measured = built[roles["photodiodes"]]
     durations = [b.duration for b in built.values() if b.duration is not None]
-    return Setup(rig=composite, haptic=haptic, console=console, clock=clock,
-                 truth=measured.truth, duration=min(durations) if durations else None,
-                 close=guard.close)
+    setup = Setup(rig=composite, haptic=haptic, console=console, clock=clock,
+                  duration=min(durations) if durations else None, close=guard.close)
+    return setup if measured.evaluator is None else (setup, measured.evaluator)
 
 
 def _readbacks(rig: Rig, config: RigConfig) -> frozenset[str]:

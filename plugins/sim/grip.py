@@ -44,11 +44,14 @@ import math
 
 from dualtip.plugins.sim.config import SimConfig
 from dualtip.plugins.sim.contacts import settle, support
-from dualtip.supervisor.inputs.rig_config import RigConfig
 
 __all__ = ["Grip"]
 
 TIPS = ("I", "II")
+TOUCH_GAP = 20e-9
+"""m: a tip this close to a sphere's surface touches it for the grip (its taps reach it);
+both tips touching one free sphere form the grip, and tips this far off (scaled by the
+contact's slope) have left it."""
 SIDE_CONTACT = 0.5
 """A carried sphere meeting another whose contact normal is more than 60° from the vertical
 (its z below this) meets it from the side: it rolls the other aside, not sets down on it."""
@@ -57,9 +60,9 @@ SIDE_CONTACT = 0.5
 class Grip:
     """The grip hook of ``World``: forms, holds, loses and releases a sphere."""
 
-    def __init__(self, rig: RigConfig, sim: SimConfig):
+    def __init__(self, sim: SimConfig, stiffness: dict[str, float]):
         self.sim = sim
-        self.k_tips = rig.cantilevers.I.k_n + rig.cantilevers.II.k_n
+        self.k_tips = stiffness["I"] + stiffness["II"]
         self.sphere = None
         self.attached = False
         self.pulled_off = False
@@ -88,13 +91,20 @@ class Grip:
             self._hold(world)
 
     def _form(self, world) -> None:
-        """Both tips pressing one free sphere: the grip forms where the sphere rests."""
+        """Both tips pressing one free sphere: the grip forms where the sphere rests.
+
+        Not on a sphere just placed while the tips part from it; a sphere the tips let go
+        of unplaced (lost) may be gripped again while one of them still presses on it
+        (e.g. formed by both alignment presses, dropped as Tip II backs off).
+        """
         (gap_I, sphere), (gap_II, other) = (world.nearest_surface(tip) for tip in TIPS)
-        if sphere is None or sphere is not other or sphere.held or sphere in self.parting.values():
+        if sphere is None or sphere is not other or sphere.held:
             return
-        touch = self.sim.tapping.residual
-        if gap_I > touch or gap_II > touch:
+        if sphere in self.parting.values() and not sphere.lost:
             return
+        if gap_I > TOUCH_GAP or gap_II > TOUCH_GAP:
+            return
+        self.parting = {tip: s for tip, s in self.parting.items() if s is not sphere}
         self.sphere = sphere
         self.log.append((self.t, "grip"))
         sphere.held, sphere.lost = True, False
@@ -127,7 +137,7 @@ class Grip:
         rho_I = math.sqrt(max(0.0, radius * radius - dy_I * dy_I - dz_I * dz_I))
         rho_II = math.sqrt(max(0.0, radius * radius - dy_II * dy_II - dz_II * dz_II))
         overlap = rho_I + rho_II - (jx - ix)
-        if overlap < -4.0 * self.sim.tapping.residual * radius / max(min(rho_I, rho_II), 1e-12):
+        if overlap < -4.0 * TOUCH_GAP * radius / max(min(rho_I, rho_II), 1e-12):
             self._let_go(world)
             return
         overlap = max(overlap, 0.0)

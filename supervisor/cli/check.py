@@ -66,12 +66,13 @@ def _request(args: argparse.Namespace):
          "(exit 0 all passed, 1 a check failed, 2 bad input)", _check_options)
 def check_command(args: argparse.Namespace) -> int:
     from dualtip.supervisor.inputs.validate import check_request
+    from dualtip.supervisor.rig import split_built
     from dualtip.supervisor.testing import run_checks
 
     rig, registry, adapter, request = _request(args)
     factory = registry.get("rig_adapters", adapter)
     check_request(factory, rig, request)
-    setup = factory(rig, request)
+    setup, _ = split_built(factory(rig, request))  # a check scores nothing: no evaluator
     try:
         outcomes = run_checks(setup, rig)
     finally:
