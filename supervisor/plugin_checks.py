@@ -32,7 +32,7 @@ from typing import Any
 from dualtip.supervisor.hookspecs import PROJECT
 from dualtip.supervisor.machine.groups import TASK_GROUPS, GroupSpec
 from dualtip.supervisor.machine.hierarchy import new_task_contexts
-from dualtip.supervisor.machine.overrides import with_couplings
+from dualtip.supervisor.machine.overrides import with_overrides
 from dualtip.supervisor.registry import PluginError, Registry, describe, shown, source_of
 from dualtip.supervisor.rig import Reading
 from dualtip.supervisor.tick.context import RunContext
@@ -113,7 +113,7 @@ def _leaves(loaded, registry: Registry) -> Iterator[tuple[int, str, Any]]:
             group = groups.get(group_name)
             if group is not None and isinstance(group.factory, GroupSpec):
                 for spec in group.factory.leaves:
-                    yield index, group_name, with_couplings(spec, group_name, task)
+                    yield index, group_name, with_overrides(spec, group_name, task)
 
 
 def _coupling(check: _Check, name: str, axis: str, params, dt: float) -> None:
