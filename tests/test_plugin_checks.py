@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 from dualtip.supervisor.cli.main import main
-from dualtip.supervisor.registry import PluginError, build_registry, source_of
+from dualtip.supervisor.registry import PluginError, build_registry
 
 ROOT = Path(__file__).resolve().parents[1]
 PROTOCOL = ROOT / "protocols" / "pick_place.yaml"
@@ -171,14 +171,11 @@ def test_an_automation_is_dry_built_at_validate(tmp_path, capsys):
 
 
 def test_a_leaf_using_a_disabled_plugin_is_an_error(capsys):
-    from dualtip.plugins.phases import dualtip_phase_groups
-
     status, err = validate(capsys, "--disable-plugin", "couplings")
-    path, line = source_of(dualtip_phase_groups)
     assert status == 2
-    assert (f"dualtip: error: {path}:{line}: plugin "
-            "'phases': dualtip_phase_groups group 'alignI' leaf 'explore' uses the coupling "
-            "'amplitude_x', which no plugin provides (disabled?)" in err)
+    assert any("tasks.0.kind: leaf alignI.explore uses coupling 'amplitude_x', which no "
+               "plugin provides (is its plugin disabled?); available: none" in line
+               for line in err)
 
 
 def test_a_phase_group_must_be_a_group_spec(tmp_path, capsys):
