@@ -48,17 +48,6 @@ documents = st.recursive(
 REQUIRED = ("name", "scene", "tasks")
 
 
-def paths(node, prefix=()):
-    """Every key path of a nested document."""
-    yield prefix
-    if isinstance(node, dict):
-        for key, value in node.items():
-            yield from paths(value, (*prefix, key))
-    elif isinstance(node, list):
-        for index, value in enumerate(node):
-            yield from paths(value, (*prefix, index))
-
-
 def _parent(document, path):
     node = document
     for part in path[:-1]:
@@ -70,7 +59,7 @@ def _parent(document, path):
 def mutated(draw):
     """The shipped protocol with a key deleted, a value replaced or an unknown key added."""
     document = yaml.safe_load(yaml.safe_dump(BASE))
-    candidates = [p for p in paths(document) if p]
+    candidates = [p for p in hostile.paths(document) if p]
     for _ in range(draw(st.integers(1, 3))):
         path = draw(st.sampled_from(candidates))
         try:
