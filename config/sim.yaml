@@ -58,3 +58,5 @@ faults:                    # what `dualtip run --sim-fault KIND@TIME` injects (d
   drift_rate: 200 nm/s     # amplitude_drift: offset added to both tips' amplitudes
   spike_force: 50 uN       # force_spike: on Tip I's deflection
   spike_duration: 5 ms
+
+map_offsets: {}            # sphere id → [dx, dy]: the true centre off the protocol's map

@@ -111,3 +111,6 @@ class SimConfig(Model):
     coarse_height: Length = Field(gt=0, description="tip height the operator sets by eye, m")
     coarse_clearance: Length = Field(gt=0, description="gap the operator leaves to the sphere, m")
     faults: Faults
+    map_offsets: dict[str, tuple[Length, Length]] = Field(
+        default_factory=dict, description="sphere id → (dx, dy), m: the true centre's offset "
+        "from the protocol's map (a wrong map, for tests)")

@@ -20,12 +20,17 @@ __all__ = ["make_setup", "sim_config", "spheres_from_scene"]
 
 
 def spheres_from_scene(scene, sim: SimConfig, rng) -> list[Sphere]:
-    """Spheres of the scene; one without z rests on the substrate; W varies per sphere."""
+    """Spheres of the scene; one without z rests on the substrate; W varies per sphere.
+
+    A sphere named in ``sim.map_offsets`` lies that far (x, y) off the map's centre.
+    """
     spheres = []
     spread = sim.adhesion.spread
     for spec in scene.spheres:
         x, y, *rest = spec.position
         z = rest[0] if rest else spec.radius
+        dx, dy = sim.map_offsets.get(spec.id, (0.0, 0.0))
+        x, y = x + dx, y + dy
         work = sim.adhesion.work * (1.0 + spread * float(rng.uniform(-1.0, 1.0)))
         spheres.append(Sphere(spec.id, [x, y, z], spec.radius, work))
     return spheres
