@@ -76,8 +76,8 @@ pick_place:                # Table III events (F_ao = F_I + F_II against F0)
 
 push:                      # push task: Tip I rolls the sphere along +x
   back_off: 1.5 um         # Tip I backs off along −x past the equator (R − contact radius + margin)
-  overshoot: 30 nm         # push past the target by this: the residual amplitude (≈ 20 nm) reads
-                           # as a gap while the tip touches, and it seats the sphere on a layer
+  overshoot: 0 nm          # push past the target by this; the goal is the touching geometry, and
+                           # a sphere pushed on in a notch slides out of it
 
 safety:
   force_limit: 3 N
@@ -86,3 +86,10 @@ safety:
   max_overruns: 5
   max_tip_force: 10 uN     # a 2.8 N/m cantilever bent by 3.6 µm: beyond any grip
   amplitude_excess: 50 nm  # 25 × the amplitude noise: the amplitude cannot exceed A0
+
+scene_estimate:            # what the supervisor knows of the sample (SPEC §7)
+  map_sigma: 0.3 um        # the protocol's map: centres read off the microscope, per axis
+  map_radius_sigma: 0.2 um # ... and radii
+  drift: 1 nm/s^0.5        # sample drift against the tips: an estimate's σ² grows by drift²·t
+  registration: [0 um, 0 um, 0 um]  # sample-frame origin of the motorized stage (calibrated)
+  tolerance: 150 nm        # a sphere ending further than this (x–y) from its target: misplaced

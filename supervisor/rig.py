@@ -76,8 +76,10 @@ class Haptic(Protocol):
 class Console(Protocol):
     """What the operator sees on screen and the commands they give."""
 
-    def show(self, state: str, prompt: str) -> None:
-        """Display the current phase and what the operator is asked to do."""
+    def show(self, state: str, prompt: str, display=None) -> None:
+        """Display the current phase and what the operator is asked to do; ``display`` is
+        the supervisor's screen (``dualtip.supervisor.machine.screen.Screen``: live force,
+        driven point, the scene estimate of the task's sphere and its resolved target)."""
         ...
 
     def poll(self) -> str | None:

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from dualtip.supervisor.estimation.hysteresis import compensated
+from dualtip.supervisor.estimation.scene import SceneEstimate
 from dualtip.supervisor.inputs.protocol import Loaded, load_protocol
 from dualtip.supervisor.inputs.rig_config import OverridesAt, RigConfig
 from dualtip.supervisor.inputs.validate import (
@@ -113,9 +114,10 @@ def prepare(options: RunOptions, *, observers: tuple[Callable, ...] = ()) -> Run
     _check_setup(setup, adapter)
     setup.rig = compensated(setup.rig, loaded.rig)
     rig: RigConfig = loaded.rig
-    contexts = new_task_contexts(protocol.tasks, rig.couplings)
+    contexts = new_task_contexts(protocol.tasks, rig.couplings, rig.scene_estimate.tolerance)
     run = RunContext(
-        config=rig, registry=registry, tasks=contexts, scene=protocol.scene,
+        config=rig, registry=registry, tasks=contexts,
+        scene=SceneEstimate.from_map(protocol.scene, rig.scene_estimate),
         setpoints={"nanostage": [0.0] * 3, "piezotube": [0.0] * 3, "motorized": [0.0] * 3},
     )
     events: list[tuple[float, str, str, str]] = []
@@ -137,6 +139,29 @@ def prepare(options: RunOptions, *, observers: tuple[Callable, ...] = ()) -> Run
                event_observers)
 
 
+def _estimate(run: Run, context) -> dict[str, Any]:
+    """The supervisor's side of a task's summary: its resolved target and tolerance, and the
+    scene estimate of its sphere at the end of the run."""
+    sup = run.supervisor
+    scene = sup.run.scene
+    sphere = context.task.sphere
+    reading = sup.reading
+    stage = reading.nanostage if reading is not None else None
+    estimate = scene.report(sphere, run.loop.stats.sim_time_s, stage)
+    return {
+        "target_m": None if context.target is None else list(context.target),
+        "tolerance_nm": context.tolerance * 1e9,
+        "estimate_m": estimate["centre_m"],
+        "estimate_sigma_m": estimate["sigma_m"],
+        "estimate_radius_m": estimate["radius_m"],
+        "estimate_source": estimate["source"],
+    }
+
+
+def _nm(value: float | None) -> str:
+    return "no true target" if value is None else f"{value:.0f} nm"
+
+
 def summarise(run: Run) -> dict[str, Any]:
     """The run summary ``dualtip run --json`` prints (see README)."""
     sup, stats = run.supervisor, run.loop.stats
@@ -148,7 +173,7 @@ def summarise(run: Run) -> dict[str, Any]:
             "sphere": context.task.sphere,
             "kind": context.task.kind,
             "outcome": context.outcome or "failed",
-            "target_m": list(context.task.target),
+            **_estimate(run, context),
         }
         if hasattr(context.task, "feedback"):
             entry["feedback"] = context.task.feedback
@@ -156,7 +181,7 @@ def summarise(run: Run) -> dict[str, Any]:
             entry.update(truth.report(context))
         tasks.append(entry)
     summary: dict[str, Any] = {
-        "ok": final == "done",
+        "ok": final == "done" and all(t["outcome"] != "misplaced" for t in tasks),
         "final_state": final,
         "protocol": run.loaded.protocol.name,
         "seed": run.seed,
@@ -170,8 +195,13 @@ def summarise(run: Run) -> dict[str, Any]:
     }
     if sup.faults:
         summary["faults"] = [{"t_s": round(t, 6), "reason": why} for t, why in sup.faults]
+    misplaced = [t for t in tasks if t["outcome"] == "misplaced"]
     if final == "fault":
         summary["fault"] = sup.fault_reason or "fault"
+    elif final == "done" and misplaced:
+        summary["reason"] = "misplaced: " + ", ".join(
+            f"{t['sphere']} ({_nm(t.get('error_nm'))} from its target, tolerance "
+            f"{t['tolerance_nm']:.0f} nm)" for t in misplaced)
     elif final != "done" and not math.isnan(stats.sim_time_s):
         summary["reason"] = ("time limit reached" if final not in ("failed",)
                              else "aborted by the operator")

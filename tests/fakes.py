@@ -12,6 +12,7 @@ from collections import deque
 from functools import cache
 from pathlib import Path
 
+from dualtip.supervisor.estimation.scene import SceneEstimate
 from dualtip.supervisor.inputs.protocol import load_protocol
 from dualtip.supervisor.machine.groups import TASK_GROUPS, GroupSpec, LeafSpec
 from dualtip.supervisor.machine.hierarchy import Supervisor, new_task_contexts
@@ -152,8 +153,10 @@ def make_loop(setup: Setup, *, outputs=(), seen=None, rate: float | None = None)
     queue, record = deque(outputs), [] if seen is None else seen
     registry.provided["couplings"]["spy"] = Provided(
         lambda params, axis: SpyCoupling(queue, record), "tests")
-    run = RunContext(config=rig, registry=registry, scene=loaded.protocol.scene,
-                     tasks=new_task_contexts(loaded.protocol.tasks, rig.couplings),
+    run = RunContext(config=rig, registry=registry,
+                     scene=SceneEstimate.from_map(loaded.protocol.scene, rig.scene_estimate),
+                     tasks=new_task_contexts(loaded.protocol.tasks, rig.couplings,
+                                             rig.scene_estimate.tolerance),
                      setpoints={"nanostage": [0.0] * 3, "piezotube": [0.0] * 3,
                                 "motorized": [0.0] * 3})
     supervisor = Supervisor(run, setup.console, Signals())

@@ -84,7 +84,7 @@ tasks:
 def aligned_run(tmp_path, monkeypatch, *, feedback: str = "assist", seed: int = 1,
                 sim_overrides: dict | None = None, k_z: float | None = None):
     """A prepared run whose machine starts at ``grasp``, the tips placed as alignment leaves
-    them."""
+    them, and the tips' frames registered in the sample frame as the alignments would."""
     import json
 
     from dualtip.supervisor.run import RunOptions, prepare
@@ -104,5 +104,6 @@ def aligned_run(tmp_path, monkeypatch, *, feedback: str = "assist", seed: int = 
     free = world.sim.tapping.free_amplitude
     context.free_amplitude.update(I=free, II=free)
     context.grasp_line.update(I=0.0, II=0.0)
+    context.frames.update(I=(-reach, 0.0), II=(reach, 0.0))  # what the alignments measure
     run.supervisor.machine.set_state("task1.grasp.squeeze", model=run.supervisor)
     return run

@@ -10,8 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from dualtip.supervisor.bench.pyramid import CLEARANCE, PUSH, PlanRefused, pocket, pyramid_protocol
+from dualtip.supervisor.bench.pyramid import CLEARANCE, PUSH, PlanRefused, pyramid_protocol
 from dualtip.supervisor.cli.main import main
+from dualtip.supervisor.estimation.layout import pocket
+from dualtip.supervisor.estimation.targets import resolve
+from dualtip.supervisor.inputs.protocol import Protocol
 from dualtip.supervisor.inputs.rig_config import RigConfig, load_model
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -25,10 +28,17 @@ FIELDS = {"success_rate", "trials", "failures", "per_sphere_sim_time_median_s",
 
 
 def _layout(document):
+    """Spheres and tasks by id, radii, and each target resolved on the map as the tasks
+    before it leave it (as ``dualtip validate`` does)."""
     spheres = {s["id"]: s for s in document["scene"]["spheres"]}
     tasks = {t["sphere"]: t for t in document["tasks"]}
     radius = {k: s["radius"] for k, s in spheres.items()}
-    target = {k: np.array(t["target"]) for k, t in tasks.items()}
+    where = {k: ((*s["position"], s["radius"]), s["radius"]) for k, s in spheres.items()}
+    target = {}
+    for task in Protocol.model_validate(document).tasks:
+        point = resolve(task, where)
+        where[task.sphere] = (point, radius[task.sphere])
+        target[task.sphere] = np.array(point[:2])
     return spheres, tasks, radius, target
 
 
@@ -37,7 +47,8 @@ def test_the_first_layer_touches_and_the_pocket_touches_all_three(seed):
     _, _, radius, target = _layout(pyramid_protocol(seed))
     assert all(2e-6 <= r <= 3e-6 for r in radius.values())
     for a, b in itertools.combinations(("s1", "s2", "s3"), 2):
-        gap = np.linalg.norm(target[a] - target[b]) - radius[a] - radius[b]
+        centres = [(*target[k], radius[k]) for k in (a, b)]
+        gap = math.dist(*centres) - radius[a] - radius[b]
         assert gap == pytest.approx(CLEARANCE, abs=1e-12), (a, b)
     assert target["s4"] == pytest.approx([0.0, 0.0])
     top_z = None
@@ -53,7 +64,7 @@ def test_the_first_layer_touches_and_the_pocket_touches_all_three(seed):
 def test_pocket_is_the_trilateration_of_three_spheres():
     centres = np.array([[0.0, 0.0, 2e-6], [5e-6, 0.0, 3e-6], [2e-6, 4e-6, 2.5e-6]])
     radii = (2e-6, 3e-6, 2.5e-6)
-    top = pocket(centres, radii, 2.2e-6)
+    top = np.array(pocket(list(zip(centres, radii, strict=True)), 2.2e-6))
     distances = np.linalg.norm(centres - top, axis=1)
     assert distances == pytest.approx([r + 2.2e-6 for r in radii], abs=1e-15)
     assert top[2] > centres[:, 2].max()
@@ -63,8 +74,10 @@ def test_pocket_is_the_trilateration_of_three_spheres():
 def test_the_push_goes_along_plus_x_into_the_notch_and_sphere_4_gets_a_softer_spring(seed):
     spheres, tasks, _, target = _layout(pyramid_protocol(seed))
     start = np.array(spheres["s3"]["position"])
-    assert target["s3"] - start == pytest.approx([PUSH, 0.0])
+    assert target["s3"] - start == pytest.approx([PUSH, 0.0], abs=1e-12)
     assert target["s3"][1] == pytest.approx(target["s2"][1]), "level with sphere 2"
+    assert tasks["s3"]["target"] == {"touching": ["s1", "s2"], "gap": CLEARANCE}
+    assert tasks["s4"]["target"] == {"pocket": ["s1", "s2", "s3"]}
     assert tasks["s4"]["place_on"] == "spheres"
     assert 1e4 < tasks["s4"]["k_z"] < 1e6, "below the rig's 1e6 N/m"
 

@@ -135,6 +135,6 @@ def test_dualtip_run_places_the_sphere(feedback, capsys):
     task = summary["tasks"][0]
     assert status == 0 and summary["final_state"] == "done"
     assert task["feedback"] == feedback and task["outcome"] == "placed"
-    assert task["target_m"] == pytest.approx([12e-6, 4e-6])
+    assert task["target_m"][:2] == pytest.approx([12e-6, 4e-6])
     assert len(task["final_m"]) == 3
     assert task["error_nm"] <= 100.0

@@ -51,7 +51,7 @@ def test_the_sphere_ends_at_the_push_target(tmp_path, seed, distance):
     assert task["outcome"] == "pushed"
     assert task["error_nm"] <= 150.0
     assert abs(task["final_m"][0] - distance * 1e-6) <= 100e-9
-    assert task["target_m"] == [pytest.approx(distance * 1e-6), 0.0]
+    assert task["target_m"][:2] == [pytest.approx(distance * 1e-6), 0.0]
     rolled = samples[-1][3] - samples[0][3]
     assert rolled > 0.8 * distance * 1e-6, "the sphere rolled while the handle was followed"
 

@@ -47,7 +47,7 @@ def test_every_sphere_is_placed_or_pushed_within_150_nm(pyramid):
                         "s3": ("push", "pushed"), "s4": ("pick_place", "placed")}
     for task in summary["tasks"]:
         x, y, _ = task["final_m"]
-        tx, ty = task["target_m"]
+        tx, ty, _ = task["target_m"]
         assert math.hypot(x - tx, y - ty) <= 150e-9, task["sphere"]
         assert task["error_nm"] <= 150.0
 

@@ -4,47 +4,48 @@ from __future__ import annotations
 
 import math
 
-from dualtip.supervisor.estimation.layout import clearance, planned, support_height
+from dualtip.supervisor.estimation.layout import clearance
 from dualtip.supervisor.machine.groups import LeafSpec
 from dualtip.supervisor.rig import Reading
 from dualtip.supervisor.tick.context import Command, RunContext
 from dualtip.supervisor.tick.motion import AxisMove
 from dualtip.supervisor.tick.signals import APPROACH, Signals
 
-__all__ = ["PART_MARGIN", "Part", "release_path"]
+__all__ = ["PART_MARGIN", "PART_SIGMAS", "Part", "release_path"]
 
 PART_MARGIN = 50e-9
-"""m: the least clearance a parting tip keeps to a neighbouring sphere."""
+"""m: the least clearance a parting tip keeps to a neighbouring sphere, beyond its
+uncertainty."""
+PART_SIGMAS = 3.0
+"""The neighbour's estimated x–y σ counts this many times into its margin."""
 PART_STEP = 20e-9
 """m: the step at which a parting path is checked against the neighbours."""
 
 
-def release_path(run: RunContext, tip: str) -> tuple[float, float]:
+def release_path(run: RunContext, tip: str, t: float) -> tuple[float, float]:
     """``(direction ±1, distance m)``: how a tip parts along y from the placed sphere.
 
-    By default Tip I parts towards −y and Tip II towards +y. Each tip sits
-    ``ρ = √(R² − (R − h)²)`` from the placed sphere's centre along x and ``R − h`` below it
-    (its contact at height ``h`` above the sphere's bottom), the sphere resting on the
-    substrate or on its neighbours (``dualtip.supervisor.estimation.layout``: where the protocol
-    has put the other spheres). If the default path passes closer to a neighbour than the opposite
-    one, the tip parts the other way (a sphere placed in a pocket has neighbours on both sides,
-    and its tips pass over their flanks). It goes ``release_distance``, or less where a
-    neighbour comes within ``PART_MARGIN`` of the path, but always at least ``ρ`` plus that
-    margin: by then the tip has left the sphere's section at its height.
+    By default Tip I parts towards −y and Tip II towards +y. Everything comes from the scene
+    estimate at time ``t`` (s): each tip sits ``ρ = √(R² − (R − h)²)`` from the placed
+    sphere's centre along x and ``R − h`` below it (its contact at height ``h`` above the
+    sphere's bottom). If the default path passes closer to a neighbour than the opposite
+    one, the tip parts the other way (a sphere placed in a pocket has neighbours on both
+    sides, and its tips pass over their flanks). It goes ``release_distance``, or less where
+    a neighbour comes within its margin of the path (``PART_MARGIN`` plus ``PART_SIGMAS``
+    times its x–y σ), but always at least ``ρ`` plus ``PART_MARGIN``: by then the tip has
+    left the sphere's section at its height.
     """
-    task = run.task
+    task, scene = run.task, run.scene
     default = 1.0 if tip == "II" else -1.0
-    where = planned(run)
     sphere = task.task.sphere
-    radius = where[sphere][2]
+    radius = scene.radius(sphere)
     below = radius - task.notes.get(f"tip_height_{tip}", run.config.alignment.h0)
     rho = math.sqrt(max(radius * radius - below * below, 0.0))
-    x, y = task.task.target
+    x, y, z = scene.centre(sphere)
     x -= APPROACH[tip] * rho
-    others = [place for name, place in where.items() if name != sphere]
-    on_spheres = support_height(*task.task.target, radius,
-                                [((ox, oy, r), r) for ox, oy, r in others])
-    z = (radius if on_spheres is None else max(radius, on_spheres)) - below
+    z -= below
+    others = [(centre, other, PART_MARGIN + PART_SIGMAS * scene.horizontal_sigma(name, t))
+              for name, (centre, other) in scene.resting(exclude=sphere).items()]
     distance = run.config.pick_place.release_distance
     ahead = clearance(x, y, y + default * distance, z, others)
     behind = clearance(x, y, y - default * distance, z, others)
@@ -53,7 +54,7 @@ def release_path(run: RunContext, tip: str) -> tuple[float, float]:
     steps = max(1, math.ceil(distance / PART_STEP))
     for step in range(1, steps + 1):
         along = distance * step / steps
-        if clearance(x, y + direction * along, y + direction * along, z, others) < PART_MARGIN:
+        if clearance(x, y + direction * along, y + direction * along, z, others) < 0.0:
             free = along - PART_STEP
             break
     return direction, max(rho + PART_MARGIN, min(distance, free))
@@ -70,7 +71,7 @@ class Part:
         self.run = run
         config = run.config.pick_place
         setpoint = list(run.setpoints[spec.actuator])
-        direction, distance = release_path(run, spec.tip)
+        direction, distance = release_path(run, spec.tip, reading.t)
         target = setpoint[1] + direction * distance
         self.motion = AxisMove(setpoint, 1, target, config.release_speed,
                                run.config.alignment.settle_time)

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 
+from dualtip.supervisor.estimation.measurements import Contact, aligned
 from dualtip.supervisor.estimation.sphere_fit import ContactPointCollector, FitRefused
 from dualtip.supervisor.machine.groups import LeafSpec
 from dualtip.supervisor.rig import Reading
@@ -50,8 +51,9 @@ def guide(spec: LeafSpec, run: RunContext):
     in the task context; ``guided`` fires once the tip is next clear of the surface (free
     amplitude, and ``CLEARANCE`` behind every kept point along its approach), so that the
     guide's spring never drags the tip across the sphere (which would push it). A refused
-    fit (``FitRefused``) keeps the exploration going. ``known_radius`` is given the scene's
-    radius of the task's sphere and the tip's measured height (``h0`` if not measured).
+    fit (``FitRefused``) keeps the exploration going. ``known_radius`` is given the scene
+    estimate's radius of the task's sphere (the map's, until an alignment refines it) and the
+    tip's measured height (``h0`` if not measured).
     """
     task, tip = run.task, spec.tip
     collector = _collector(spec, run)
@@ -99,14 +101,43 @@ def full_contact(spec: LeafSpec, run: RunContext):
     """Fires ``contact`` once, on the grasp line (``|y − y0| ≤ guide.on_line``), the
     amplitude stays at or below ``A_CP`` for ``STEADY`` samples. Off the line, or crossing
     it for a few ticks while the guide pulls the tip over, it does not fire: touching the
-    flank is not the contact Eq. 3 latches ``x_CP`` on."""
+    flank is not the contact Eq. 3 latches ``x_CP`` on.
+
+    Firing, it hands the scene estimate the contact (``measurements.aligned``): the tip's
+    position in the guide's frame and its amplitude averaged over the steady samples, and
+    the motorized readback averaged over the whole leaf (Tip I's stage holds still while it
+    aligns).
+    """
     threshold = run.task.couplings.A_CP
     tolerance = run.config.guide.on_line
-    below = [0]
+    measured = spec.actuator == "nanostage"
+    steady = [0, 0.0, 0.0, 0.0]
+    """Samples at contact, and the sums of the tip's x, y and amplitude over them."""
+    motorized = [0, 0.0, 0.0]
 
     def check(reading: Reading, sig: Signals) -> str | None:
-        on_line = abs(sig.tip_y - sig.grasp_line) <= tolerance
-        below[0] = below[0] + 1 if on_line and sig.amplitude <= threshold else 0
-        return "contact" if below[0] >= STEADY else None
+        m = reading.motorized
+        motorized[0] += 1
+        motorized[1] += m[0]
+        motorized[2] += m[1]
+        if abs(sig.tip_y - sig.grasp_line) > tolerance or sig.amplitude > threshold:
+            steady[0] = 0
+            steady[1] = steady[2] = steady[3] = 0.0
+            return None
+        if measured:
+            x, y = -reading.nanostage[0], -reading.nanostage[1]
+        else:
+            x, y = sig.tip_x, sig.tip_y
+        steady[0] += 1
+        steady[1] += x
+        steady[2] += y
+        steady[3] += sig.amplitude
+        count = steady[0]
+        if count < STEADY:
+            return None
+        contact = Contact(steady[1] / count, steady[2] / count, steady[3] / count, sig.t)
+        n = motorized[0]
+        aligned(run, spec.tip, contact, (motorized[1] / n, motorized[2] / n))
+        return "contact"
 
     return check

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 
+from dualtip.supervisor.estimation import measurements
 from dualtip.supervisor.events.jump import JumpDetector
 from dualtip.supervisor.machine.groups import LeafSpec
 from dualtip.supervisor.rig import Reading
@@ -120,11 +121,17 @@ def descend(spec: LeafSpec, run: RunContext):
 
 
 def placed(spec: LeafSpec, run: RunContext):
-    """→ F: on the substrate the force is back at ``F0`` (within ``contact_tolerance``)."""
+    """→ F: on the substrate the force is back at ``F0`` (within ``contact_tolerance``).
+
+    The scene estimate then fixes the sphere where it was carried to (``measurements.placed``).
+    """
     tolerance, level = run.config.pick_place.contact_tolerance, _level(run)
 
     def check(reading: Reading, sig: Signals) -> str | None:
-        return "placed" if level(sig.force >= sig.grip_offset - tolerance) else None
+        if not level(sig.force >= sig.grip_offset - tolerance):
+            return None
+        measurements.placed(run, reading.nanostage, sig.t)
+        return "placed"
 
     return check
 
@@ -133,7 +140,8 @@ def lost(spec: LeafSpec, run: RunContext):
     """Both tip forces back at ≈ 0: the sphere slipped out (A … D).
 
     Marks the task ``lost`` and forgets the pick-up position, so that re-alignment runs in
-    the nanostage's own frame again.
+    the nanostage's own frame again; the scene estimate puts the sphere where it was carried
+    to, within about its radius (``measurements.lost``).
     """
     limit, level = run.config.pick_place.lost_force, _level(run)
     task = run.task
@@ -143,6 +151,7 @@ def lost(spec: LeafSpec, run: RunContext):
             return None
         task.outcome = "lost"
         task.pickup = None
+        measurements.lost(run, reading.nanostage, sig.t)
         return "lost"
 
     return check

@@ -4,53 +4,68 @@ from __future__ import annotations
 
 import math
 
-from dualtip.supervisor.estimation.layout import sphere_start
+from dualtip.supervisor.estimation import measurements
+from dualtip.supervisor.estimation.targets import TargetError, references, resolve
 from dualtip.supervisor.machine.groups import LeafSpec
 from dualtip.supervisor.rig import Reading
 from dualtip.supervisor.tick.context import RunContext
-from dualtip.supervisor.tick.signals import NAN, Signals
+from dualtip.supervisor.tick.signals import Signals
 
 __all__ = ["LATCH", "pushed"]
 
 LATCH = 10
-"""Samples averaged for the sphere's starting centre (2 nm amplitude noise → < 1 nm)."""
+"""Samples averaged per centre estimate (2 nm amplitude noise → < 1 nm)."""
 
 
 def pushed(spec: LeafSpec, run: RunContext):
-    """Fires ``pushed`` when the sphere has rolled the task's x displacement (+ overshoot).
+    """Fires ``pushed`` when the sphere's centre, followed from the amplitude, reaches the
+    task's target in x plus ``push.overshoot``.
 
-    The tapping amplitude is the gap ``A`` between the tip and the sphere, so while the tip
-    is near it the sphere's centre lies ``√((R + A)² − (R − h)²)`` ahead of the tip along
-    x (``R`` the scene's radius, ``h`` the tip's measured height above the substrate); the
-    tip is on the grasp line, so the lateral offset is left out. The centre is latched
-    (mean of ``LATCH`` samples) at the first contact of the leaf; the displacement since
-    then must reach ``target_x − start_x`` plus ``push.overshoot``. Noted: ``push_distance``
-    (m, the displacement measured when it fired).
+    Everything comes from the scene estimate. A target relative to other spheres is resolved
+    again here: where the sphere's line, just measured by Tip I's alignment, meets them. The
+    amplitude gives the gap ``g`` between the tip and the sphere (``measurements.gap``: a
+    tapping tip nudges the sphere ahead of it, keeping about the residual amplitude's gap),
+    so the centre lies ``√((R + g)² − (R − h)²)`` ahead of the tip along x (``R`` the
+    estimated radius, ``h`` the tip's measured height above the substrate; the tip is on
+    the grasp line). Tip I is at ``−nanostage`` plus its frame's origin, measured at its
+    alignment. The mean of ``LATCH`` successive estimates is compared with the goal; then
+    the scene estimate puts the sphere there (``measurements.pushed``). Noted:
+    ``push_distance`` (m, the displacement from the estimate at the start).
     """
-    task = run.task
-    radius = run.scene.radius(task.task.sphere)
-    below = radius - task.notes.get("tip_height_I", run.config.alignment.h0)
-    goal = task.task.target[0] - sphere_start(run)[0] + run.config.push.overshoot
+    task, scene = run.task, run.scene
+    sphere = task.task.sphere
+    radius = scene.radius(sphere)
+    height = task.notes.get("tip_height_I", run.config.alignment.h0)
+    below = radius - height
+    start_x = scene.centre(sphere)[0]
+    if references(task.task.target):
+        try:
+            task.target = resolve(task.task, scene.resting())
+        except TargetError as error:
+            task.notes["target_kept"] = f"{error}: pushing to the target resolved at the start"
+    goal = task.target[0] + run.config.push.overshoot
+    origin = task.frames["I"][0]
     touching = task.free_amplitude["I"] - run.config.alignment.detect_drop
-    latch = [0.0, 0, NAN]
-    """Sum of centre estimates, their count, the latched start (m, tip frame)."""
+    sigma = measurements.beyond_sigma(radius, scene.radius_sigma(sphere), height, 0.0)
+    window = [0.0, 0]
+    """Sum of the centre estimates in the current window, their count."""
 
     def check(reading: Reading, sig: Signals) -> str | None:
         amplitude = sig.amplitude
         if amplitude > touching:
             return None
-        reach = radius + amplitude
-        centre = sig.tip_x + sig.approach * math.sqrt(max(reach * reach - below * below, 0.0))
-        if latch[2] != latch[2]:
-            latch[0] += centre
-            latch[1] += 1
-            if latch[1] >= LATCH:
-                latch[2] = latch[0] / latch[1]
+        reach = radius + measurements.gap(amplitude)
+        ahead = math.sqrt(max(reach * reach - below * below, 0.0))
+        window[0] += origin - reading.nanostage[0] + ahead
+        window[1] += 1
+        if window[1] < LATCH:
             return None
-        travelled = sig.approach * (centre - latch[2])
-        if travelled < goal:
+        centre = window[0] / window[1]
+        window[0], window[1] = 0.0, 0
+        if centre < goal:
             return None
-        task.notes["push_distance"] = float(travelled)
+        task.notes["push_distance"] = float(centre - start_x)
+        measurements.pushed(run, start_x, centre, sig.t, sigma)
         return "pushed"
 
     return check

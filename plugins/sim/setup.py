@@ -12,7 +12,7 @@ from dualtip.plugins.sim.operator import SimOperator, register
 from dualtip.plugins.sim.rig import Controls, SimRig, VirtualClock, seeded
 from dualtip.plugins.sim.world import Sphere, World
 from dualtip.supervisor.inputs.rig_config import RigConfig, load_model
-from dualtip.supervisor.inputs.yaml_lines import InputError
+from dualtip.supervisor.inputs.yaml_lines import InputError, locate
 from dualtip.supervisor.registry import SetupRequest
 from dualtip.supervisor.rig import Setup
 
@@ -49,8 +49,21 @@ def sim_config(request: SetupRequest) -> SimConfig:
 
 
 def check_request(rig: RigConfig, request: SetupRequest) -> None:
-    """``make_setup.validate``: check the simulation configuration without building the rig."""
-    sim_config(request)
+    """``make_setup.validate``: check the simulation configuration without building the rig
+    (``map_offsets`` must name spheres of the scene)."""
+    sim = sim_config(request)
+    known = {s.id for s in request.scene.spheres}
+    for sphere in sim.map_offsets:
+        if sphere not in known:
+            written_at = request.options.get("sim_overrides_at")
+            key = ("map_offsets", sphere)
+            if written_at is not None:
+                key = (*written_at.key, *key)
+                where = written_at.path, locate(key, written_at.lines).line
+            else:
+                where = request.sim_path, None
+            raise InputError(*where, ".".join(key), f"unknown sphere {sphere!r}; the scene "
+                                                    f"has {', '.join(sorted(known))}")
 
 
 def make_setup(rig: RigConfig, request: SetupRequest) -> Setup:

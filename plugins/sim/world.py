@@ -18,6 +18,7 @@ import numpy as np
 from dualtip.plugins.sim.config import SimConfig
 from dualtip.plugins.sim.contacts import separate
 from dualtip.plugins.sim.grip import Grip
+from dualtip.plugins.sim.judge import judged
 from dualtip.plugins.sim.stages import ClosedLoopStage, ManualStage, Piezotube
 from dualtip.supervisor.inputs.rig_config import RigConfig
 
@@ -78,6 +79,9 @@ class World:
         self.faults: list = []
         self.alignment: dict[tuple[int, str], float] = {}
         """|y_tip − y_centre| (m) when the operator confirmed contact, by (task, tip)."""
+        self.lines: dict[int, tuple[float, float]] = {}
+        """The sphere's x, y (m) when the operator confirmed Tip I's contact, by task: where a
+        push starts and the line it moves it along."""
 
     # -- geometry -----------------------------------------------------------------------
 
@@ -123,18 +127,15 @@ class World:
         return gap, nearest
 
     def report(self, context) -> dict:
-        """Ground truth for the run summary: where the task's sphere ended up (sample frame).
-
-        ``error_nm`` is the distance in the x–y plane between the final centre and the
-        task's target. Only the summary and benchmarks call this, never the loop.
+        """Ground truth for the run summary: where the task's sphere ended up (sample frame)
+        and the verdict on it (``judge.judged``: error to the true target, misplaced, pocket).
+        Only the summary and benchmarks call this, never the loop.
         """
         sphere = self.sphere(context.task.sphere)
-        tx, ty = context.task.target[0], context.task.target[1]
-        x, y, z = sphere.centre
         report = {
-            "final_m": [x, y, z],
+            "final_m": list(sphere.centre),
             "radius_m": sphere.radius,
-            "error_nm": math.hypot(x - tx, y - ty) * 1e9,
+            **judged(context, self.spheres, self.lines.get(context.index)),
         }
         alignment = {}
         for tip in TIPS:
@@ -161,7 +162,10 @@ class World:
             return
         tip = group[len("align"):]
         _, y, _ = self.tip_in_sample(tip)
-        self.alignment[(task_index, tip)] = abs(y - self.sphere(sphere_id).centre[1])
+        centre = self.sphere(sphere_id).centre
+        self.alignment[(task_index, tip)] = abs(y - centre[1])
+        if tip == "I":
+            self.lines[task_index] = (centre[0], centre[1])
 
     # -- dynamics -----------------------------------------------------------------------
 

@@ -6,9 +6,13 @@ the trial seed also seeding the simulator (noise, the ±50 % spread of W, the mi
 bias, drift). The layout follows ``protocols/pyramid.yaml`` (its header derives it):
 
 - radii uniform in 2–3 µm, one per sphere;
-- the first layer a triangle of touching spheres (sides ``r_i + r_j + CLEARANCE``): sphere 3
-  level with sphere 2 at its −x side, sphere 1 above them; sphere 4's target the pocket
-  where a sphere of radius ``r4`` touches all three (`pocket`); the pocket at (0, 0);
+- the first layer a triangle of spheres on the substrate, each pair's surfaces
+  ``CLEARANCE`` apart: sphere 3 level with sphere 2 at its −x side, sphere 1 above them;
+  sphere 4 in the pocket where a sphere of radius ``r4`` touches all three
+  (``layout.pocket``); the pocket at (0, 0). Only sphere 1's target is a point: sphere 2
+  is placed touching sphere 1 at the angle of that triangle, sphere 3 pushed along +x
+  until it touches sphere 1 or 2, sphere 4 placed in the pocket of the three, each
+  resolved by the run from its scene estimate;
 - sphere 1 starts at the shipped displacement from its target, sphere 2 ``APPROACH`` from
   its target on the far side from sphere 1, each jittered by ±``JITTER`` in x and y;
   sphere 3 starts ``PUSH`` at −x of its notch (pushed along +x); sphere 4 starts
@@ -25,8 +29,10 @@ must clear the highest point of its path over the first layer by ``MARGIN`` whil
 ``HANG`` below its pick-up height at that lift; every task's
 displacement and their running sum within the nanostage's x–y travel.
 
-A trial succeeds when the run ends in ``done`` with every sphere ``placed``/``pushed`` within
-``TOLERANCE`` of its target in x–y (the simulator's truth). Reported: ``success_rate``,
+A trial succeeds when the run is ``ok``: it ends in ``done`` with every sphere ``placed`` or
+``pushed`` within its tolerance (the rig's ``scene_estimate.tolerance``) of its target, as
+the simulator's truth judges it (a relative target resolved from where the other spheres
+truly are). Reported: ``success_rate``,
 ``failures`` (seed, reason), per-sphere median simulated time of its task (first event of
 the task to the first event after it), median simulated and wall time per trial, ``rtf``
 (total simulated / total wall time; ``rtf_median`` per trial), placement errors (x–y, nm:
@@ -45,18 +51,20 @@ import numpy as np
 import yaml
 from dualtip.supervisor.bench import benchmark
 from dualtip.supervisor.cli.main import positive
+from dualtip.supervisor.estimation.layout import pocket
 from dualtip.supervisor.inputs.rig_config import RigConfig, load_model
 from dualtip.supervisor.inputs.yaml_lines import InputError
 from dualtip.supervisor.run import RunOptions, prepare, summarise
 
-__all__ = ["PlanRefused", "pocket", "pyramid_bench", "pyramid_protocol", "run_trial", "saddle"]
+__all__ = ["PlanRefused", "pyramid_bench", "pyramid_protocol", "run_trial", "saddle"]
 
 ROOT = Path(__file__).resolve().parents[2]
 RIG = ROOT / "config" / "rig.yaml"
 SIM = ROOT / "config" / "sim.yaml"
 IDS = ("s1", "s2", "s3", "s4")
 CLEARANCE = 20e-9
-"""m: gap between neighbouring first-layer spheres (as in protocols/pyramid.yaml)."""
+"""m: gap between the surfaces of neighbouring first-layer spheres (the ``gap`` of their
+touching targets, as in protocols/pyramid.yaml)."""
 PUSH = 2.5e-6
 """m: how far sphere 3 is pushed along +x into its notch."""
 APPROACH = 12e-6
@@ -73,9 +81,6 @@ HANG = 0.25e-6
 """m: how far a carried sphere hangs below its pick-up height after the pull-off and slide."""
 MARGIN = 50e-9
 """m: least clearance of sphere 4's bottom over the first layer the plan accepts."""
-TOLERANCE = 150e-9
-"""m: x–y distance from its target within which a sphere counts as placed (SPEC §5's
-Must-show)."""
 MAX_TIME = 600.0
 """s: simulated-time limit of a trial."""
 
@@ -86,31 +91,17 @@ class PlanRefused(ValueError):
 
 def _triangle(r: tuple[float, ...]) -> np.ndarray:
     """First-layer centres (x, y, z=r), rows s1, s2, s3: s3 level with s2 at its −x side,
-    s1 above; sides ``r_i + r_j + CLEARANCE``. Origin at s3."""
-    d12, d13, d23 = (r[0] + r[1] + CLEARANCE, r[0] + r[2] + CLEARANCE,
-                     r[1] + r[2] + CLEARANCE)
+    s1 above; each pair's surfaces ``CLEARANCE`` apart (the horizontal distance of spheres
+    of different radii on the substrate is ``√((r_i + r_j + gap)² − (r_i − r_j)²)``).
+    Origin at s3."""
+
+    def apart(i: int, j: int) -> float:
+        return math.sqrt((r[i] + r[j] + CLEARANCE) ** 2 - (r[i] - r[j]) ** 2)
+
+    d12, d13, d23 = apart(0, 1), apart(0, 2), apart(1, 2)
     x1 = (d13**2 - d12**2 + d23**2) / (2.0 * d23)
     y1 = math.sqrt(d13**2 - x1**2)
     return np.array([[x1, y1, r[0]], [d23, 0.0, r[1]], [0.0, 0.0, r[2]]])
-
-
-def pocket(centres: np.ndarray, radii: tuple[float, ...], r4: float) -> np.ndarray:
-    """Centre (m) of a sphere of radius ``r4`` touching the three spheres at ``centres``
-    (radii ``radii``) from above: trilateration of distances ``r_i + r4``."""
-    p1, p2, p3 = centres
-    reach = [radius + r4 for radius in radii]
-    ex = (p2 - p1) / np.linalg.norm(p2 - p1)
-    i = float(ex @ (p3 - p1))
-    ey = p3 - p1 - i * ex
-    ey /= np.linalg.norm(ey)
-    ez = np.cross(ex, ey)
-    d = float(np.linalg.norm(p2 - p1))
-    j = float(ey @ (p3 - p1))
-    x = (reach[0]**2 - reach[1]**2 + d * d) / (2.0 * d)
-    y = (reach[0]**2 - reach[2]**2 + i * i + j * j) / (2.0 * j) - i * x / j
-    z = math.sqrt(reach[0]**2 - x * x - y * y)
-    candidates = [p1 + x * ex + y * ey + sign * z * ez for sign in (1.0, -1.0)]
-    return max(candidates, key=lambda c: c[2])
 
 
 def _resting(xy: np.ndarray, r4: float, centres: np.ndarray, radii) -> float:
@@ -162,7 +153,7 @@ def pyramid_protocol(seed: int, feedback: str = "assist", rig: RigConfig | None 
     rng = np.random.default_rng([seed, 5])
     radii = tuple(float(r) for r in rng.uniform(2e-6, 3e-6, 4))
     layer = _triangle(radii[:3])
-    top = pocket(layer, radii[:3], radii[3])
+    top = np.array(pocket(list(zip(layer, radii[:3], strict=True)), radii[3]))
     layer[:, :2] -= top[:2]
     top[:2] = 0.0
     targets = {sphere: layer[k, :2] for k, sphere in enumerate(IDS[:3])} | {"s4": top[:2]}
@@ -193,15 +184,17 @@ def pyramid_protocol(seed: int, feedback: str = "assist", rig: RigConfig | None 
     weakest = (sim.grip.residual_fraction * 2.0 * math.pi * radii[3] * adhesion.work
                * (1.0 - adhesion.spread))
     k_z = alpha_f * weakest / (lift + LIFT_BEYOND)
+    angle = math.degrees(math.atan2(away[1], away[0])) % 360.0
     tasks: list[dict] = [
-        {"kind": "pick_place", "sphere": "s1", "target": targets["s1"], "feedback": feedback},
-        {"kind": "pick_place", "sphere": "s2", "target": targets["s2"], "feedback": feedback},
-        {"kind": "push", "sphere": "s3", "target": targets["s3"]},
-        {"kind": "pick_place", "sphere": "s4", "target": targets["s4"], "feedback": feedback,
-         "place_on": "spheres", "k_z": k_z},
+        {"kind": "pick_place", "sphere": "s1", "target": [float(v) for v in targets["s1"]],
+         "feedback": feedback},
+        {"kind": "pick_place", "sphere": "s2", "feedback": feedback,
+         "target": {"touching": "s1", "angle": f"{angle:.9g} deg", "gap": CLEARANCE}},
+        {"kind": "push", "sphere": "s3", "target": {"touching": ["s1", "s2"],
+                                                     "gap": CLEARANCE}},
+        {"kind": "pick_place", "sphere": "s4", "target": {"pocket": ["s1", "s2", "s3"]},
+         "feedback": feedback, "place_on": "spheres", "k_z": k_z},
     ]
-    for task in tasks:
-        task["target"] = [float(v) for v in task["target"]]
     return {
         "name": f"pyramid bench trial {seed}",
         "rig": str(RIG),
@@ -244,18 +237,18 @@ def run_trial(seed: int, feedback: str, workdir: Path, max_time: float = MAX_TIM
         return {"seed": seed, "ok": False, "planned": False, "reason": f"invalid: {error}"}
     run.loop.run()
     summary = summarise(run)
-    errors = {t["sphere"]: t["error_nm"] for t in summary["tasks"]}
-    bad = [f"{t['sphere']} {t['outcome']}" + (f" {t['error_nm']:.0f} nm off"
-                                              if t["error_nm"] > TOLERANCE * 1e9 else "")
-           for t in summary["tasks"]
-           if t["outcome"] not in ("placed", "pushed") or t["error_nm"] > TOLERANCE * 1e9]
+    errors = {t["sphere"]: t["error_nm"] for t in summary["tasks"]
+              if t.get("error_nm") is not None}
     reason = []
-    if not summary["ok"]:
+    if summary["final_state"] != "done":
         reason.append(f"final state {summary['final_state']}"
                       + (f" ({summary.get('fault') or summary.get('reason')})"
                          if summary.get("fault") or summary.get("reason") else ""))
-    reason.extend(bad)
-    return {"seed": seed, "ok": not reason, "planned": True, "reason": "; ".join(reason) or None,
+    reason.extend(f"{t['sphere']} {t['outcome']}" + (
+        f" {t['error_nm']:.0f} nm off" if t.get("error_nm") is not None else "")
+        for t in summary["tasks"] if t["outcome"] not in ("placed", "pushed"))
+    return {"seed": seed, "ok": summary["ok"] and not reason, "planned": True,
+            "reason": "; ".join(reason) or None,
             "sim_time_s": summary["sim_time_s"], "wall_time_s": summary["wall_time_s"],
             "task_times_s": _task_times(run.events, summary["sim_time_s"]),
             "errors_nm": errors}
@@ -287,7 +280,8 @@ def summarise_trials(trials: list[dict], feedback: str) -> dict:
         "placement_error_median_nm": _median(errors),
         "placement_error_p95_nm": float(np.percentile(errors, 95)) if len(errors) else None,
         "placement_error_median_nm_per_sphere": {
-            sphere: _median([t["errors_nm"][sphere] for t in run]) for sphere in IDS},
+            sphere: _median([t["errors_nm"][sphere] for t in run if sphere in t["errors_nm"]])
+            for sphere in IDS},
     }
 
 

@@ -11,13 +11,88 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 from dualtip.supervisor.inputs.rig_config import Model, OverridesAt, RigConfig, load_model
-from dualtip.supervisor.inputs.units import Length, Stiffness
+from dualtip.supervisor.inputs.units import Angle, Length, Stiffness
 from dualtip.supervisor.inputs.yaml_lines import InputError, load_yaml
-from pydantic import Field
+from pydantic import Discriminator, Field, Tag, model_validator
 
-__all__ = ["Loaded", "PickPlace", "Protocol", "Push", "Scene", "SphereSpec", "load_protocol"]
+__all__ = [
+    "Loaded",
+    "PickPlace",
+    "Pocket",
+    "Protocol",
+    "Push",
+    "Scene",
+    "SphereSpec",
+    "Target",
+    "Touching",
+    "load_protocol",
+]
 
 XY = tuple[Length, Length]
+
+
+class Touching(Model):
+    """A target beside other spheres, on the substrate, their surfaces ``gap`` apart.
+
+    Placed: touching one sphere, the centre at ``angle`` from +x in the x–y plane; or
+    touching two, at the one of the two such points nearer to where the sphere is when the
+    task starts. Pushed (a push moves its sphere along +x on its own line): where that line
+    first brings it into touch with the sphere, or the first of the two it meets.
+    """
+
+    touching: str | list[str] = Field(description="the sphere id, or two ids")
+    angle: Angle | None = Field(None, description="direction from the one sphere, rad "
+                                "(written with its unit: 240 deg); placing beside one only")
+    gap: Length = Field(0.0, ge=0, description="space left between the surfaces, m")
+
+    @property
+    def spheres(self) -> tuple[str, ...]:
+        return (self.touching,) if isinstance(self.touching, str) else tuple(self.touching)
+
+    @model_validator(mode="after")
+    def _one_or_two(self) -> Touching:
+        count = len(self.spheres)
+        if count not in (1, 2):
+            raise ValueError(f"touching names one sphere or two; got {count}")
+        if count == 2 and self.angle is not None:
+            raise ValueError("touching two spheres takes no angle: the point is fixed by both")
+        return self
+
+
+class Pocket(Model):
+    """A target resting on three spheres: where a sphere of this one's radius touches all
+    three, from above."""
+
+    pocket: list[str] = Field(description="the three sphere ids")
+
+    @property
+    def spheres(self) -> tuple[str, ...]:
+        return tuple(self.pocket)
+
+    @model_validator(mode="after")
+    def _three(self) -> Pocket:
+        if len(self.pocket) != 3:
+            raise ValueError(f"a pocket rests on exactly 3 spheres; got {len(self.pocket)}")
+        return self
+
+
+def _target_form(value: Any) -> str | None:
+    if isinstance(value, Touching) or (isinstance(value, dict) and "touching" in value):
+        return "target[touching]"
+    if isinstance(value, Pocket) or (isinstance(value, dict) and "pocket" in value):
+        return "target[pocket]"
+    return None if isinstance(value, dict) else "target[xy]"
+
+
+Target = Annotated[
+    Annotated[XY, Tag("target[xy]")] | Annotated[Touching, Tag("target[touching]")]
+    | Annotated[Pocket, Tag("target[pocket]")],
+    Discriminator(_target_form, custom_error_type="target_form",
+                  custom_error_message="a target is [x, y], {touching: ...} or {pocket: [...]}"),
+]
+"""Where a task puts its sphere: a point ``(x, y)`` of the sample frame (m), or relative to
+other spheres (``Touching``, ``Pocket``), resolved from the scene estimate when the task
+starts (``dualtip.supervisor.estimation.targets``)."""
 
 
 class SphereSpec(Model):
@@ -41,7 +116,10 @@ class Scene(Model):
 
 class TaskBase(Model):
     sphere: str = Field(min_length=1)
-    target: XY
+    target: Target
+    tolerance: Length | None = Field(
+        None, gt=0, description="x–y distance to the target it may end at, m (default: the "
+        "rig's scene_estimate.tolerance)")
     confirm: bool = Field(False, description="wait for the operator at each phase boundary")
     estimator: str | None = Field(None, min_length=1,
                                   description="guide estimator, overrides the rig's default")

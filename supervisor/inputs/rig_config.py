@@ -17,6 +17,7 @@ from dualtip.supervisor.inputs.units import (
     Length,
     LengthPerVolt,
     LengthRate,
+    RandomWalk,
     Stiffness,
     Time,
 )
@@ -35,6 +36,7 @@ __all__ = [
     "PiezotubeModel",
     "RigConfig",
     "Safety",
+    "SceneEstimate",
     "Stage",
     "load_model",
     "validate_model",
@@ -184,8 +186,25 @@ class Push(Model):
     """Pushing a sphere along the substrate with Tip I (``push`` task)."""
 
     back_off: Length = Field(1.5e-6, gt=0, description="Tip I backs off this far after a push, m")
-    overshoot: Length = Field(30e-9, ge=0,
-                              description="push this far past the target: seats it on a layer, m")
+    overshoot: Length = Field(0.0, ge=0, description="push this far past the target, m")
+
+
+class SceneEstimate(Model):
+    """The scene estimate (SPEC §7, ``dualtip.supervisor.estimation.scene``): how good the
+    protocol's map is, how fast an estimate ages, where the stages sit in the sample frame,
+    and how close to its target a sphere must end."""
+
+    map_sigma: Length = Field(0.3e-6, gt=0,
+                              description="per-axis σ of the map's sphere centres, m")
+    map_radius_sigma: Length = Field(0.2e-6, gt=0, description="σ of the map's radii, m")
+    drift: RandomWalk = Field(
+        1e-9, ge=0, description="sample drift against the tips, a random walk, m/√s: an "
+        "estimate's variance grows by its square per second")
+    registration: Vec3 = Field(
+        (0.0, 0.0, 0.0), description="sample-frame position of the motorized stage's origin "
+        "with the nanostage at zero, m (calibrated): Tip I is at motorized − nanostage + this")
+    tolerance: Length = Field(150e-9, gt=0,
+                              description="x–y distance to its target a task may end at, m")
 
 
 class RigConfig(Model):
@@ -201,6 +220,7 @@ class RigConfig(Model):
     push: Push = Push()
     safety: Safety
     piezotube_model: PiezotubeModel = Field(default_factory=PiezotubeModel)
+    scene_estimate: SceneEstimate = Field(default_factory=SceneEstimate)
     rate: Frequency = Field(gt=0, le=10_000, description="tick rate of the loop, Hz")
 
 

@@ -13,6 +13,7 @@ from typing import Annotated
 from pydantic import BeforeValidator
 
 __all__ = [
+    "Angle",
     "Damping",
     "Dimensionless",
     "Force",
@@ -21,6 +22,7 @@ __all__ = [
     "LengthPerVolt",
     "LengthRate",
     "Mass",
+    "RandomWalk",
     "Stiffness",
     "SurfaceEnergy",
     "Time",
@@ -64,6 +66,16 @@ def _unit(unit: str):
     return BeforeValidator(lambda value: parse_quantity(value, unit))
 
 
+def _angle(value: object) -> float:
+    """An angle must say its unit ("240 deg", "1.2 rad"): a bare number is ambiguous."""
+    if not isinstance(value, str):
+        raise ValueError("write an angle with its unit, e.g. 240 deg")
+    angle = parse_quantity(value, "rad")
+    if _registry().Quantity(value.strip().replace("µ", "u")).unitless:
+        raise ValueError(f"{value!r} has no unit: write an angle with one, e.g. 240 deg")
+    return angle
+
+
 Length = Annotated[float, _unit("m")]
 LengthRate = Annotated[float, _unit("m/s")]
 Time = Annotated[float, _unit("s")]
@@ -75,3 +87,7 @@ Mass = Annotated[float, _unit("kg")]
 SurfaceEnergy = Annotated[float, _unit("J/m^2")]
 LengthPerVolt = Annotated[float, _unit("m/V")]
 Dimensionless = Annotated[float, _unit("")]
+RandomWalk = Annotated[float, _unit("m/s^0.5")]
+"""A random walk's amplitude, m/√s: its variance grows by its square per second."""
+Angle = Annotated[float, BeforeValidator(_angle)]
+"""An angle in rad, written with its unit."""

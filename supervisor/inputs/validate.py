@@ -11,6 +11,10 @@ Two spheres overlap when their centres are closer than the sum of their radii le
 ``CONTACT_TOLERANCE``; a sphere touches a surface when it is within that tolerance of it.
 The sample moves under fixed tips, so a task's displacement (target − where the sphere is
 when the task starts) must lie within ±travel/2 of the nanostage in x and y.
+
+These checks are about the map: each task's target is resolved (``targets.resolve``) from
+the map moved by the earlier tasks' targets. The run plans from its scene estimate instead,
+resolving relative targets again when each task starts.
 """
 
 from __future__ import annotations
@@ -21,6 +25,8 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from dualtip.supervisor.estimation.layout import support_height
+from dualtip.supervisor.estimation.targets import TargetError, references, resolve
+from dualtip.supervisor.inputs.protocol import Pocket, Touching
 from dualtip.supervisor.inputs.rig_config import RigConfig
 from dualtip.supervisor.inputs.yaml_lines import InputError, LineMap, locate
 from dualtip.supervisor.machine.groups import TASK_GROUPS
@@ -115,6 +121,51 @@ def _check_resting(report: _Report, index: int, sphere, centre, spheres) -> None
                     "rests on no other sphere")
 
 
+def _reference_keys(task, index: int) -> list[tuple]:
+    """The key path of each sphere id a relative target names, in order."""
+    target, at = task.target, ("tasks", index, "target")
+    if isinstance(target, Pocket):
+        return [(*at, "pocket", j) for j in range(len(target.pocket))]
+    if isinstance(target.touching, str):
+        return [(*at, "touching")]
+    return [(*at, "touching", j) for j in range(len(target.touching))]
+
+
+def _check_references(report: _Report, index: int, task, where) -> bool:
+    """A relative target names known spheres, each once, never its own; True if it does."""
+    names = references(task.target)
+    if not names:
+        return True
+    known = ", ".join(where)
+    good = True
+    for j, (name, key) in enumerate(zip(names, _reference_keys(task, index), strict=True)):
+        if name == task.sphere:
+            report.add(key, f"the target of sphere {name!r} cannot be relative to itself")
+        elif name not in where:
+            report.add(key, f"unknown sphere {name!r} in the target; the scene has {known}")
+        elif name in names[:j]:
+            report.add(key, f"sphere {name!r} is named twice in the target")
+        else:
+            continue
+        good = False
+    target, at = task.target, ("tasks", index, "target")
+    if isinstance(target, Touching):
+        if task.kind == "push" and target.angle is not None:
+            report.add((*at, "angle"), "a push moves its sphere along +x on its own line: "
+                                       "its target touches where that line meets, no angle")
+            good = False
+        elif task.kind != "push" and len(names) == 1 and target.angle is None:
+            report.add((*at, "touching"), "placed beside one sphere, a target needs an angle "
+                                          "(e.g. angle: 240 deg)")
+            good = False
+        if getattr(task, "place_on", "substrate") == "spheres":
+            report.add(("tasks", index, "place_on"),
+                       "a touching target lies on the substrate: place_on: spheres needs "
+                       "[x, y] or a pocket")
+            good = False
+    return good
+
+
 def _check_tasks(report: _Report, protocol, rig: RigConfig) -> None:
     scene = protocol.scene
     where = {s.id: (_centre(s), s.radius) for s in scene.spheres}
@@ -125,38 +176,45 @@ def _check_tasks(report: _Report, protocol, rig: RigConfig) -> None:
             report.add(("tasks", index, "sphere"),
                        f"unknown sphere {task.sphere!r}; the scene has {known}")
             continue
+        if not _check_references(report, index, task, where):
+            continue
+        relative = bool(references(task.target))
         start, radius = where[task.sphere]
-        for axis in (0, 1):
-            shift = task.target[axis] - start[axis]
-            if abs(shift) > half[axis]:
-                report.add(("tasks", index, "target", axis),
-                           f"target is {shift * UM:+.3g} µm from where sphere {task.sphere!r} "
-                           f"starts in {AXES[axis]}; the nanostage reaches "
-                           f"±{half[axis] * UM:.3g} µm")
-        if task.kind == "push":
-            _check_push(report, index, task, start)
-        others = [(c, r, name) for name, (c, r) in where.items() if name != task.sphere]
-        z = radius
-        if getattr(task, "place_on", "substrate") == "spheres":
-            z = support_height(*task.target, radius, [(c, r) for c, r, _ in others])
-            if z is None:
+        if getattr(task, "place_on", "substrate") == "spheres" and not relative:
+            others = [value for name, value in where.items() if name != task.sphere]
+            if support_height(*task.target, radius, others) is None:
                 report.add(("tasks", index, "place_on"),
                            f"no sphere lies under target {_um(task.target)} to place "
                            f"{task.sphere!r} on")
                 continue
-        final = (task.target[0], task.target[1], z)
-        for centre, other_radius, name in others:
+        try:
+            final = resolve(task, where)
+        except TargetError as error:
+            report.add(("tasks", index, "target"), f"{error} (on the map)")
+            continue
+        for axis in (0, 1):
+            shift = final[axis] - start[axis]
+            if abs(shift) > half[axis]:
+                report.add(("tasks", index, "target") + (() if relative else (axis,)),
+                           f"target is {shift * UM:+.3g} µm from where sphere {task.sphere!r} "
+                           f"starts in {AXES[axis]}; the nanostage reaches "
+                           f"±{half[axis] * UM:.3g} µm")
+        if task.kind == "push":
+            _check_push(report, index, task, start, final)
+        for name, (centre, other_radius) in where.items():
+            if name == task.sphere:
+                continue
             gap = _distance(final, centre) - radius - other_radius
             if gap < -CONTACT_TOLERANCE:
                 report.add(("tasks", index, "target"),
-                           f"sphere {task.sphere!r} at {_um(task.target)} would overlap "
+                           f"sphere {task.sphere!r} at {_um(final)} would overlap "
                            f"sphere {name!r} by {-gap * UM:.3g} µm")
         where[task.sphere] = (final, radius)
 
 
-def _check_push(report: _Report, index: int, task, start) -> None:
+def _check_push(report: _Report, index: int, task, start, final) -> None:
     """Tip I pushes from −x: a push moves its sphere towards +x, along its own y."""
-    dx, dy = task.target[0] - start[0], task.target[1] - start[1]
+    dx, dy = final[0] - start[0], final[1] - start[1]
     if dx <= 0.0 or abs(dy) > CONTACT_TOLERANCE:
         report.add(("tasks", index, "target"),
                    f"a push moves sphere {task.sphere!r} towards +x (Tip I pushes from −x): "

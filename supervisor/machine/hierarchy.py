@@ -7,7 +7,10 @@ cached, and the loop runs that cache until the next event.
 
 Callback order (transitions): ``before_state_change`` runs ``_leaving`` (remembers the
 task leaf left for a hold); ``after_state_change`` runs ``_entered``, which builds the new
-phase, shows it on the console and notifies observers.
+phase, shows it on the console (with the ``Screen``: the scene estimate of the task's
+sphere and its target) and notifies observers. Entering a task's first leaf resolves its
+target from the scene estimate (``dualtip.supervisor.estimation.targets``), once; a target
+that cannot be resolved faults the run with the reason.
 
 Holds (``dualtip.supervisor.tick.hold``): ``pause`` from any task state enters ``paused``;
 ``resume`` re-enters the leaf that was paused (a fresh entry: the handle is clutched again,
@@ -24,8 +27,10 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from typing import Any
 
+from dualtip.supervisor.estimation.targets import TargetError, resolve
 from dualtip.supervisor.machine.groups import NEXT, TASK_GROUPS, GroupSpec, LeafSpec
 from dualtip.supervisor.machine.overrides import with_couplings
+from dualtip.supervisor.machine.screen import Screen
 from dualtip.supervisor.rig import Console, Reading
 from dualtip.supervisor.tick.context import RunContext, TaskContext
 from dualtip.supervisor.tick.hold import Hold
@@ -124,7 +129,9 @@ class Supervisor:
     def __init__(self, run: RunContext, console: Console, signals: Signals,
                  notify: Callable[[float, str, str, str], None] | None = None):
         self.run, self.console, self.signals = run, console, signals
+        self.screen = Screen(run, signals)
         self.notify = notify
+        self.refused: str | None = None
         self.reading: Reading | None = None
         self.handle: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self.phase: Phase | None = None
@@ -158,6 +165,7 @@ class Supervisor:
         self._enter_leaf(self.state, "start")
         if self.notify is not None:
             self.notify(reading.t, "start", "", self.state)
+        self._refuse()
 
     def fire(self, event: str, reading: Reading | None = None, handle=None) -> bool:
         """Trigger ``event``; in confirm mode an automatic event waits for ``confirm``.
@@ -177,7 +185,7 @@ class Supervisor:
                 self.pending = event
                 prompt = f"{event}: {AWAITING_CONFIRM}"
                 self.phase = Hold(self.state, prompt, self.run.config.safety.fault_ramp)
-                self.console.show(self.state, prompt, self.signals)
+                self.console.show(self.state, prompt, self.screen)
             return False
         return self.trigger(event)
 
@@ -207,6 +215,24 @@ class Supervisor:
         if self.notify is not None:
             t = self.reading.t if self.reading is not None else 0.0
             self.notify(t, event_data.event.name, source, self.state)
+        self._refuse()
+
+    def _refuse(self) -> None:
+        """A task whose target could not be resolved faults, with the reason."""
+        if self.refused is not None:
+            reason, self.refused = self.refused, None
+            self.fail(reason)
+
+    def _start_task(self, index: int) -> None:
+        """Resolve the task's target from the scene estimate, once, when it starts."""
+        run = self.run
+        context = run.tasks[index]
+        if context.target is not None:
+            return
+        try:
+            context.target = resolve(context.task, run.scene.resting())
+        except TargetError as error:
+            self.refused = f"task {index + 1} ({context.task.sphere}): {error}"
 
     def _enter_leaf(self, state: str, event: str) -> None:
         run = self.run
@@ -214,19 +240,20 @@ class Supervisor:
         if head.startswith("task"):
             index = int(head[4:]) - 1
             run.current = index
+            self._start_task(index)
             group, _, leaf = rest.partition(".")
             spec = with_couplings(run.registry.get("phase_groups", group).leaf(leaf), group,
                                  run.task.task)
         elif state in HOLDS:
             self.phase = Hold(state, self._hold_prompt(state), run.config.safety.fault_ramp)
-            self.console.show(state, self.phase.spec.prompt, self.signals)
+            self.console.show(state, self.phase.spec.prompt, self.screen)
             return
         else:
             spec = IDLE
         self.phase = Phase(state, spec, run, self.reading, self.handle)
         self.phase.latch(run, self.signals)
         prompt = spec.prompt.format(**self._prompt_fields()) if spec.prompt else state
-        self.console.show(state, prompt, self.signals)
+        self.console.show(state, prompt, self.screen)
 
     def _hold_prompt(self, state: str) -> str:
         back = self.return_to or "the start"
@@ -235,16 +262,21 @@ class Supervisor:
         return f"fault: {self.fault_reason}; reset to return to {back}, abort to stop"
 
     def _prompt_fields(self) -> dict[str, Any]:
-        task = self.run.task.task
-        return {"sphere": task.sphere, "target": task.target}
+        context = self.run.task
+        target = context.target
+        where = (f"({target[0] * 1e6:.3f}, {target[1] * 1e6:.3f}) µm" if target is not None
+                 else "its target")
+        return {"sphere": context.task.sphere, "target": where}
 
 
-def new_task_contexts(tasks, couplings) -> list[TaskContext]:
-    """One context per task, with the task's coupling parameters (``k_z`` override)."""
+def new_task_contexts(tasks, couplings, tolerance: float) -> list[TaskContext]:
+    """One context per task, with the task's coupling parameters (``k_z`` override) and its
+    tolerance (m; ``tolerance`` unless the task gives its own)."""
     contexts = []
     for index, task in enumerate(tasks):
         params = couplings
         if getattr(task, "k_z", None) is not None:
             params = couplings.model_copy(update={"k_z": task.k_z})
-        contexts.append(TaskContext(index=index, task=task, couplings=params))
+        contexts.append(TaskContext(index=index, task=task, couplings=params,
+                                    tolerance=task.tolerance or tolerance))
     return contexts

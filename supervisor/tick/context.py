@@ -24,20 +24,27 @@ class Command:
 class TaskContext:
     """Values latched during one task (one sphere), by the phase that measured them.
 
-    Per tip (``"I"``, ``"II"``): the free amplitude ``A0`` (m), the grasp line ``y0`` (m, in
-    that tip's coordinate), the guide fit and its collector. Pick-and-place: the grip forces
-    ``F_I0``, ``F_II0`` and ``F0`` (N), the pull-off height ``z_PO`` (m), the nanostage
-    readback at grasp (m).
+    ``target`` is the centre (x, y, z; m, sample frame) the sphere is to end at, resolved
+    from the scene estimate when the task starts; ``tolerance`` (m) how far from it in x–y
+    it may end. Per tip (``"I"``, ``"II"``): the free amplitude ``A0`` (m), the grasp line
+    ``y0`` (m, in that tip's coordinate), the guide fit and its collector, the full contact
+    (``dualtip.supervisor.estimation.measurements.Contact``) and the sample-frame origin of
+    the tip's frame (x, y; m). Pick-and-place: the grip forces ``F_I0``, ``F_II0`` and
+    ``F0`` (N), the pull-off height ``z_PO`` (m), the nanostage readback at grasp (m).
     """
 
     index: int
     task: Any
     couplings: Couplings
+    tolerance: float = math.nan
+    target: tuple[float, float, float] | None = None
     free_amplitude: dict[str, float] = field(default_factory=dict)
     grasp_line: dict[str, float] = field(default_factory=dict)
     fits: dict[str, Any] = field(default_factory=dict)
     collectors: dict[str, Any] = field(default_factory=dict)
     contact_points: dict[str, Any] = field(default_factory=dict)
+    contacts: dict[str, Any] = field(default_factory=dict)
+    frames: dict[str, tuple[float, float]] = field(default_factory=dict)
     grip: tuple[float, float] = (math.nan, math.nan)
     grip_offset: float = math.nan
     pull_off_height: float = math.nan
@@ -48,7 +55,8 @@ class TaskContext:
 
 @dataclass(slots=True)
 class RunContext:
-    """State shared by all phases of a run: config, the actuators' last set-points."""
+    """State shared by all phases of a run: config, the actuators' last set-points, and the
+    scene estimate (``dualtip.supervisor.estimation.scene.SceneEstimate``) every plan uses."""
 
     config: RigConfig
     registry: Any

@@ -26,7 +26,8 @@ class Signals:
 
     ``amplitude`` and ``force`` are the photodiode selected by the current phase (switch S2);
     ``tip_*`` is the driven point (tip or grasped sphere) in the sample frame; ``approach`` is
-    +1 when the tip approaches objects towards +x (Tip I) and −1 for Tip II.
+    +1 when the tip approaches objects towards +x (Tip I) and −1 for Tip II; ``stage_*`` is
+    the nanostage readback.
     """
 
     t: float = 0.0
@@ -40,6 +41,9 @@ class Signals:
     tip_x: float = 0.0
     tip_y: float = 0.0
     tip_z: float = 0.0
+    stage_x: float = 0.0
+    stage_y: float = 0.0
+    stage_z: float = 0.0
     approach: float = 1.0
     grasp_line: float = NAN
     grip_offset: float = NAN
@@ -61,6 +65,8 @@ class Sensing:
     def update(self, reading: Reading, signals: Signals) -> bool:
         """Convert ``reading`` into ``signals``; return False if any value is not finite."""
         signals.t = reading.t
+        stage = reading.nanostage
+        signals.stage_x, signals.stage_y, signals.stage_z = stage[0], stage[1], stage[2]
         a_I = self._beta_I * reading.amplitude_I
         a_II = self._beta_II * reading.amplitude_II
         f_I = self._gain_I * reading.deflection_I

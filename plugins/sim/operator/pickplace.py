@@ -3,12 +3,10 @@
 The operator squeezes Tip II onto the sphere until the screen shows the grip force, lifts
 (assist: pushes up gently and lets the repulsion help; feel: pulls up against the
 attraction), transports horizontally to the target (feel: at its transport height, or at
-its stacking height over the first layer when the task places onto spheres), reading the
-displacement travelled on the screen (``op.display.tip_x/tip_y``, the supervisor's readback
-since grasp), lowers until the vertical stop and confirms the release. The target comes
-from the protocol (``op.task["target"]``), the start from the scene map, corrected by half
-of Tip II's travel while squeezing (the sphere rolls onto Tip I and centres between the
-tips).
+its stacking height over the first layer when the task places onto spheres), steering
+until the screen shows the carried sphere on the target (``op.display.sphere``, the
+supervisor's estimate of its centre, against ``op.display.target``, the task's target as
+the supervisor resolved it), lowers until the vertical stop and confirms the release.
 """
 
 from __future__ import annotations
@@ -24,7 +22,7 @@ SCREEN_TAU = 0.3
 REFLEX = 0.1
 """s: lag of the hand's pull behind the force it feels."""
 ARRIVED = 5e-9
-"""m: displayed distance to the target the operator accepts."""
+"""m: displayed distance between the carried sphere and the target the operator accepts."""
 
 
 @behaviour("grasp.squeeze")
@@ -33,26 +31,22 @@ class Squeeze(Behaviour):
 
     def start(self, op: SimOperator) -> None:
         super().start(op)
-        op.memory["squeeze_from"] = op.display.tip_x
         op.memory["gripped"] = False
 
     def step(self, op: SimOperator, dt: float) -> None:
         if op.memory["gripped"]:
             return
         if op.display.force <= -op.habits.grip_force:
-            self._plan(op, shift=-0.5 * (op.memory["squeeze_from"] - op.display.tip_x))
+            self._plan(op)
             op.press("confirm")
             return
         op.intent[0] -= 0.5 * op.habits.fine_speed * dt
 
     @staticmethod
-    def _plan(op: SimOperator, shift: float) -> None:
-        """The displacement to carry the sphere by: target − start, the start moved by ``shift``."""
-        task, sphere = op.task, op.scene[op.task["sphere"]]
+    def _plan(op: SimOperator) -> None:
+        """Gripped: forget the last carry; the screen will show where to go."""
         memory = op.memory
         memory["gripped"] = True
-        memory["goal"] = (task["target"][0] - sphere["position"][0] - shift,
-                          task["target"][1] - sphere["position"][1])
         memory["placing"] = False
         memory["arrived_for"] = 0.0
         memory["near"] = False
@@ -95,7 +89,6 @@ class PickPlace(Behaviour):
 
     def _carry(self, op: SimOperator, dt: float, feel: bool) -> None:
         display, memory = op.display, op.memory
-        goal = memory["goal"]
         if memory["placing"]:
             op.intent[2] -= op.habits.fine_speed * dt
         elif feel:
@@ -105,7 +98,8 @@ class PickPlace(Behaviour):
             op.intent[2] += error / op.alpha_d * dt / SCREEN_TAU
         else:
             op.intent[2] = op.hand[2]
-        ex, ey = goal[0] - display.tip_x, goal[1] - display.tip_y
+        (tx, ty, _), (sx, sy, _) = display.target, display.sphere
+        ex, ey = tx - sx, ty - sy
         distance = math.hypot(ex, ey)
         if "handle_goal" not in memory:
             memory["handle_goal"] = (op.intent[0] + ex / op.alpha_d, op.intent[1] + ey / op.alpha_d)

@@ -1,0 +1,203 @@
+"""Measurements that update the scene estimate: alignment, grasp, placement, loss, push.
+
+Called by the detectors and automations that observe them (``dualtip.plugins.detectors``,
+``dualtip.plugins.automations``), with what the supervisor itself measures: the closed-loop
+stages' readbacks, the piezotube commands it sent, the tips' amplitudes, and the rig's
+calibrated ``scene_estimate.registration``. Never the simulator's internals.
+
+Frames (m). The *sample frame* is the protocol's: the substrate's plane, spheres fixed in it
+while nothing touches them. Tip I rides on the motorized stage; the nanostage moves the
+sample under both tips, so Tip I is at ``motorized − nanostage + registration`` in the
+sample frame (sample drift aside: the scene estimate ages for it). The guide records Tip I's
+contact points in its own frame ``−nanostage`` (``guide``), whose origin in the sample frame
+is ``motorized + registration``. Tip II rides on the manual stage (no readback) plus the
+open-loop piezotube: its frame is the piezotube command, whose origin in the sample frame is
+unknown until Tip II touches a sphere whose centre the scene knows (Tip I's alignment just
+measured it): then ``origin = centre + ρ − command`` (Tip II touches from +x).
+
+The amplitude is read as the gap to the surface (``gap``), the model of the guide's
+``known_radius`` estimator and of the ``pushed`` detector: a tip at height ``h`` above the
+substrate with gap ``g`` to a sphere of radius ``R`` resting on it is
+``ρ = √((R + g)² − (R − h)²)`` from its centre's vertical axis.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from dualtip.supervisor.estimation.layout import settled, slide
+from dualtip.supervisor.estimation.sphere_size import sphere_size
+from dualtip.supervisor.tick.context import RunContext
+
+__all__ = ["GAP_SIGMA", "LINE_SIGMA", "Contact", "aligned", "beyond_sigma", "gap", "gripped",
+           "horizontal", "lost", "placed", "pushed", "tip_I_origin"]
+
+GAP_SIGMA = 10e-9
+"""m: σ of a gap read from an averaged amplitude near contact (the amplitude-as-gap model)."""
+LINE_SIGMA = 5e-9
+"""m: least σ of a sphere's y from a guide fit (taps nudge the sphere; the tip drifts)."""
+SLID = 1e-9
+"""m: a pushed sphere's sideways slide beyond which it is placed by the spheres it met."""
+SUPPORT_MARGIN = 50e-9
+"""m: a sphere this close to a placed one's surface supports it (its σ counts)."""
+RELEASE_SIGMA = 20e-9
+"""m: how far the parting tips may roll a released sphere (their squeeze lets go)."""
+
+
+@dataclass(frozen=True, slots=True)
+class Contact:
+    """A tip at full contact on the grasp line: its position in its own frame (x, y; m), its
+    amplitude (m) and the time (s), each averaged over the steady samples."""
+
+    x: float
+    y: float
+    amplitude: float
+    t: float
+
+
+def gap(amplitude: float) -> float:
+    """The tip–surface gap (m) read from a tapping amplitude (m)."""
+    return amplitude
+
+
+def horizontal(radius: float, height: float, gap_m: float = 0.0) -> float:
+    """``ρ`` (m): how far from a resting sphere's vertical axis a tip at ``height`` above its
+    bottom sits at gap ``gap_m``; ``∂ρ/∂R`` follows as ``(gap + height)/ρ``."""
+    reach, below = radius + gap_m, radius - height
+    return math.sqrt(max(reach * reach - below * below, 0.0))
+
+
+def beyond_sigma(radius: float, radius_sigma: float, height: float, gap_m: float) -> float:
+    """σ (m) of a centre placed ``horizontal(radius, height, gap_m)`` beyond a tip: from the
+    radius's σ and ``GAP_SIGMA``."""
+    rho = max(horizontal(radius, height, gap_m), 1e-12)
+    return math.hypot((gap_m + height) / rho * radius_sigma, (radius + gap_m) / rho * GAP_SIGMA)
+
+
+def tip_I_origin(run: RunContext, motorized) -> tuple[float, float]:
+    """Sample-frame origin (x, y; m) of Tip I's frame ``−nanostage``: the motorized readback
+    (averaged: it reads to ≈ 12 nm per sample) plus the registration."""
+    registration = run.config.scene_estimate.registration
+    return motorized[0] + registration[0], motorized[1] + registration[1]
+
+
+def _height(run: RunContext, tip: str) -> float:
+    return run.task.notes.get(f"tip_height_{tip}", run.config.alignment.h0)
+
+
+def _radius(run: RunContext, tip: str, t: float) -> None:
+    """Fuse the radius the tip's contact points give (``sphere_size``) into the scene; the
+    sphere rests on the substrate (an alignment at ``h0`` above it says so): z is its radius."""
+    task, scene = run.task, run.scene
+    sphere = task.task.sphere
+    points, amplitudes = task.contact_points[tip]
+    size = sphere_size(points, [gap(a) for a in amplitudes], _height(run, tip),
+                       scene.radius(sphere), scene.radius_sigma(sphere))
+    scene.measure(sphere, t, "alignment", radius=(size.radius, size.radius_sigma))
+    scene.on_substrate(sphere, t, "alignment")
+
+
+def aligned(run: RunContext, tip: str, contact: Contact, motorized) -> None:
+    """A tip reached full contact: what its alignment measured of the task's sphere.
+
+    Both tips: the radius from the contact points. Tip I: the centre's y is the grasp line
+    (the guide's fit, in the sample frame), its x the contact plus ``ρ``; fused with what
+    the scene knew. Tip II: its frame is registered to the sample by the centre just
+    measured (``task.frames["II"]``). ``motorized``: the motorized readback (x, y; m)
+    averaged while Tip I aligned (it stays put). Needs the tip's guide fit.
+    """
+    task, scene = run.task, run.scene
+    sphere = task.task.sphere
+    task.contacts[tip] = contact
+    _radius(run, tip, contact.t)
+    radius, radius_sigma = scene.radius(sphere), scene.radius_sigma(sphere)
+    height = _height(run, tip)
+    g = gap(contact.amplitude)
+    rho = horizontal(radius, height, g)
+    x_sigma = beyond_sigma(radius, radius_sigma, height, g)
+    fit = task.fits[tip]
+    if tip == "I":
+        ox, oy = tip_I_origin(run, motorized)
+        task.frames["I"] = (ox, oy)
+        scene.measure(sphere, contact.t, "alignment",
+                      x=(contact.x + ox + rho, x_sigma),
+                      y=(fit.y0 + oy, math.hypot(fit.y0_std, LINE_SIGMA)))
+        return
+    cx, cy, _ = scene.centre(sphere)
+    task.frames["II"] = (cx + rho - contact.x, cy - fit.y0)
+
+
+def gripped(run: RunContext, stage, motorized, piezotube: float, t: float) -> None:
+    """The grip is recorded (nanostage and motorized readbacks ``stage``, ``motorized``,
+    Tip II's piezotube x as sent; m): the sphere is carried from here.
+
+    Squeezed between the tips it centres between them: its x is the tips' midpoint plus
+    half the difference of their ``ρ`` at contact (each tip sits at its own height). Tip I
+    is at ``−nanostage`` plus its frame's origin (measured at its alignment, else from
+    ``motorized``), Tip II at its command plus its registered origin. Without Tip II's
+    registration the centre is ``ρ`` beyond Tip I.
+    """
+    task, scene = run.task, run.scene
+    sphere = task.task.sphere
+    radius = scene.radius(sphere)
+    origin = task.frames.get("I") or tip_I_origin(run, motorized)
+    tip_I = origin[0] - stage[0]
+    rho_I = horizontal(radius, _height(run, "I"))
+    x = tip_I + rho_I
+    if "II" in task.frames:
+        tip_II = piezotube + task.frames["II"][0]
+        x = 0.5 * (tip_I + tip_II) + 0.5 * (rho_I - horizontal(radius, _height(run, "II")))
+    sx, _, _ = scene.sigma(sphere, t)
+    scene.move(sphere, t, "alignment", x=(x, sx))
+    scene.pick(sphere, stage)
+
+
+def placed(run: RunContext, stage, t: float) -> None:
+    """The carried sphere is set down (nanostage ``stage``, m): it stays where it was carried
+    to, on the substrate; for ``place_on: spheres`` it comes to rest on the estimated spheres
+    under it (``layout.settled``: in their pocket when it is let go over one), as uncertain
+    as they are. Its x–y σ grows by ``RELEASE_SIGMA``."""
+    task, scene = run.task, run.scene
+    sphere = task.task.sphere
+    radius, radius_sigma = scene.radius(sphere), scene.radius_sigma(sphere)
+    if getattr(task.task, "place_on", "substrate") != "spheres":
+        scene.put(sphere, stage, t, "placement", z=(radius, radius_sigma),
+                  extra_sigma=RELEASE_SIGMA)
+        return
+    x, y, _ = scene.centre(sphere, stage)
+    others = scene.resting(exclude=sphere)
+    rest = settled(x, y, radius, list(others.values()))
+    spread = max((max(scene.sigma(name, t)) for name, (centre, other) in others.items()
+                  if math.dist(rest, centre) < radius + other + SUPPORT_MARGIN), default=0.0)
+    sx, sy, _ = scene.sigma(sphere, t)
+    scene.move(sphere, t, "placement", x=(rest[0], math.hypot(sx, spread, RELEASE_SIGMA)),
+               y=(rest[1], math.hypot(sy, spread, RELEASE_SIGMA)),
+               z=(rest[2], math.hypot(radius_sigma, spread)))
+
+
+def lost(run: RunContext, stage, t: float) -> None:
+    """The carried sphere slipped out (nanostage ``stage``, m): it fell near where it was
+    carried to, within about its radius."""
+    sphere = run.task.task.sphere
+    scene = run.scene
+    scene.put(sphere, stage, t, "alignment", extra_sigma=scene.radius(sphere))
+
+
+def pushed(run: RunContext, start_x: float, x: float, t: float, x_sigma: float) -> None:
+    """A push took the task's sphere from its estimated centre (x ``start_x``, on the y its
+    alignment measured) until its centre, followed from the amplitude, read ``x ± x_sigma``
+    (m): it slid along the estimated spheres it met (``layout.slide``); where it slid
+    sideways their σ adds to its own."""
+    scene = run.scene
+    sphere = run.task.task.sphere
+    _, y, z = scene.centre(sphere)
+    _, sy, sz = scene.sigma(sphere, t)
+    others = scene.resting(exclude=sphere)
+    radius = scene.radius(sphere)
+    px, py = slide(start_x, y, z, radius, x, others.values())
+    met = max((scene.horizontal_sigma(name, t) for name, (centre, other) in others.items()
+               if math.dist((px, py, z), centre) < radius + other + SLID), default=0.0)
+    if abs(py - y) > SLID:
+        x_sigma, sy = math.hypot(x_sigma, met), math.hypot(sy, met)
+    scene.move(sphere, t, "push", x=(px, x_sigma), y=(py, sy), z=(z, sz))
