@@ -1,13 +1,21 @@
 # The two-layer pyramid of SPEC §5 on the simulated rig: four spheres of ∅ 5 µm on glass.
 #
+# The scene is the map, read off the microscope: the spheres are really a few hundred nm
+# elsewhere. So only sphere 1's target is a point of the sample; the others are written
+# relative to the spheres already placed and resolved, when each task starts, from the
+# supervisor's scene estimate (where it measured and put them), not from the map.
+#
 # First layer: a triangle of touching spheres around the pocket centre (0, 0), centres
-# 2.898 µm from it at 90°, −30° and 210° (5.02 µm apart: 2R plus 20 nm, so that the
-# placed spheres do not overlap; the simulator resolves the contacts). The gripper's tips
-# face each other along x, so spheres 1 and 2 cannot be set down side by side along x: they
-# touch along the 90°/−30° edge; sphere 2 is carried in from the far side (−60°).
-# Sphere 3 is pushed by Tip I along +x (Tip I approaches from −x) into the notch that
-# spheres 1 and 2 leave at 210°. In the pocket, sphere 4's tips (along x) sit 30° from the
-# nearest first-layer sphere and clear it.
+# 2.898 µm from it at 90°, −30° and 210° for equal radii (each pair's surfaces 20 nm apart:
+# `gap`, so that placing a sphere beside another does not roll it aside). The gripper's
+# tips face each other along x, so spheres 1 and 2 cannot be set down side by side along
+# x: sphere 2 touches sphere 1 at 300° (the 90°/−30° edge), carried in from the far side.
+# Sphere 3 is pushed by Tip I along +x (Tip I approaches from −x) on its own line into the
+# notch spheres 1 and 2 leave at 210°: its target is where that line first brings it
+# beside one of them (resolved again once Tip I's alignment has measured the line); on the
+# map it lies level with sphere 2, so it ends touching both to the map's error. In the
+# pocket, sphere 4's tips (along x) sit 30° from the nearest first-layer sphere and clear
+# it.
 #
 # Sphere 4 is carried in over the saddle between spheres 1 and 2 (its start lies on that
 # line, at 30°): its bottom must pass R·√3 − R + R = 4.33 µm above the substrate there
@@ -16,11 +24,12 @@
 # 0.69 N nominal, 0.34 N for the weakest adhesion of the ±50 % spread of W. k_z = 7e4 N/m
 # gives z_D − z_PO ≥ 4.9 µm even then; the nanostage's z travel (±5 µm) caps the lift at
 # 5 µm, so sphere 4 crosses the saddle with 0.3–0.4 µm to spare. It is placed onto the
-# first layer (`place_on: spheres`) at the pocket's x–y and comes to rest in the pocket
-# (centre 6.574 µm above the glass).
+# first layer (`place_on: spheres`) in the pocket of the three and comes to rest there
+# (centre ≈ 6.57 µm above the glass).
 #
 # Nanostage travel: each task's displacement is within ±25 µm, and so is their running
-# sum (the stage is not re-centred between tasks): −8/+9.1, −2/−1.3, −4.5/−1.3, +5.9/+4.7 µm.
+# sum (the stage is not re-centred between tasks): −8/+9.1, −2/−1.3, −4.5/−1.3, +5.9/+4.7 µm
+# (on the map).
 name: two-layer pyramid
 rig: ../config/rig.yaml
 sim: ../config/sim.yaml
@@ -40,14 +49,14 @@ tasks:
     feedback: assist
   - kind: pick_place
     sphere: s2
-    target: [2.51 um, -1.449 um]
+    target: {touching: s1, angle: 300 deg, gap: 20 nm}
     feedback: assist
   - kind: push
     sphere: s3
-    target: [-2.51 um, -1.449 um]
+    target: {touching: [s1, s2], gap: 20 nm}
   - kind: pick_place
     sphere: s4
-    target: [0 um, 0 um]
+    target: {pocket: [s1, s2, s3]}
     feedback: assist
     place_on: spheres
     k_z: 7e4 N/m
