@@ -133,3 +133,100 @@ def test_adapter_without_validate_is_not_checked():
         raise AssertionError("built")
 
     assert check_request(factory, None, None) is None
+
+
+# -- targets relative to spheres ------------------------------------------------------------
+
+
+def _located(tmp_path, target, kind="pick_place", sphere_id="c", **extra):
+    """The errors of a protocol whose second task moves ``sphere_id`` to ``target``: their
+    keys, messages and whether each line holds its key's last part."""
+    spheres = [sphere("a", 0.0, 0.0), sphere("b", 6 * UM, 0.0), sphere("c", -8 * UM, 0.0)]
+    tasks = [pick("a", 0.0, 6 * UM), {"kind": kind, "sphere": sphere_id, "target": target,
+                                      **extra}]
+    path = write(tmp_path, spheres, tasks)
+    lines = path.read_text().splitlines()
+    found = errors(path)
+    return [(e.key, e.message, str(e.key.split(".")[-1]) in lines[e.line - 1]
+             if not e.key.split(".")[-1].isdigit() else True) for e in found]
+
+
+@pytest.mark.parametrize("target", [
+    {"touching": "a", "angle": "240 deg"},
+    {"touching": ["a", "b"]},
+    {"touching": "b", "angle": "180 deg", "gap": "20 nm"},
+], ids=["one-at-an-angle", "two", "a-sphere-not-yet-moved"])
+def test_relative_targets_naming_known_spheres_validate(tmp_path, target):
+    assert _located(tmp_path, target) == []
+
+
+def test_a_pocket_of_three_spheres_validates_with_place_on_spheres(tmp_path):
+    base, _ = triangle()
+    tasks = [{"kind": "pick_place", "sphere": "d", "target": {"pocket": ["a", "b", "c"]},
+              "place_on": "spheres"}]
+    path = write(tmp_path, [*base, sphere("d", -12 * UM, 0.0)], tasks)
+    assert errors(path) == []
+
+
+@pytest.mark.parametrize(("target", "extra", "key", "message"), [
+    ({"touching": "z", "angle": "240 deg"}, {}, "tasks.1.target.touching",
+     "unknown sphere 'z' in the target; the scene has a, b, c"),
+    ({"touching": ["a", "c"]}, {}, "tasks.1.target.touching.1",
+     "the target of sphere 'c' cannot be relative to itself"),
+    ({"pocket": ["a", "b", "a"]}, {"place_on": "spheres"}, "tasks.1.target.pocket.2",
+     "sphere 'a' is named twice in the target"),
+    ({"touching": "a"}, {}, "tasks.1.target.touching",
+     "placed beside one sphere, a target needs an angle (e.g. angle: 240 deg)"),
+    ({"touching": "a", "angle": "240 deg"}, {"place_on": "spheres"}, "tasks.1.place_on",
+     "a touching target lies on the substrate: place_on: spheres needs [x, y] or a pocket"),
+    ({"touching": "a"}, {"kind": "push"}, "tasks.1.target",
+     "its line along +x passes clear of a (on the map)"),
+    ({"touching": "a", "angle": "90 deg"}, {"kind": "push"}, "tasks.1.target.angle",
+     "a push moves its sphere along +x on its own line: its target touches where that line "
+     "meets, no angle"),
+], ids=["unknown", "self", "twice", "one-without-angle", "touching-on-spheres",
+        "push-line-misses", "push-with-angle"])
+def test_a_bad_reference_is_located_at_its_key(tmp_path, target, extra, key, message):
+    found = _located(tmp_path, target, **extra)
+    assert [(k, m) for k, m, _ in found] == [(key, message)]
+    assert all(on_line for _, _, on_line in found)
+
+
+@pytest.mark.parametrize(("target", "key", "message"), [
+    ({"touching": "a", "angle": 240}, "tasks.1.target.angle",
+     "write an angle with its unit, e.g. 240 deg"),
+    ({"touching": "a", "angle": "240"}, "tasks.1.target.angle",
+     "'240' has no unit: write an angle with one, e.g. 240 deg"),
+    ({"pocket": ["a", "b"]}, "tasks.1.target", "a pocket rests on exactly 3 spheres; got 2"),
+    ({"touching": ["a", "b"], "angle": "10 deg"}, "tasks.1.target",
+     "touching two spheres takes no angle: the point is fixed by both"),
+    ({"near": "a"}, "tasks.1.target", "a target is [x, y], {touching: ...} or {pocket: [...]}"),
+], ids=["angle-number", "angle-without-unit", "pocket-of-two", "two-with-angle", "unknown-form"])
+def test_a_malformed_relative_target_is_a_schema_error_with_its_line(tmp_path, target, key,
+                                                                      message):
+    spheres = [sphere("a", 0.0, 0.0), sphere("b", 6 * UM, 0.0), sphere("c", -8 * UM, 0.0)]
+    path = write(tmp_path, spheres, [pick("a", 0.0, 6 * UM),
+                                     {"kind": "pick_place", "sphere": "c", "target": target}])
+    with pytest.raises(InputError) as raised:
+        load_protocol(path)
+    error = raised.value
+    assert (error.key, error.message) == (key, message)
+    assert key.split(".")[-1] in path.read_text().splitlines()[error.line - 1]
+
+
+def test_a_relative_target_is_checked_where_the_earlier_tasks_left_the_map(tmp_path):
+    """Sphere a is moved next to b first; c touching a at 0° then lands on b."""
+    spheres = [sphere("a", 0.0, 0.0), sphere("b", 20 * UM, 0.0), sphere("c", 8 * UM, -8 * UM)]
+    tasks = [pick("a", 15 * UM, 0.0), {"kind": "pick_place", "sphere": "c",
+                                       "target": {"touching": "a", "angle": "0 deg"}}]
+    found = errors(write(tmp_path, spheres, tasks))
+    assert [e.key for e in found] == ["tasks.1.target"]
+    assert "would overlap sphere 'b'" in found[0].message
+
+
+def test_map_offsets_must_name_spheres_of_the_scene(tmp_path, capsys):
+    path = write(tmp_path, [sphere("a", 0.0, 0.0)], [pick("a", 5 * UM, 0.0)],
+                 sim_overrides={"map_offsets": {"q": ["0.1 um", "0 um"]}})
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "sim_overrides.map_offsets.q: unknown sphere 'q'; the scene has a" in err
