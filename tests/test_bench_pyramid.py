@@ -48,7 +48,10 @@ def test_the_first_layer_touches_and_the_pocket_touches_all_three(seed):
     assert all(2e-6 <= r <= 3e-6 for r in radius.values())
     for a, b in itertools.combinations(("s1", "s2", "s3"), 2):
         centres = [(*target[k], radius[k]) for k in (a, b)]
-        gap = math.dist(*centres) - radius[a] - radius[b]
+        if (a, b) == ("s1", "s2"):  # set down: clear of the other's overhang on the way
+            gap = math.dist(target[a], target[b]) - radius[a] - radius[b]
+        else:  # pushed along the substrate into contact
+            gap = math.dist(*centres) - radius[a] - radius[b]
         assert gap == pytest.approx(CLEARANCE, abs=1e-12), (a, b)
     assert target["s4"] == pytest.approx([0.0, 0.0])
     top_z = None

@@ -6,8 +6,9 @@ the trial seed also seeding the simulator (noise, the ±50 % spread of W, the mi
 bias, drift). The layout follows ``protocols/pyramid.yaml`` (its header derives it):
 
 - radii uniform in 2–3 µm, one per sphere;
-- the first layer a triangle of spheres on the substrate, each pair's surfaces
-  ``CLEARANCE`` apart: sphere 3 level with sphere 2 at its −x side, sphere 1 above them;
+- the first layer a triangle of spheres on the substrate (``_triangle``: sphere 3 pushed to
+  ``CLEARANCE`` from the others, sphere 2 set down ``CLEARANCE`` beyond ``r1 + r2`` from
+  sphere 1 horizontally): sphere 3 level with sphere 2 at its −x side, sphere 1 above them;
   sphere 4 in the pocket where a sphere of radius ``r4`` touches all three
   (``layout.pocket``); the pocket at (0, 0). Only sphere 1's target is a point: sphere 2
   is placed touching sphere 1 at the angle of that triangle, sphere 3 pushed along +x
@@ -91,17 +92,25 @@ class PlanRefused(ValueError):
 
 def _triangle(r: tuple[float, ...]) -> np.ndarray:
     """First-layer centres (x, y, z=r), rows s1, s2, s3: s3 level with s2 at its −x side,
-    s1 above; each pair's surfaces ``CLEARANCE`` apart (the horizontal distance of spheres
-    of different radii on the substrate is ``√((r_i + r_j + gap)² − (r_i − r_j)²)``).
-    Origin at s3."""
+    s1 above. Sphere 3, pushed along the substrate, ends with its surface ``CLEARANCE``
+    from the others' (spheres of different radii on the substrate are then
+    ``√((r_i + r_j + gap)² − (r_i − r_j)²)`` apart horizontally); sphere 2, lowered
+    vertically beside sphere 1, is ``r_1 + r_2 + CLEARANCE`` from it horizontally, so that
+    it meets no overhang of a larger neighbour on the way down. Origin at s3."""
 
-    def apart(i: int, j: int) -> float:
+    def pushed(i: int, j: int) -> float:
         return math.sqrt((r[i] + r[j] + CLEARANCE) ** 2 - (r[i] - r[j]) ** 2)
 
-    d12, d13, d23 = apart(0, 1), apart(0, 2), apart(1, 2)
+    d12, d13, d23 = r[0] + r[1] + CLEARANCE, pushed(0, 2), pushed(1, 2)
     x1 = (d13**2 - d12**2 + d23**2) / (2.0 * d23)
     y1 = math.sqrt(d13**2 - x1**2)
     return np.array([[x1, y1, r[0]], [d23, 0.0, r[1]], [0.0, 0.0, r[2]]])
+
+
+def _lowered_gap(r1: float, r2: float) -> float:
+    """The gap (m) between the surfaces of spheres ``r1 + r2 + CLEARANCE`` apart
+    horizontally on the substrate."""
+    return math.sqrt((r1 + r2 + CLEARANCE) ** 2 + (r1 - r2) ** 2) - r1 - r2
 
 
 def _resting(xy: np.ndarray, r4: float, centres: np.ndarray, radii) -> float:
@@ -189,7 +198,8 @@ def pyramid_protocol(seed: int, feedback: str = "assist", rig: RigConfig | None 
         {"kind": "pick_place", "sphere": "s1", "target": [float(v) for v in targets["s1"]],
          "feedback": feedback},
         {"kind": "pick_place", "sphere": "s2", "feedback": feedback,
-         "target": {"touching": "s1", "angle": f"{angle:.9g} deg", "gap": CLEARANCE}},
+         "target": {"touching": "s1", "angle": f"{angle:.9g} deg",
+                    "gap": _lowered_gap(radii[0], radii[1])}},
         {"kind": "push", "sphere": "s3", "target": {"touching": ["s1", "s2"],
                                                      "gap": CLEARANCE}},
         {"kind": "pick_place", "sphere": "s4", "target": {"pocket": ["s1", "s2", "s3"]},

@@ -1,1 +1,2 @@
-"""What the supervisor estimates from measurements: guide fits, hysteresis, the scene layout."""
+"""What the supervisor estimates from measurements: guide fits, hysteresis, the scene estimate
+(where each sphere is, how well it is known, from what), the geometry of targets."""

@@ -30,8 +30,9 @@ from dualtip.supervisor.estimation.layout import settled, slide
 from dualtip.supervisor.estimation.sphere_size import sphere_size
 from dualtip.supervisor.tick.context import RunContext
 
-__all__ = ["GAP_SIGMA", "LINE_SIGMA", "Contact", "aligned", "beyond_sigma", "gap", "gripped",
-           "horizontal", "lost", "placed", "pushed", "tip_I_origin"]
+__all__ = ["GAP_SIGMA", "LINE_SIGMA", "RELEASE_SIGMA", "SLID", "SUPPORT_MARGIN", "Contact",
+           "aligned", "beyond_sigma", "gap", "gripped", "horizontal", "lost", "placed",
+           "pushed", "tip_I_origin"]
 
 GAP_SIGMA = 10e-9
 """m: σ of a gap read from an averaged amplitude near contact (the amplitude-as-gap model)."""
@@ -86,13 +87,13 @@ def _height(run: RunContext, tip: str) -> float:
     return run.task.notes.get(f"tip_height_{tip}", run.config.alignment.h0)
 
 
-def _radius(run: RunContext, tip: str, t: float) -> None:
-    """Fuse the radius the tip's contact points give (``sphere_size``) into the scene; the
+def _radius(run: RunContext, t: float) -> None:
+    """Fuse the radius Tip I's contact points give (``sphere_size``) into the scene; the
     sphere rests on the substrate (an alignment at ``h0`` above it says so): z is its radius."""
     task, scene = run.task, run.scene
     sphere = task.task.sphere
-    points, amplitudes = task.contact_points[tip]
-    size = sphere_size(points, [gap(a) for a in amplitudes], _height(run, tip),
+    points, amplitudes = task.contact_points["I"]
+    size = sphere_size(points, [gap(a) for a in amplitudes], _height(run, "I"),
                        scene.radius(sphere), scene.radius_sigma(sphere))
     scene.measure(sphere, t, "alignment", radius=(size.radius, size.radius_sigma))
     scene.on_substrate(sphere, t, "alignment")
@@ -101,16 +102,19 @@ def _radius(run: RunContext, tip: str, t: float) -> None:
 def aligned(run: RunContext, tip: str, contact: Contact, motorized) -> None:
     """A tip reached full contact: what its alignment measured of the task's sphere.
 
-    Both tips: the radius from the contact points. Tip I: the centre's y is the grasp line
-    (the guide's fit, in the sample frame), its x the contact plus ``ρ``; fused with what
-    the scene knew. Tip II: its frame is registered to the sample by the centre just
-    measured (``task.frames["II"]``). ``motorized``: the motorized readback (x, y; m)
+    Tip I: the radius from its contact points (read on the closed-loop nanostage; Tip II's
+    are commands to the open-loop piezotube, whose residual hysteresis and creep bend the
+    contour the radius is read from), the centre's y from the grasp line (the guide's fit,
+    in the sample frame), its x from the contact plus ``ρ``; fused with what the scene knew.
+    Tip II: its frame is registered to the sample by the centre just measured
+    (``task.frames["II"]``). ``motorized``: the motorized readback (x, y; m)
     averaged while Tip I aligned (it stays put). Needs the tip's guide fit.
     """
     task, scene = run.task, run.scene
     sphere = task.task.sphere
     task.contacts[tip] = contact
-    _radius(run, tip, contact.t)
+    if tip == "I":
+        _radius(run, contact.t)
     radius, radius_sigma = scene.radius(sphere), scene.radius_sigma(sphere)
     height = _height(run, tip)
     g = gap(contact.amplitude)

@@ -3,10 +3,11 @@
 The operator squeezes Tip II onto the sphere until the screen shows the grip force, lifts
 (assist: pushes up gently and lets the repulsion help; feel: pulls up against the
 attraction), transports horizontally to the target (feel: at its transport height, or at
-its stacking height over the first layer when the task places onto spheres), steering
-until the screen shows the carried sphere on the target (``op.display.sphere``, the
-supervisor's estimate of its centre, against ``op.display.target``, the task's target as
-the supervisor resolved it), lowers until the vertical stop and confirms the release.
+its stacking height over the first layer when the task places onto spheres; slowing down
+over the last micrometre), steering until the screen shows the carried sphere on the
+target (``op.display.sphere``, the supervisor's estimate of its centre, against
+``op.display.target``, the task's target as the supervisor resolved it), lowers until the
+vertical stop and confirms the release.
 """
 
 from __future__ import annotations
@@ -23,6 +24,9 @@ REFLEX = 0.1
 """s: lag of the hand's pull behind the force it feels."""
 ARRIVED = 5e-9
 """m: displayed distance between the carried sphere and the target the operator accepts."""
+SLOW_WITHIN = 1e-6
+"""m (at the sphere): the hand slows to its fine speed this close to where it is going, so
+that it does not overshoot into a neighbour the target lies beside."""
 
 
 @behaviour("grasp.squeeze")
@@ -105,7 +109,9 @@ class PickPlace(Behaviour):
             memory["handle_goal"] = (op.intent[0] + ex / op.alpha_d, op.intent[1] + ey / op.alpha_d)
         gx, gy = memory["handle_goal"]
         if not memory.get("near"):
-            memory["near"] = op.move_towards((gx, gy, op.intent[2]), dt)
+            left = math.hypot(gx - op.intent[0], gy - op.intent[1]) * op.alpha_d
+            speed = op.habits.speed if left > SLOW_WITHIN else op.habits.fine_speed
+            memory["near"] = op.move_towards((gx, gy, op.intent[2]), dt, speed)
         else:
             op.intent[0] += ex / op.alpha_d * dt / SCREEN_TAU
             op.intent[1] += ey / op.alpha_d * dt / SCREEN_TAU
