@@ -40,13 +40,14 @@ sample_drift: 1 nm/s
 microscope:
   sigma: 0.5 um            # one look; a longer look averages N frames: σ/√N
 
-# The truth against what the supervisor is told (SPEC §7). 0 here: the map is the truth and
-# the sim's constants are rig.yaml's, until the supervisor plans from its own scene estimate
-# (SPEC's figures: position 0.3 um, radius 0.2 um, calibration_spread 0.03).
+# The truth against what the supervisor is told (SPEC §7), at SPEC's figures: each true
+# centre σ 0.3 um per axis off the protocol's map, each true radius within ±0.2 um of the
+# map's, the sim's constants 3 % (σ) off rig.yaml's calibration. 0 gives the perfect map
+# and calibration of the figures measured before the scene estimate, for comparison.
 map_error:
-  position: 0 um           # σ per axis (normal) of each true centre's x, y about the map's
-  radius: 0 um             # each true radius uniform within ± this of the map's
-calibration_spread: 0      # relative σ of β, k_n·S_n (per tip), tube hysteresis and gain
+  position: 0.3 um         # σ per axis (normal) of each true centre's x, y about the map's
+  radius: 0.2 um           # each true radius uniform within ± this of the map's
+calibration_spread: 0.03   # relative σ of β, k_n·S_n (per tip), tube hysteresis and gain
 
 handle:
   mass: 0.2 kg
@@ -70,3 +71,5 @@ faults:                    # what `dualtip run --sim-fault KIND@TIME` injects (d
   drift_rate: 200 nm/s     # amplitude_drift: offset added to both tips' amplitudes
   spike_force: 50 uN       # force_spike: on Tip I's deflection
   spike_duration: 5 ms
+
+map_offsets: {}            # sphere id → [dx, dy]: the true centre off the protocol's map

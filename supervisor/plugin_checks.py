@@ -31,7 +31,7 @@ from typing import Any
 
 from dualtip.supervisor.hookspecs import PROJECT
 from dualtip.supervisor.machine.groups import TASK_GROUPS, GroupSpec
-from dualtip.supervisor.machine.hierarchy import new_task_contexts
+from dualtip.supervisor.machine.hierarchy import new_run_context
 from dualtip.supervisor.machine.overrides import with_overrides
 from dualtip.supervisor.registry import PluginError, Registry, describe, shown, source_of
 from dualtip.supervisor.rig import Reading
@@ -199,14 +199,12 @@ def dry_build(loaded, registry: Registry) -> list[PluginError]:
     if check.errors:
         return check.errors
     rig = loaded.rig
-    run = RunContext(config=rig, registry=registry, scene=loaded.protocol.scene,
-                     tasks=new_task_contexts(loaded.protocol.tasks, rig.couplings),
-                     setpoints={"nanostage": [0.0] * 3, "piezotube": [0.0] * 3,
-                                "motorized": [0.0] * 3},
-                     dt=1.0 / rig.rate)
+    run = new_run_context(loaded.protocol, rig, registry)
     for task in run.tasks:
+        task.target = run.scene.centre(task.task.sphere)
         for tip in TIPS:
             task.free_amplitude[tip] = task.grasp_line[tip] = math.nan
+            task.frames[tip] = (math.nan, math.nan)
     for index, group, spec in _leaves(loaded, registry):
         run.current = index
         _leaf(check, run, group, spec)

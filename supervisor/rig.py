@@ -118,8 +118,9 @@ class Console(Protocol):
     def show(self, state: str, prompt: str, display: Signals) -> None:
         """Display the current state and what the operator is asked to do.
 
-        ``display`` is the supervisor's live ``Signals`` (forces, amplitudes, the driven point
-        since grasp, …), updated in place every tick: read it, never write it.
+        ``display`` is the supervisor's screen (``dualtip.supervisor.machine.screen.Screen``:
+        the live signals, the driven point, the scene estimate of the task's sphere and its
+        resolved target), updated in place every tick: read it, never write it.
         """
         ...
 

@@ -20,7 +20,7 @@ from dualtip.supervisor.inputs.validate import (
     registry_errors,
 )
 from dualtip.supervisor.inputs.yaml_lines import InputError, InputErrors, locate
-from dualtip.supervisor.machine.hierarchy import INVALID, Supervisor, new_task_contexts
+from dualtip.supervisor.machine.hierarchy import INVALID, Supervisor, new_run_context
 from dualtip.supervisor.plugin_checks import dry_build
 from dualtip.supervisor.registry import (
     PluginError,
@@ -38,7 +38,6 @@ from dualtip.supervisor.rig import (
     Setup,
     split_built,
 )
-from dualtip.supervisor.tick.context import RunContext
 from dualtip.supervisor.tick.loop import Loop
 from dualtip.supervisor.tick.signals import Signals
 
@@ -205,12 +204,9 @@ def prepare(options: RunOptions, *, observers: tuple[Callable, ...] = ()) -> Run
         raise
     setup.rig = compensated(setup.rig, loaded.rig)
     rig: RigConfig = loaded.rig
-    contexts = new_task_contexts(protocol.tasks, rig.couplings)
-    run = RunContext(
-        config=rig, registry=registry, tasks=contexts, scene=protocol.scene,
-        setpoints={"nanostage": [0.0] * 3, "piezotube": [0.0] * 3, "motorized": [0.0] * 3},
-        piezotube=setup.rig.inverse if isinstance(setup.rig, CompensatedRig) else None,
-    )
+    run = new_run_context(
+        protocol, rig, registry,
+        piezotube=setup.rig.inverse if isinstance(setup.rig, CompensatedRig) else None)
     events: list[tuple[float, str, str, str]] = []
     event_observers: list[Callable[[float, str, str, str], None]] = []
 
@@ -236,6 +232,29 @@ def prepare(options: RunOptions, *, observers: tuple[Callable, ...] = ()) -> Run
                event_observers, evaluator)
 
 
+def _estimate(run: Run, context) -> dict[str, Any]:
+    """The supervisor's side of a task's summary: its resolved target and tolerance, and the
+    scene estimate of its sphere at the end of the run."""
+    sup = run.supervisor
+    scene = sup.run.scene
+    sphere = context.task.sphere
+    reading = sup.reading
+    stage = reading.nanostage if reading is not None else None
+    estimate = scene.report(sphere, run.loop.stats.sim_time_s, stage)
+    return {
+        "target_m": None if context.target is None else list(context.target),
+        "tolerance_nm": context.tolerance * 1e9,
+        "estimate_m": estimate["centre_m"],
+        "estimate_sigma_m": estimate["sigma_m"],
+        "estimate_radius_m": estimate["radius_m"],
+        "estimate_source": estimate["source"],
+    }
+
+
+def _nm(value: float | None) -> str:
+    return "no true target" if value is None else f"{value:.0f} nm"
+
+
 def summarise(run: Run) -> dict[str, Any]:
     """The run summary ``dualtip run --json`` prints (see README); the truth fields of each
     task (``final_m``, ``error_nm``, ``alignment`` …) come from the run's evaluator, and are
@@ -249,7 +268,7 @@ def summarise(run: Run) -> dict[str, Any]:
             "sphere": context.task.sphere,
             "kind": context.task.kind,
             "outcome": context.outcome or "failed",
-            "target_m": list(context.task.target),
+            **_estimate(run, context),
         }
         if hasattr(context.task, "feedback"):
             entry["feedback"] = context.task.feedback
@@ -257,7 +276,7 @@ def summarise(run: Run) -> dict[str, Any]:
             entry.update(evaluator.report(context))
         tasks.append(entry)
     summary: dict[str, Any] = {
-        "ok": final == "done",
+        "ok": final == "done" and all(t["outcome"] != "misplaced" for t in tasks),
         "final_state": final,
         "protocol": run.loaded.protocol.name,
         "seed": run.seed,
@@ -276,8 +295,13 @@ def summarise(run: Run) -> dict[str, Any]:
         summary["calibration"] = sup.run.calibration
     if sup.faults:
         summary["faults"] = [{"t_s": round(t, 6), "reason": why} for t, why in sup.faults]
+    misplaced = [t for t in tasks if t["outcome"] == "misplaced"]
     if final == "fault":
         summary["fault"] = sup.fault_reason or "fault"
+    elif final == "done" and misplaced:
+        summary["reason"] = "misplaced: " + ", ".join(
+            f"{t['sphere']} ({_nm(t.get('error_nm'))} from its target, tolerance "
+            f"{t['tolerance_nm']:.0f} nm)" for t in misplaced)
     elif final != "done" and not math.isnan(stats.sim_time_s):
         summary["reason"] = ("time limit reached" if final not in ("failed",)
                              else "aborted by the operator")

@@ -19,7 +19,10 @@ def rig_config() -> RigConfig:
 
 @pytest.fixture(scope="session")
 def sim_config() -> SimConfig:
-    return load_model(SimConfig, ROOT / "config" / "sim.yaml")
+    """The nominal simulator for tests of its physics: sim.yaml with the truth at the map
+    and the constants at rig.yaml's (``map_error`` and ``calibration_spread`` 0)."""
+    return load_model(SimConfig, ROOT / "config" / "sim.yaml",
+                      {"map_error": {"position": 0.0, "radius": 0.0}, "calibration_spread": 0.0})
 
 
 @pytest.fixture

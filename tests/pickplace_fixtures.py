@@ -21,8 +21,16 @@ H0 = 550e-9
 GAP = 0.1e-6
 
 
+ON_MAP = {"map_error": {"position": 0.0, "radius": 0.0}}
+"""sim.yaml's truth at the protocol's map."""
+NOMINAL = {**ON_MAP, "calibration_spread": 0.0}
+"""sim.yaml's truth at the map and the constants at rig.yaml's: the worlds built here test
+the grip's physics against nominal figures."""
+
+
 def configs(sim_overrides: dict | None = None) -> tuple[RigConfig, SimConfig]:
-    return load_model(RigConfig, RIG), load_model(SimConfig, SIM, sim_overrides)
+    return load_model(RigConfig, RIG), load_model(SimConfig, SIM,
+                                                  {**NOMINAL, **(sim_overrides or {})})
 
 
 def section(radius: float = RADIUS, height: float = H0) -> float:
@@ -85,7 +93,12 @@ def aligned_run(tmp_path, monkeypatch, *, feedback: str = "assist", seed: int = 
                 sim_overrides: dict | None = None, k_z: float | None = None,
                 transport_height: str | None = None):
     """A prepared run whose machine starts at ``grasp``, the tips placed as alignment leaves
-    them (the task's ``k_z`` or ``transport_height`` as given)."""
+    them (the task's ``k_z`` or ``transport_height`` as given), and the tips'
+    frames registered in the sample frame as the alignments would.
+
+    The alignments, which measure where the sphere is, are skipped, so the tips are placed
+    on the map's sphere: the map is the truth here (``map_error`` 0 unless
+    ``sim_overrides`` says otherwise); the sim's constants keep their calibration spread."""
     import json
 
     from dualtip.supervisor.run import RunOptions, prepare
@@ -93,7 +106,7 @@ def aligned_run(tmp_path, monkeypatch, *, feedback: str = "assist", seed: int = 
     tmp_path.mkdir(parents=True, exist_ok=True)
     protocol = tmp_path / "pick.yaml"
     protocol.write_text(PROTOCOL.format(
-        rig=RIG, sim=SIM, seed=seed, overrides=json.dumps(sim_overrides or {}),
+        rig=RIG, sim=SIM, seed=seed, overrides=json.dumps({**ON_MAP, **(sim_overrides or {})}),
         feedback=feedback,
         extra=("" if k_z is None else f", k_z: {k_z}")
         + ("" if transport_height is None else f", transport_height: {transport_height}")))
@@ -107,5 +120,6 @@ def aligned_run(tmp_path, monkeypatch, *, feedback: str = "assist", seed: int = 
     free = world.sim.tapping.free_amplitude
     context.free_amplitude.update(I=free, II=free)
     context.grasp_line.update(I=0.0, II=0.0)
+    context.frames.update(I=(-reach, 0.0), II=(reach, 0.0))  # what the alignments measure
     run.supervisor.machine.set_state("task1.grasp.squeeze", model=run.supervisor)
     return run

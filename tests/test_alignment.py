@@ -49,12 +49,16 @@ def test_each_leaf_switches_actuator_photodiode_and_approach_on_entry(aligned, g
         assert seen[f"task1.{group}.{leaf}"] == switches
 
 
-def test_alignment_error_at_contact_is_within_bounds(aligned):
+def test_alignment_and_placement_errors_are_within_bounds_off_the_map(aligned):
+    """config/sim.yaml's defaults: the truth off the map (σ 0.3 µm, ±0.2 µm) and the sim's
+    constants 3 % off the calibration."""
     run, _ = aligned
-    alignment = summarise(run)["tasks"][0]["alignment"]
+    task = summarise(run)["tasks"][0]
+    alignment = task["alignment"]
     assert alignment["I"]["estimator"] == alignment["II"]["estimator"] == "known_radius"
     assert alignment["I"]["error_nm"] <= 30.0
-    assert alignment["II"]["error_nm"] <= 100.0
+    assert alignment["II"]["error_nm"] <= 60.0
+    assert (task["outcome"], task["error_nm"] <= 100.0) == ("placed", True)
 
 
 def test_the_guide_exists_only_after_the_fit(aligned):

@@ -16,6 +16,10 @@ H0 = 550e-9
 
 
 def _protocol(tmp_path: Path, sim: dict, rig: dict | None = None, seed: int = 1) -> Path:
+    """pick_place.yaml with ``sim`` overriding sim.yaml; the sim's constants are rig.yaml's
+    (``calibration_spread: 0``) unless ``sim`` says otherwise, so that the tube's truth is
+    what each test prescribes."""
+    sim = {"calibration_spread": 0, **sim}
     document = yaml.safe_load((ROOT / "protocols" / "pick_place.yaml").read_text())
     document.update(rig=str(ROOT / "config" / "rig.yaml"), sim=str(ROOT / "config" / "sim.yaml"),
                     sim_overrides=sim, rig_overrides=rig or {}, seed=seed)

@@ -12,9 +12,11 @@ COARSE = [f"task1.coarse.{leaf}" for leaf in ("place", "level", "lowerII", "retr
                                               "calibrate", "lowerI", "retractI")]
 
 
-def run_until_aligning(seed: int):
-    """Run the pick-and-place protocol until coarse positioning has ended."""
-    run = prepare(RunOptions(protocol=ROOT / "protocols" / "pick_place.yaml", seed=seed))
+def run_until_aligning(seed: int, **extra):
+    """Run the pick-and-place protocol until coarse positioning has ended (``extra``:
+    ``RunOptions.extra``, e.g. sim overrides)."""
+    run = prepare(RunOptions(protocol=ROOT / "protocols" / "pick_place.yaml", seed=seed,
+                             extra=extra))
     loop, sup = run.loop, run.supervisor
     loop.start()
     clock = run.setup.clock
@@ -38,7 +40,8 @@ def test_substrate_detection_leaves_both_tips_at_h0(seed):
 
 
 def test_free_amplitude_is_measured_before_lowering():
-    run = run_until_aligning(0)
+    """With the photodiodes' calibration exact, A0 is read to 5 nm of the sim's own."""
+    run = run_until_aligning(0, sim_overrides={"calibration_spread": 0})
     free = run.supervisor.run.tasks[0].free_amplitude
     assert set(free) == {"I", "II"}
     for tip in ("I", "II"):

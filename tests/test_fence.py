@@ -35,6 +35,8 @@ TRUTH = (World, SimEvaluator, Sphere, TrueConstants, Grip, ClosedLoopStage, Manu
          Piezotube)
 """What holds true positions, constants or the world."""
 TRUTH_FIELDS = {"final_m", "radius_m", "error_nm", "alignment"}
+"""Fields every scored task has from the evaluator; `OPTIONAL_TRUTH` those some have."""
+OPTIONAL_TRUTH = {"true_target_m", "pocket_nm", "judged"}
 
 
 # -- static: no fenced module names the world ---------------------------------------------
@@ -229,7 +231,8 @@ def test_without_an_evaluator_the_pyramid_ends_alike_and_its_summary_has_no_trut
     for task, scored in zip(summary["tasks"], full["tasks"], strict=True):
         assert TRUTH_FIELDS.isdisjoint(task)
         assert set(scored) >= TRUTH_FIELDS
-        assert task == {k: v for k, v in scored.items() if k not in TRUTH_FIELDS}
+        assert task == {k: v for k, v in scored.items()
+                        if k not in TRUTH_FIELDS | OPTIONAL_TRUTH}
 
 
 def test_a_rig_without_truth_gives_no_evaluator():

@@ -122,7 +122,8 @@ def test_protocol_runs_with_the_plugins_coupling_and_its_detector(installed, tmp
     placed = next(e["t_s"] for e in run.events if e["dest"] == "task1.pickplace.F")
     released = next(e for e in run.events if e["source"] == "task1.pickplace.F")
     assert (released["event"], released["dest"]) == ("confirm", "task1.release.apartII")
-    assert 0.1 <= released["t_s"] - placed < 0.1 + 0.01  # HOLD, plus a few restarts at most
+    # HOLD after F_ao stops moving: the sphere settles for < 0.1 s after the vertical stop
+    assert 0.1 <= released["t_s"] - placed < 0.1 + 0.1
     assert not [e for e in run.events if e["source"] == "operator"
                 and placed <= e["t_s"] <= released["t_s"]]
 

@@ -47,7 +47,7 @@ def test_every_sphere_is_placed_or_pushed_within_150_nm(pyramid):
                         "s3": ("push", "pushed"), "s4": ("pick_place", "placed")}
     for task in summary["tasks"]:
         x, y, _ = task["final_m"]
-        tx, ty = task["target_m"]
+        tx, ty, _ = task["target_m"]
         assert math.hypot(x - tx, y - ty) <= 150e-9, task["sphere"]
         assert task["error_nm"] <= 150.0
 
@@ -55,12 +55,20 @@ def test_every_sphere_is_placed_or_pushed_within_150_nm(pyramid):
 def test_the_first_layer_touches_and_the_top_sphere_rests_in_its_pocket(pyramid):
     _, summary = pyramid
     final = {t["sphere"]: t["final_m"] for t in summary["tasks"]}
-    layer = [final[s] for s in ("s1", "s2", "s3")]
+    radius = {t["sphere"]: t["radius_m"] for t in summary["tasks"]}  # true, off the map's
+    layer = ("s1", "s2", "s3")
     for sphere in layer:
-        assert sphere[2] == pytest.approx(R, abs=1e-9)
-    for i in range(3):
-        for j in range(i):
-            assert 2 * R - 1e-9 <= math.dist(layer[i], layer[j]) <= 2 * R + 150e-9
+        assert final[sphere][2] == pytest.approx(radius[sphere], abs=1e-9)
+    def gap(a, b):
+        return math.dist(final[a], final[b]) - radius[a] - radius[b]
+
+    assert all(gap(a, b) >= -1e-9 for a, b in (("s1", "s2"), ("s1", "s3"), ("s2", "s3")))
+    assert gap("s1", "s2") <= 150e-9  # placed touching s1
+    # pushed along its own line until it first touches one of them: the other is as near as
+    # the truth off the map leaves it
+    assert min(gap("s3", "s1"), gap("s3", "s2")) <= 150e-9
+    assert max(gap("s3", "s1"), gap("s3", "s2")) <= 0.5e-6
     top = final["s4"]
-    assert [math.dist(top, sphere) for sphere in layer] == pytest.approx([2 * R] * 3, abs=20e-9)
-    assert top[2] > 6.4e-6, "sphere 4 rests on the first layer"
+    assert [math.dist(top, final[s]) for s in layer] == pytest.approx(
+        [radius["s4"] + radius[s] for s in layer], abs=20e-9)
+    assert top[2] > max(final[s][2] for s in layer) + radius["s4"], "s4 rests on the layer"

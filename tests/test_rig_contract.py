@@ -11,8 +11,8 @@ import sys
 from pathlib import Path
 
 from dualtip.supervisor.cli.main import main
+from dualtip.supervisor.machine.screen import Screen
 from dualtip.supervisor.rig import Clock, Console, Haptic, Rig
-from dualtip.supervisor.tick.signals import Signals
 
 ROOT = Path(__file__).resolve().parents[1]
 PICK_PLACE = ROOT / "protocols" / "pick_place.yaml"
@@ -86,7 +86,7 @@ def test_a_console_written_from_the_protocol_drives_step(tmp_path, monkeypatch, 
     assert "   prompt: detecting the substrate under Tip II" in out
     shown = lab_console.SHOWN
     assert [state for state, *_ in shown] == headers
-    assert all(isinstance(display, Signals) for *_, display in shown)
+    assert all(isinstance(display, Screen) for *_, display in shown)
     summary = json.loads(out.splitlines()[-1])
     assert (summary["final_state"], summary["reason"]) == ("task1.coarse.lowerII",
                                                            "quit by the operator")

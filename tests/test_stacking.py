@@ -54,6 +54,7 @@ name: place on the first layer
 rig: {root}/config/rig.yaml
 sim: {root}/config/sim.yaml
 seed: {seed}
+sim_overrides: {{map_error: {{position: 0 um, radius: 0 um}}}}  # placing's physics, on the map
 scene:
   spheres:
 {layer}

@@ -1,9 +1,9 @@
 """Behaviour is kept across refactors: the pick-and-place (both schemes) and pyramid runs
 reproduce, for seed 1, the summaries in ``tests/fixtures`` (wall-clock time aside). Retaken
-whenever behaviour changes on purpose; last when ``honest-sim`` (the simulator's own
-amplitude curve, press depth, fresh microscope looks) met main's identification on the rig
-(approach-curve substrate detection, the calibrate leaf, transport_height): neither side's
-summaries can hold for the two together."""
+whenever behaviour changes on purpose; last when the scene estimate was merged and the
+simulator's map and calibration errors were switched on (config/sim.yaml: 0.3 µm, 0.2 µm,
+3 %): the truth moved off the map, the plans and the operator's screen came from the
+estimate, and the summaries gained the estimate's and the judge's fields."""
 
 from __future__ import annotations
 

@@ -58,7 +58,8 @@ def truth(evaluator, scene: Scene) -> dict[str, tuple[tuple[float, float, float]
 
 def test_without_map_error_the_truth_is_the_map(rig_config):
     scene = layer_and_top()
-    _, evaluator = build(rig_config, scene, seed=3)
+    _, evaluator = build(rig_config, scene, 3,
+                         {"map_error": {"position": 0.0, "radius": 0.0}})
     for spec in scene.spheres:
         centre, radius = evaluator.sphere(spec.id)
         assert centre == (*spec.position[:2], spec.position[2] if len(spec.position) == 3

@@ -9,8 +9,7 @@ reads it at the end, a benchmark's tick observer between ticks.
 
 from __future__ import annotations
 
-import math
-
+from dualtip.plugins.sim.judge import judged
 from dualtip.plugins.sim.world import TIPS, World
 
 __all__ = ["SimEvaluator"]
@@ -38,18 +37,16 @@ class SimEvaluator:
         return self.world.sim.tapping.noise
 
     def report(self, context) -> dict:
-        """Truth for the run summary: where the task's sphere ended up (sample frame).
-
-        ``error_nm`` is the distance in the x–y plane between the final centre and the
-        task's target; ``alignment`` the y distance of each tip from the sphere's centre when
-        the operator confirmed its contact (``World.witness``).
+        """Truth for the run summary: where the task's sphere ended up (sample frame) and
+        the verdict on it (``judge.judged``: error to the true target, misplaced, pocket);
+        ``alignment`` the y distance of each tip from the sphere's centre when the operator
+        confirmed its contact (``World.witness``).
         """
         (x, y, z), radius = self.sphere(context.task.sphere)
-        tx, ty = context.task.target[0], context.task.target[1]
         report = {
             "final_m": [x, y, z],
             "radius_m": radius,
-            "error_nm": math.hypot(x - tx, y - ty) * 1e9,
+            **judged(context, self.world.spheres, self.world.lines.get(context.index)),
         }
         alignment = {}
         for tip in TIPS:

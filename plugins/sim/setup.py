@@ -32,7 +32,9 @@ def spheres_from_scene(scene, sim: SimConfig, rng, map_rng) -> list[Sphere]:
     ``±map_error.radius``. A sphere the map gives no z rests on the substrate (z = its true
     radius); one with a z (resting on others) keeps it. With any error the truth is then
     made physical (``resolve``): spheres do not interpenetrate. Without error the truth is
-    the map as written. Both streams draw the same numbers whatever the errors' sizes.
+    the map as written. Both streams draw the same numbers whatever the errors' sizes. A
+    sphere named in ``sim.map_offsets`` lies that much further (x, y) off the map (a map
+    wrong by a known amount, for tests).
     """
     error = sim.map_error
     spread = sim.adhesion.spread
@@ -42,12 +44,13 @@ def spheres_from_scene(scene, sim: SimConfig, rng, map_rng) -> list[Sphere]:
         work = sim.adhesion.work * (1.0 + spread * float(rng.uniform(-1.0, 1.0)))
         dx, dy = (float(v) for v in map_rng.normal(0.0, 1.0, 2))
         radius = spec.radius + error.radius * float(map_rng.uniform(-1.0, 1.0))
-        x, y = x + error.position * dx, y + error.position * dy
+        ox, oy = sim.map_offsets.get(spec.id, (0.0, 0.0))
+        x, y = x + error.position * dx + ox, y + error.position * dy + oy
         sphere = Sphere(spec.id, [x, y, rest[0] if rest else radius], radius, work)
         spheres.append(sphere)
         if rest:
             stacked.append(sphere)
-    if error.position or error.radius:
+    if error.position or error.radius or sim.map_offsets:
         resolve(spheres, stacked)
     return spheres
 
@@ -78,8 +81,21 @@ def sim_config(request: SetupRequest) -> SimConfig:
 
 
 def check_request(rig: RigConfig, request: SetupRequest) -> None:
-    """``make_setup.validate``: check the simulation configuration without building the rig."""
-    sim_config(request)
+    """``make_setup.validate``: check the simulation configuration without building the rig
+    (``map_offsets`` must name spheres of the scene)."""
+    sim = sim_config(request)
+    known = {s.id for s in request.scene.spheres}
+    for sphere in sim.map_offsets:
+        if sphere not in known:
+            written_at = request.options.get("sim_overrides_at")
+            key = ("map_offsets", sphere)
+            if written_at is not None:
+                key = (*written_at.key, *key)
+                where = written_at.path, locate(key, written_at.lines).line
+            else:
+                where = request.sim_path, None
+            raise InputError(*where, ".".join(key), f"unknown sphere {sphere!r}; the scene "
+                                                    f"has {', '.join(sorted(known))}")
 
 
 def make_setup(rig: RigConfig, request: SetupRequest) -> tuple[Setup, SimEvaluator]:

@@ -96,6 +96,9 @@ class World:
         self.faults: list = []
         self.alignment: dict[tuple[int, str], float] = {}
         """|y_tip − y_centre| (m) when the operator confirmed contact, by (task, tip)."""
+        self.lines: dict[int, tuple[float, float]] = {}
+        """The sphere's x, y (m) when the operator confirmed Tip I's contact, by task: where a
+        push starts and the line it moves it along."""
 
     # -- geometry -----------------------------------------------------------------------
 
@@ -153,7 +156,10 @@ class World:
             return
         tip = group[len("align"):]
         _, y, _ = self.tip_in_sample(tip)
-        self.alignment[(task_index, tip)] = abs(y - self.sphere(sphere_id).centre[1])
+        centre = self.sphere(sphere_id).centre
+        self.alignment[(task_index, tip)] = abs(y - centre[1])
+        if tip == "I":
+            self.lines[task_index] = (centre[0], centre[1])
 
     # -- dynamics -----------------------------------------------------------------------
 

@@ -6,9 +6,14 @@ the trial seed also seeding the simulator (noise, the ±50 % spread of W, the mi
 noise, drift). The layout follows ``protocols/pyramid.yaml`` (its header derives it):
 
 - radii uniform in 2–3 µm, one per sphere;
-- the first layer a triangle of touching spheres (sides ``r_i + r_j + CLEARANCE``): sphere 3
-  level with sphere 2 at its −x side, sphere 1 above them; sphere 4's target the pocket
-  where a sphere of radius ``r4`` touches all three (`pocket`); the pocket at (0, 0);
+- the first layer a triangle of spheres on the substrate (``_triangle``: sphere 3 pushed to
+  ``CLEARANCE`` from the others, sphere 2 set down ``CLEARANCE`` beyond ``r1 + r2`` from
+  sphere 1 horizontally): sphere 3 level with sphere 2 at its −x side, sphere 1 above them;
+  sphere 4 in the pocket where a sphere of radius ``r4`` touches all three
+  (``layout.pocket``); the pocket at (0, 0). Only sphere 1's target is a point: sphere 2
+  is placed touching sphere 1 at the angle of that triangle, sphere 3 pushed along +x
+  until it touches sphere 1 or 2, sphere 4 placed in the pocket of the three, each
+  resolved by the run from its scene estimate;
 - sphere 1 starts at the shipped displacement from its target, sphere 2 ``APPROACH`` from
   its target on the far side from sphere 1, each jittered by ±``JITTER`` in x and y;
   sphere 3 starts ``PUSH`` at −x of its notch (pushed along +x); sphere 4 starts
@@ -25,8 +30,10 @@ must clear the highest point of its path over the first layer by ``MARGIN`` whil
 ``HANG`` below its pick-up height at that transport height; every task's
 displacement and their running sum within the nanostage's x–y travel.
 
-A trial succeeds when the run ends in ``done`` with every sphere ``placed``/``pushed`` within
-``TOLERANCE`` of its target in x–y (the simulator's truth). Reported: ``success_rate``,
+A trial succeeds when the run is ``ok``: it ends in ``done`` with every sphere ``placed`` or
+``pushed`` within its tolerance (the rig's ``scene_estimate.tolerance``) of its target, as
+the simulator's truth judges it (a relative target resolved from where the other spheres
+truly are). Reported: ``success_rate``,
 ``failures`` (seed, reason), per-sphere median simulated time of its task (first event of
 the task to the first event after it), median simulated and wall time per trial, ``rtf``
 (total simulated / total wall time; ``rtf_median`` per trial), placement errors (x–y, nm:
@@ -43,21 +50,25 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from dualtip.plugins.sim.config import SimConfig
 from dualtip.supervisor.bench import benchmark
 from dualtip.supervisor.cli.main import positive
+from dualtip.supervisor.estimation.layout import pocket
 from dualtip.supervisor.inputs.rig_config import RigConfig, load_model
+from dualtip.supervisor.inputs.units import parse_quantity
 from dualtip.supervisor.inputs.yaml_lines import InputError
 from dualtip.supervisor.run import RunOptions, prepare, summarise
 
-__all__ = ["PlanRefused", "pocket", "pyramid_bench", "pyramid_protocol", "run_trial", "saddle"]
+__all__ = ["PlanRefused", "pyramid_bench", "pyramid_protocol", "run_trial", "saddle"]
 
 ROOT = Path(__file__).resolve().parents[2]
 RIG = ROOT / "config" / "rig.yaml"
 SIM = ROOT / "config" / "sim.yaml"
 IDS = ("s1", "s2", "s3", "s4")
 CLEARANCE = 20e-9
-"""m: gap between neighbouring first-layer spheres (as in protocols/pyramid.yaml)."""
-PUSH = 2.5e-6
+"""m: gap between the surfaces of neighbouring first-layer spheres (the ``gap`` of their
+touching targets, as in protocols/pyramid.yaml)."""
+PUSH = 1.5e-6
 """m: how far sphere 3 is pushed along +x into its notch."""
 APPROACH = 12e-6
 """m: distance of spheres 2 and 4 from their targets at the start."""
@@ -71,9 +82,6 @@ HANG = 0.25e-6
 """m: how far a carried sphere hangs below its pick-up height after the pull-off and slide."""
 MARGIN = 50e-9
 """m: least clearance of sphere 4's bottom over the first layer the plan accepts."""
-TOLERANCE = 150e-9
-"""m: x–y distance from its target within which a sphere counts as placed (SPEC §5's
-Must-show)."""
 MAX_TIME = 600.0
 """s: simulated-time limit of a trial."""
 
@@ -84,31 +92,25 @@ class PlanRefused(ValueError):
 
 def _triangle(r: tuple[float, ...]) -> np.ndarray:
     """First-layer centres (x, y, z=r), rows s1, s2, s3: s3 level with s2 at its −x side,
-    s1 above; sides ``r_i + r_j + CLEARANCE``. Origin at s3."""
-    d12, d13, d23 = (r[0] + r[1] + CLEARANCE, r[0] + r[2] + CLEARANCE,
-                     r[1] + r[2] + CLEARANCE)
+    s1 above. Sphere 3, pushed along the substrate, ends with its surface ``CLEARANCE``
+    from the others' (spheres of different radii on the substrate are then
+    ``√((r_i + r_j + gap)² − (r_i − r_j)²)`` apart horizontally); sphere 2, lowered
+    vertically beside sphere 1, is ``r_1 + r_2 + CLEARANCE`` from it horizontally, so that
+    it meets no overhang of a larger neighbour on the way down. Origin at s3."""
+
+    def pushed(i: int, j: int) -> float:
+        return math.sqrt((r[i] + r[j] + CLEARANCE) ** 2 - (r[i] - r[j]) ** 2)
+
+    d12, d13, d23 = r[0] + r[1] + CLEARANCE, pushed(0, 2), pushed(1, 2)
     x1 = (d13**2 - d12**2 + d23**2) / (2.0 * d23)
     y1 = math.sqrt(d13**2 - x1**2)
     return np.array([[x1, y1, r[0]], [d23, 0.0, r[1]], [0.0, 0.0, r[2]]])
 
 
-def pocket(centres: np.ndarray, radii: tuple[float, ...], r4: float) -> np.ndarray:
-    """Centre (m) of a sphere of radius ``r4`` touching the three spheres at ``centres``
-    (radii ``radii``) from above: trilateration of distances ``r_i + r4``."""
-    p1, p2, p3 = centres
-    reach = [radius + r4 for radius in radii]
-    ex = (p2 - p1) / np.linalg.norm(p2 - p1)
-    i = float(ex @ (p3 - p1))
-    ey = p3 - p1 - i * ex
-    ey /= np.linalg.norm(ey)
-    ez = np.cross(ex, ey)
-    d = float(np.linalg.norm(p2 - p1))
-    j = float(ey @ (p3 - p1))
-    x = (reach[0]**2 - reach[1]**2 + d * d) / (2.0 * d)
-    y = (reach[0]**2 - reach[2]**2 + i * i + j * j) / (2.0 * j) - i * x / j
-    z = math.sqrt(reach[0]**2 - x * x - y * y)
-    candidates = [p1 + x * ex + y * ey + sign * z * ez for sign in (1.0, -1.0)]
-    return max(candidates, key=lambda c: c[2])
+def _lowered_gap(r1: float, r2: float) -> float:
+    """The gap (m) between the surfaces of spheres ``r1 + r2 + CLEARANCE`` apart
+    horizontally on the substrate."""
+    return math.sqrt((r1 + r2 + CLEARANCE) ** 2 + (r1 - r2) ** 2) - r1 - r2
 
 
 def _resting(xy: np.ndarray, r4: float, centres: np.ndarray, radii) -> float:
@@ -148,15 +150,17 @@ def _travel_errors(starts: dict, targets: dict, half: float) -> list[str]:
     return errors
 
 
-def pyramid_protocol(seed: int, feedback: str = "assist", rig: RigConfig | None = None) -> dict:
+def pyramid_protocol(seed: int, feedback: str = "assist", rig: RigConfig | None = None,
+                     sim_overrides: dict | None = None) -> dict:
     """The randomized pyramid of trial ``seed`` as a protocol document (deterministic per
     seed); raises `PlanRefused` when it cannot be built. ``rig``: the configuration it is
-    planned for (default: config/rig.yaml)."""
+    planned for (default: config/rig.yaml); ``sim_overrides``: the protocol's
+    ``sim_overrides`` (e.g. ``{"map_error": {"position": 0.6e-6}}``)."""
     rig = rig or load_model(RigConfig, RIG)
     rng = np.random.default_rng([seed, 5])
     radii = tuple(float(r) for r in rng.uniform(2e-6, 3e-6, 4))
     layer = _triangle(radii[:3])
-    top = pocket(layer, radii[:3], radii[3])
+    top = np.array(pocket(list(zip(layer, radii[:3], strict=True)), radii[3]))
     layer[:, :2] -= top[:2]
     top[:2] = 0.0
     targets = {sphere: layer[k, :2] for k, sphere in enumerate(IDS[:3])} | {"s4": top[:2]}
@@ -181,15 +185,18 @@ def pyramid_protocol(seed: int, feedback: str = "assist", rig: RigConfig | None 
                       f"spare, {MARGIN * 1e9:.0f} nm needed")
     if errors:
         raise PlanRefused("; ".join(errors))
+    angle = math.degrees(math.atan2(away[1], away[0])) % 360.0
     tasks: list[dict] = [
-        {"kind": "pick_place", "sphere": "s1", "target": targets["s1"], "feedback": feedback},
-        {"kind": "pick_place", "sphere": "s2", "target": targets["s2"], "feedback": feedback},
-        {"kind": "push", "sphere": "s3", "target": targets["s3"]},
-        {"kind": "pick_place", "sphere": "s4", "target": targets["s4"], "feedback": feedback,
-         "place_on": "spheres", "transport_height": lift},
+        {"kind": "pick_place", "sphere": "s1", "target": [float(v) for v in targets["s1"]],
+         "feedback": feedback},
+        {"kind": "pick_place", "sphere": "s2", "feedback": feedback,
+         "target": {"touching": "s1", "angle": f"{angle:.9g} deg",
+                    "gap": _lowered_gap(radii[0], radii[1])}},
+        {"kind": "push", "sphere": "s3", "target": {"touching": ["s1", "s2"],
+                                                     "gap": CLEARANCE}},
+        {"kind": "pick_place", "sphere": "s4", "target": {"pocket": ["s1", "s2", "s3"]},
+         "feedback": feedback, "place_on": "spheres", "transport_height": lift},
     ]
-    for task in tasks:
-        task["target"] = [float(v) for v in task["target"]]
     return {
         "name": f"pyramid bench trial {seed}",
         "rig": str(RIG),
@@ -199,7 +206,7 @@ def pyramid_protocol(seed: int, feedback: str = "assist", rig: RigConfig | None 
                                "radius": radius} for sphere, radius in zip(IDS, radii,
                                                                            strict=True)]},
         "tasks": tasks,
-    }
+    } | ({"sim_overrides": sim_overrides} if sim_overrides else {})
 
 
 def _task_times(events: list[tuple[float, str, str, str]], end: float) -> dict[str, float]:
@@ -217,11 +224,12 @@ def _task_times(events: list[tuple[float, str, str, str]], end: float) -> dict[s
     return times
 
 
-def run_trial(seed: int, feedback: str, workdir: Path, max_time: float = MAX_TIME) -> dict:
+def run_trial(seed: int, feedback: str, workdir: Path, max_time: float = MAX_TIME,
+              sim_overrides: dict | None = None) -> dict:
     """Plan, validate and run trial ``seed``: its outcome (``ok``, ``reason``, times, the
     summary's per-sphere errors). The protocol stays in ``workdir`` as ``pyramid<seed>.yaml``."""
     try:
-        document = pyramid_protocol(seed, feedback)
+        document = pyramid_protocol(seed, feedback, sim_overrides=sim_overrides)
     except PlanRefused as refused:
         return {"seed": seed, "ok": False, "planned": False, "reason": f"unplannable: {refused}"}
     path = workdir / f"pyramid{seed}.yaml"
@@ -232,18 +240,18 @@ def run_trial(seed: int, feedback: str, workdir: Path, max_time: float = MAX_TIM
         return {"seed": seed, "ok": False, "planned": False, "reason": f"invalid: {error}"}
     run.loop.run()
     summary = summarise(run)
-    errors = {t["sphere"]: t["error_nm"] for t in summary["tasks"]}
-    bad = [f"{t['sphere']} {t['outcome']}" + (f" {t['error_nm']:.0f} nm off"
-                                              if t["error_nm"] > TOLERANCE * 1e9 else "")
-           for t in summary["tasks"]
-           if t["outcome"] not in ("placed", "pushed") or t["error_nm"] > TOLERANCE * 1e9]
+    errors = {t["sphere"]: t["error_nm"] for t in summary["tasks"]
+              if t.get("error_nm") is not None}
     reason = []
-    if not summary["ok"]:
+    if summary["final_state"] != "done":
         reason.append(f"final state {summary['final_state']}"
                       + (f" ({summary.get('fault') or summary.get('reason')})"
                          if summary.get("fault") or summary.get("reason") else ""))
-    reason.extend(bad)
-    return {"seed": seed, "ok": not reason, "planned": True, "reason": "; ".join(reason) or None,
+    reason.extend(f"{t['sphere']} {t['outcome']}" + (
+        f" {t['error_nm']:.0f} nm off" if t.get("error_nm") is not None else "")
+        for t in summary["tasks"] if t["outcome"] not in ("placed", "pushed"))
+    return {"seed": seed, "ok": summary["ok"] and not reason, "planned": True,
+            "reason": "; ".join(reason) or None,
             "sim_time_s": summary["sim_time_s"], "wall_time_s": summary["wall_time_s"],
             "task_times_s": _task_times(run.events, summary["sim_time_s"]),
             "errors_nm": errors}
@@ -275,19 +283,52 @@ def summarise_trials(trials: list[dict], feedback: str) -> dict:
         "placement_error_median_nm": _median(errors),
         "placement_error_p95_nm": float(np.percentile(errors, 95)) if len(errors) else None,
         "placement_error_median_nm_per_sphere": {
-            sphere: _median([t["errors_nm"][sphere] for t in run]) for sphere in IDS},
+            sphere: _median([t["errors_nm"][sphere] for t in run if sphere in t["errors_nm"]])
+            for sphere in IDS},
     }
 
 
-def pyramid_bench(*, trials: int, seed: int, feedback: str,
-                  keep: Path | None = None) -> dict:
+def truth_errors(map_error: float | None = None, map_radius_error: float | None = None,
+                 calibration_spread: float | None = None) -> tuple[dict, dict]:
+    """The simulator's truth against what the supervisor is told, for a bench: the
+    ``sim_overrides`` that set it (empty for config/sim.yaml's own) and the figures in use
+    (``map_error_m``: ``position`` σ and ``radius`` bound, m; ``calibration_spread``).
+    ``map_radius_error`` defaults to ⅔ of ``map_error`` when only that is given (SPEC's
+    0.2 µm for 0.3 µm), so that ``map_error=0`` is the perfect map."""
+    sim = load_model(SimConfig, SIM)
+    overrides: dict = {}
+    if map_error is not None and map_radius_error is None:
+        map_radius_error = map_error * 2.0 / 3.0
+    if map_error is not None:
+        overrides.setdefault("map_error", {})["position"] = map_error
+    if map_radius_error is not None:
+        overrides.setdefault("map_error", {})["radius"] = map_radius_error
+    if calibration_spread is not None:
+        overrides["calibration_spread"] = calibration_spread
+    used = {
+        "map_error_m": {
+            "position": sim.map_error.position if map_error is None else map_error,
+            "radius": sim.map_error.radius if map_radius_error is None else map_radius_error},
+        "calibration_spread": (sim.calibration_spread if calibration_spread is None
+                               else calibration_spread),
+    }
+    return overrides, used
+
+
+def pyramid_bench(*, trials: int, seed: int, feedback: str, keep: Path | None = None,
+                  map_error: float | None = None, map_radius_error: float | None = None,
+                  calibration_spread: float | None = None) -> dict:
     """``trials`` randomized pyramids from ``seed`` (trial seeds ``seed·100000 + k``); the
-    generated protocols are written to ``keep`` when given (else a temporary directory)."""
+    generated protocols are written to ``keep`` when given (else a temporary directory).
+    ``map_error`` etc.: the simulator's truth against the map and the calibration
+    (`truth_errors`; None: config/sim.yaml's), stated in the result."""
+    overrides, used = truth_errors(map_error, map_radius_error, calibration_spread)
     with tempfile.TemporaryDirectory(prefix="dualtip-bench-pyramid-") as tmp:
         workdir = keep or Path(tmp)
         workdir.mkdir(parents=True, exist_ok=True)
-        results = [run_trial(seed * 100_000 + k, feedback, workdir) for k in range(trials)]
-    return summarise_trials(results, feedback) | {"seed": seed}
+        results = [run_trial(seed * 100_000 + k, feedback, workdir, sim_overrides=overrides)
+                   for k in range(trials)]
+    return summarise_trials(results, feedback) | {"seed": seed} | used
 
 
 def _configure(parser: argparse.ArgumentParser) -> None:
@@ -297,11 +338,45 @@ def _configure(parser: argparse.ArgumentParser) -> None:
                         help="pick-and-place feedback scheme (default assist)")
     parser.add_argument("--keep", type=Path, metavar="DIR",
                         help="write the generated protocols to DIR (pyramid<seed>.yaml)")
+    parser.add_argument("--map-error", type=length, metavar="LEN",
+                        help="σ per axis of each sphere's true centre about the map (e.g. "
+                             "0.6um; 0um: the perfect map); default config/sim.yaml's")
+    parser.add_argument("--map-radius-error", type=length, metavar="LEN",
+                        help="bound of each true radius about the map's (default ⅔ of "
+                             "--map-error when that is given, else config/sim.yaml's)")
+    parser.add_argument("--calibration-spread", type=fraction, metavar="X",
+                        help="relative σ of the simulator's constants about rig.yaml's "
+                             "calibration (e.g. 0.03; 0: perfect); default config/sim.yaml's")
     parser.add_argument("--json", action="store_true",
                         help="print the results as one JSON object on the last line")
 
 
+def length(text: str) -> float:
+    """An argparse type: a length with its unit (``0.6um``, ``0um``), ≥ 0, in m."""
+    try:
+        value = parse_quantity(text, "m", unit_required=True)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must not be negative, got {text!r}")
+    return value
+
+
+def fraction(text: str) -> float:
+    """An argparse type: a relative spread in [0, 0.5]."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not 0.0 <= value <= 0.5:
+        raise argparse.ArgumentTypeError(f"must lie within 0–0.5, got {text!r}")
+    return value
+
+
 def _print_table(result: dict) -> None:
+    print(f"map error σ {result['map_error_m']['position'] * 1e6:.2g} µm (radius "
+          f"±{result['map_error_m']['radius'] * 1e6:.2g} µm), calibration spread "
+          f"{result['calibration_spread']:.2g}")
     print(f"{result['feedback']}: success {result['success_rate']:.2f} over "
           f"{result['trials']} trials, rtf {result['rtf'] or 0:.1f}, simulated "
           f"{result['sim_time_median_s'] or 0:.1f} s, wall {result['wall_time_median_s'] or 0:.2f}"
@@ -324,7 +399,9 @@ def pyramid_command(args: argparse.Namespace) -> int:
     if args.trials < 1:
         raise InputError("--trials", 0, "trials", f"expected at least 1, got {args.trials}")
     result = pyramid_bench(trials=args.trials, seed=args.seed, feedback=args.feedback,
-                           keep=args.keep)
+                           keep=args.keep, map_error=args.map_error,
+                           map_radius_error=args.map_radius_error,
+                           calibration_spread=args.calibration_spread)
     if not args.json:
         _print_table(result)
     else:

@@ -2,7 +2,8 @@
 
 A quantity is read by a small grammar, never evaluated: a decimal number, then optionally
 a unit made of at most six unit names joined by ``*``, ``/``, ``·`` or a space, each name
-optionally raised to a one-digit integer power (``m^2``, ``m**-1``). Nothing else is
+optionally raised to a one-digit integer or half-integer power (``m^2``, ``m**-1``,
+``s^0.5``). Nothing else is
 accepted, so ``1/0 um``, ``9**9**9 um`` or ``(2.5 um`` are errors, and reading takes time
 linear in the text. **A number without a unit is in SI**: a YAML number (``2.5``) or a
 text holding only a number (``12e-6``, which YAML 1.1 reads as a string), so
@@ -20,6 +21,7 @@ from typing import Annotated
 from pydantic import BeforeValidator
 
 __all__ = [
+    "Angle",
     "Damping",
     "Dimensionless",
     "Force",
@@ -28,6 +30,7 @@ __all__ = [
     "LengthPerVolt",
     "LengthRate",
     "Mass",
+    "RandomWalk",
     "Stiffness",
     "SurfaceEnergy",
     "Time",
@@ -36,7 +39,7 @@ __all__ = [
 ]
 
 _NUMBER = re.compile(r"\s*([+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?)\s*", re.ASCII)
-_NAME = re.compile(r"([A-Za-z_µμΩ]{1,40})(?:\s*(?:\^|\*\*)\s*([+-]?\d))?(?![A-Za-z_µμΩ])")
+_NAME = re.compile(r"([A-Za-z_µμΩ]{1,40})(?:\s*(?:\^|\*\*)\s*([+-]?\d(?:\.5)?))?(?![A-Za-z_µμΩ])")
 _JOIN = re.compile(r"\s*([*/·])\s*|\s+")
 _TERMS = 6
 """Most unit names in one unit (``N*s/m`` has three)."""
@@ -57,14 +60,14 @@ def _registry():
     return pint.UnitRegistry()
 
 
-def _unit_terms(text: str) -> tuple[tuple[str, int], ...] | None:
+def _unit_terms(text: str) -> tuple[tuple[str, float], ...] | None:
     """``"N*s/m^2"`` → ``(("N", 1), ("s", 1), ("m", -2))``; None when not of the grammar."""
     terms, position, sign = [], 0, 1
     while True:
         name = _NAME.match(text, position)
         if name is None:
             return None
-        power = int(name.group(2)) if name.group(2) else 1
+        power = float(name.group(2)) if name.group(2) else 1
         terms.append((name.group(1).replace("µ", "u").replace("μ", "u"), sign * power))
         position = name.end()
         if len(terms) > _TERMS:
@@ -79,7 +82,7 @@ def _unit_terms(text: str) -> tuple[tuple[str, int], ...] | None:
 
 
 @lru_cache(maxsize=256)
-def _factor(terms: tuple[tuple[str, int], ...], unit: str) -> float:
+def _factor(terms: tuple[tuple[str, float], ...], unit: str) -> float:
     """SI factor of the unit ``terms`` into ``unit``; raises ``LookupError`` for an unknown
     name and ``ArithmeticError`` for a wrong dimension."""
     import pint
@@ -151,6 +154,16 @@ def _unit(unit: str):
     return BeforeValidator(lambda value: parse_quantity(value, unit))
 
 
+def _angle(value: object) -> float:
+    """An angle must say its unit ("240 deg", "1.2 rad"): a bare number is ambiguous."""
+    if not isinstance(value, str):
+        raise ValueError("write an angle with its unit, e.g. 240 deg")
+    number = _NUMBER.match(value)
+    if number is not None and not value[number.end():].strip():
+        raise ValueError(f"{_shown(value)} has no unit: write an angle with one, e.g. 240 deg")
+    return parse_quantity(value, "rad")
+
+
 Length = Annotated[float, _unit("m")]
 LengthRate = Annotated[float, _unit("m/s")]
 Time = Annotated[float, _unit("s")]
@@ -163,3 +176,7 @@ SurfaceEnergy = Annotated[float, _unit("J/m^2")]
 LengthPerVolt = Annotated[float, _unit("m/V")]
 Voltage = Annotated[float, _unit("V")]
 Dimensionless = Annotated[float, _unit("")]
+RandomWalk = Annotated[float, _unit("m/s^0.5")]
+"""A random walk's amplitude, m/√s: its variance grows by its square per second."""
+Angle = Annotated[float, BeforeValidator(_angle)]
+"""An angle in rad, written with its unit."""

@@ -7,7 +7,10 @@ cached, and the loop runs that cache until the next event.
 
 Callback order (transitions): ``before_state_change`` runs ``_leaving`` (remembers the
 task leaf left for a hold); ``after_state_change`` runs ``_entered``, which builds the new
-phase, shows it on the console and notifies observers.
+phase, shows it on the console (with the ``Screen``: the scene estimate of the task's
+sphere and its target) and notifies observers. Entering a task's first leaf resolves its
+target from the scene estimate (``dualtip.supervisor.estimation.targets``), once; a target
+that cannot be resolved faults the run with the reason.
 
 Holds (``dualtip.supervisor.tick.hold``): ``pause`` from any task state enters ``paused``;
 ``resume`` re-enters the leaf that was paused (a fresh entry: the handle is clutched again,
@@ -32,8 +35,11 @@ import logging
 from collections.abc import Callable, Mapping
 from typing import Any
 
+from dualtip.supervisor.estimation.scene import SceneEstimate
+from dualtip.supervisor.estimation.targets import TargetError, resolve
 from dualtip.supervisor.machine.groups import NEXT, TASK_GROUPS, GroupSpec, LeafSpec
 from dualtip.supervisor.machine.overrides import with_overrides
+from dualtip.supervisor.machine.screen import Screen
 from dualtip.supervisor.rig import Console, Reading
 from dualtip.supervisor.tick.context import RunContext, TaskContext
 from dualtip.supervisor.tick.hold import Hold
@@ -140,12 +146,15 @@ class Supervisor:
                  notify: Callable[[float, str, str, str], None] | None = None,
                  reject: Callable[[float, str, str], None] | None = None):
         self.run, self.console, self.signals = run, console, signals
+        self.screen = Screen(run, signals)
         self.notify, self.reject = notify, reject
         self.prompt = ""
         self.rejected: dict[tuple[str, str], int] = {}
         """How often each ``(state, event)`` was rejected."""
         self._refused: set[str] = set()
         """Events rejected since the current state was entered."""
+        self.unresolved: str | None = None
+        """Why the task just started has no target (its references are not in the scene)."""
         self.reading: Reading | None = None
         self.handle: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self.phase: Phase | None = None
@@ -179,6 +188,7 @@ class Supervisor:
         self._enter_leaf(self.state, "start")
         if self.notify is not None:
             self.notify(reading.t, "start", "", self.state)
+        self._refuse()
 
     def fire(self, event: str, reading: Reading | None = None, handle=None) -> bool:
         """Trigger ``event``; in confirm mode an automatic event waits for ``confirm``.
@@ -256,6 +266,24 @@ class Supervisor:
         if self.notify is not None:
             t = self.reading.t if self.reading is not None else 0.0
             self.notify(t, event_data.event.name, source, self.state)
+        self._refuse()
+
+    def _refuse(self) -> None:
+        """A task whose target could not be resolved faults, with the reason."""
+        if self.unresolved is not None:
+            reason, self.unresolved = self.unresolved, None
+            self.fail(reason)
+
+    def _start_task(self, index: int) -> None:
+        """Resolve the task's target from the scene estimate, once, when it starts."""
+        run = self.run
+        context = run.tasks[index]
+        if context.target is not None:
+            return
+        try:
+            context.target = resolve(context.task, run.scene.resting())
+        except TargetError as error:
+            self.unresolved = f"task {index + 1} ({context.task.sphere}): {error}"
 
     def _enter_leaf(self, state: str, event: str) -> None:
         run = self.run
@@ -263,6 +291,7 @@ class Supervisor:
         if head.startswith("task"):
             index = int(head[4:]) - 1
             run.current = index
+            self._start_task(index)
             group, _, leaf = rest.partition(".")
             spec = with_overrides(run.registry.get("phase_groups", group).leaf(leaf), group,
                                   run.task.task)
@@ -278,9 +307,9 @@ class Supervisor:
         self._show(state, prompt)
 
     def _show(self, state: str, prompt: str) -> None:
-        """The console's screen: the state, what the operator is asked, the live signals."""
+        """The console's screen: the state, what the operator is asked, the live screen."""
         self.prompt = prompt
-        self.console.show(state, prompt, self.signals)
+        self.console.show(state, prompt, self.screen)
 
     def _hold_prompt(self, state: str) -> str:
         back = self.return_to or "the start"
@@ -289,16 +318,34 @@ class Supervisor:
         return f"fault: {self.fault_reason}; reset to return to {back}, abort to stop"
 
     def _prompt_fields(self) -> dict[str, Any]:
-        task = self.run.task.task
-        return {"sphere": task.sphere, "target": task.target}
+        context = self.run.task
+        target = context.target
+        where = (f"({target[0] * 1e6:.3f}, {target[1] * 1e6:.3f}) µm" if target is not None
+                 else "its target")
+        return {"sphere": context.task.sphere, "target": where}
 
 
-def new_task_contexts(tasks, couplings) -> list[TaskContext]:
-    """One context per task, with the task's coupling parameters (``k_z`` override)."""
+def new_run_context(protocol, rig, registry, piezotube=None) -> RunContext:
+    """A run's shared state before its first tick: one context per task of ``protocol``,
+    the scene estimate seeded from its map (``rig.scene_estimate``), the actuators' set-points
+    at zero, the tick ``dt`` from ``rig.rate``; ``piezotube`` the rig's compensation."""
+    return RunContext(
+        config=rig, registry=registry,
+        tasks=new_task_contexts(protocol.tasks, rig.couplings, rig.scene_estimate.tolerance),
+        scene=SceneEstimate.from_map(protocol.scene, rig.scene_estimate),
+        setpoints={"nanostage": [0.0] * 3, "piezotube": [0.0] * 3, "motorized": [0.0] * 3},
+        dt=1.0 / rig.rate, piezotube=piezotube,
+    )
+
+
+def new_task_contexts(tasks, couplings, tolerance: float) -> list[TaskContext]:
+    """One context per task, with the task's coupling parameters (``k_z`` override) and its
+    tolerance (m; ``tolerance`` unless the task gives its own)."""
     contexts = []
     for index, task in enumerate(tasks):
         params = couplings
         if getattr(task, "k_z", None) is not None:
             params = couplings.model_copy(update={"k_z": task.k_z})
-        contexts.append(TaskContext(index=index, task=task, couplings=params))
+        contexts.append(TaskContext(index=index, task=task, couplings=params,
+                                    tolerance=task.tolerance or tolerance))
     return contexts

@@ -26,9 +26,9 @@ class Signals:
 
     ``amplitude`` and ``force`` are the photodiode selected by the current phase (switch S2);
     ``tip_*`` is the driven point (tip or grasped sphere) in the sample frame; ``approach`` is
-    +1 when the tip approaches objects towards +x (Tip I) and −1 for Tip II.
-    ``transport_stiffness`` is the task's ``k_z`` set at the pull-off for its transport
-    height (N/m; nan: the coupling's own ``k_z``).
+    +1 when the tip approaches objects towards +x (Tip I) and −1 for Tip II; ``stage_*`` is
+    the nanostage readback. ``transport_stiffness`` is the task's ``k_z`` set at the pull-off
+    for its transport height (N/m; nan: the coupling's own ``k_z``).
     """
 
     t: float = 0.0
@@ -42,6 +42,9 @@ class Signals:
     tip_x: float = 0.0
     tip_y: float = 0.0
     tip_z: float = 0.0
+    stage_x: float = 0.0
+    stage_y: float = 0.0
+    stage_z: float = 0.0
     approach: float = 1.0
     grasp_line: float = NAN
     grip_offset: float = NAN
@@ -64,6 +67,8 @@ class Sensing:
     def update(self, reading: Reading, signals: Signals) -> bool:
         """Convert ``reading`` into ``signals``; return False if any value is not finite."""
         signals.t = reading.t
+        stage = reading.nanostage
+        signals.stage_x, signals.stage_y, signals.stage_z = stage[0], stage[1], stage[2]
         a_I = self._beta_I * reading.amplitude_I
         a_II = self._beta_II * reading.amplitude_II
         f_I = self._gain_I * reading.deflection_I
