@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -278,7 +277,9 @@ def summarise(run: Run) -> dict[str, Any]:
         summary["faults"] = [{"t_s": round(t, 6), "reason": why} for t, why in sup.faults]
     if final == "fault":
         summary["fault"] = sup.fault_reason or "fault"
-    elif final != "done" and not math.isnan(stats.sim_time_s):
-        summary["reason"] = ("time limit reached" if final not in ("failed",)
-                             else "aborted by the operator")
+    ending = run.loop.ending
+    if ending is not None:
+        summary["reason"] = ending
+    elif final == "failed":
+        summary["reason"] = "aborted by the operator"
     return summary

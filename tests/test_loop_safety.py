@@ -146,7 +146,9 @@ def test_coupling_returning_a_non_number_faults(spy, output):
     ticks(loop, 6)
     sup = loop.supervisor
     assert sup.state == "fault"
-    assert "TypeError in task1.spy.drive" in sup.fault_reason
+    assert sup.fault_reason.startswith("coupling 'spy' (plugin 'tests', hook dualtip_couplings) "
+                                       "returned ")
+    assert sup.fault_reason.endswith("not a finite float (N) in task1.spy.drive")
     assert setup.haptic.forces[5][0] == pytest.approx(1.5 * (1 - 1 / RAMP_TICKS))
 
 

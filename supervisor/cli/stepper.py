@@ -15,9 +15,11 @@ are frozen while the operator thinks. Commands:
     help                      list the commands
 
 End of input counts as ``quit``: a script that runs out of commands never drives the rig on
-unattended. On a terminal the prompt is ``step> ``; from a pipe, each command read is echoed
-after the prompt so the output is a readable transcript. Stepping needs a virtual clock: on a
-real-time clock a pause would be counted as overruns.
+unattended. Every ending (``abort``, ``quit``, end of input, Ctrl-C) goes through the loop's
+common hold: the haptic force ramps to zero over ``safety.fault_ramp``
+(``dualtip.supervisor.tick.ending``). On a terminal the prompt is ``step> ``; from a pipe,
+each command read is echoed after the prompt so the output is a readable transcript.
+Stepping needs a virtual clock: on a real-time clock a pause would be counted as overruns.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from typing import TextIO
 from dualtip.supervisor.machine.hierarchy import TERMINAL
 from dualtip.supervisor.registry import PluginError
 from dualtip.supervisor.run import Run
+from dualtip.supervisor.tick.ending import QUIT, RunEnded
 
 __all__ = ["COMMANDS", "Quit", "Stepper", "SteppingClock"]
 
@@ -45,8 +48,11 @@ PROMPT = "step> "
 NM, NN, UM = 1e9, 1e9, 1e6
 
 
-class Quit(Exception):
-    """The operator asked to stop the run where it is."""
+class Quit(RunEnded):
+    """The operator asked to stop the run where it is (the loop winds down)."""
+
+    def __init__(self):
+        super().__init__(QUIT)
 
 
 class Stepper:
@@ -193,9 +199,8 @@ def step_through(run: Run, read: Callable[[], str | None], out: TextIO) -> bool:
     the operator quit."""
     stepper = Stepper(run, read, out)
     run.setup.clock = SteppingClock(run.setup.clock, stepper)
-    try:
-        run.loop.run()
-    except Quit:
+    run.loop.run()
+    if run.loop.ending == QUIT:
         print(f"   quit in {run.supervisor.state}", file=out, flush=True)
         return True
     return False

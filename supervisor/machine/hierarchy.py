@@ -34,8 +34,10 @@ from typing import Any
 
 from dualtip.supervisor.machine.groups import NEXT, TASK_GROUPS, GroupSpec, LeafSpec
 from dualtip.supervisor.machine.overrides import with_overrides
+from dualtip.supervisor.registry import describe
 from dualtip.supervisor.rig import Console, Reading
 from dualtip.supervisor.tick.context import RunContext, TaskContext
+from dualtip.supervisor.tick.faults import PluginFault, RigFault
 from dualtip.supervisor.tick.hold import Hold
 from dualtip.supervisor.tick.phase import Phase
 from dualtip.supervisor.tick.signals import Signals
@@ -153,6 +155,8 @@ class Supervisor:
         self.fault_reason: str | None = None
         self.faults: list[tuple[float, str]] = []
         self.return_to: str | None = None
+        self._entry_fault: str | None = None
+        """Why the leaf just entered could not be built (fault once the entry is over)."""
         self.state = ""
         states, transitions = build_states([t.task for t in run.tasks],
                                            run.registry.table("phase_groups"))
@@ -179,6 +183,7 @@ class Supervisor:
         self._enter_leaf(self.state, "start")
         if self.notify is not None:
             self.notify(reading.t, "start", "", self.state)
+        self._entry_failed()
 
     def fire(self, event: str, reading: Reading | None = None, handle=None) -> bool:
         """Trigger ``event``; in confirm mode an automatic event waits for ``confirm``.
@@ -219,11 +224,20 @@ class Supervisor:
         does not accept is rejected (module docstring), never raised to the loop."""
         if event not in self._refused and event in self.machine.events:
             try:
-                return self.trigger(event)
+                changed = self.trigger(event)
             except MachineError:
                 pass
+            else:
+                self._entry_failed()
+                return changed
         self._rejected(event)
         return False
+
+    def _entry_failed(self) -> None:
+        """Fault if building the leaf just entered failed (a plugin's factory raised)."""
+        reason, self._entry_fault = self._entry_fault, None
+        if reason is not None:
+            self.fail(reason)
 
     def _rejected(self, event: str) -> None:
         state = self.state
@@ -272,7 +286,15 @@ class Supervisor:
             return
         else:
             spec = IDLE
-        self.phase = Phase(state, spec, run, self.reading, self.handle)
+        try:
+            self.phase = Phase(state, spec, run, self.reading, self.handle)
+        except (PluginFault, RigFault) as exc:
+            self._entry_fault = str(exc)
+        except Exception as exc:
+            self._entry_fault = f"{describe(exc)} while {state} was entered"
+        if self._entry_fault is not None:  # hold until the fault is entered, just after
+            self.phase = Hold(state, "", run.config.safety.fault_ramp)
+            return
         self.phase.latch(run, self.signals)
         prompt = spec.prompt.format(**self._prompt_fields()) if spec.prompt else state
         self._show(state, prompt)

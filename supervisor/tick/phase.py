@@ -2,14 +2,26 @@
 
 Built once when the leaf is entered (the cache DESIGN.md asks for); ``step`` is the hot
 path and only does float arithmetic and direct calls.
+
+What a plugin does at run time is checked in the same tick (issue 16): a coupling, detector
+or automation that raises anything (``SystemExit``, ``KeyboardInterrupt`` included), a coupling
+that returns anything but a finite float, a detector or automation that returns anything
+but an event name or None, or one that changes a measured signal (the amplitudes, forces,
+their selection, the time) raises ``PluginFault`` naming the plugin, its hook and the state;
+the loop faults on it. Couplings only get a ``ReadOnlySignals`` view, so they cannot write
+at all. ``RigFault`` raised by a plugin passes through unchanged: it is the plugin's finding
+about the rig. The checks cost a type test and a subtraction per coupling, and identity
+tests of six floats after a detector or automation ran: no allocation.
 """
 
 from __future__ import annotations
 
 from dualtip.supervisor.machine.groups import LeafSpec
+from dualtip.supervisor.registry import describe, shown
 from dualtip.supervisor.rig import Reading
 from dualtip.supervisor.tick.context import Command, RunContext
-from dualtip.supervisor.tick.signals import APPROACH, NAN, Signals
+from dualtip.supervisor.tick.faults import PluginFault, RigFault
+from dualtip.supervisor.tick.signals import APPROACH, NAN, ReadOnlySignals, Signals
 
 __all__ = ["AXES", "Phase"]
 
@@ -22,10 +34,14 @@ class Phase:
     __slots__ = (
         "_axes",
         "_gain",
+        "_measured",
         "_origin",
         "_ref_handle",
         "_ref_setpoint",
         "_tip_from",
+        "_view",
+        "_watch",
+        "_who",
         "actuator",
         "automation",
         "couplings",
@@ -50,19 +66,34 @@ class Phase:
         self._origin = task.pickup or (0.0, 0.0, 0.0)
         feedback = getattr(task.task, "feedback", "")
         registry = run.registry
+        self._view: ReadOnlySignals | None = None
+        names = [name.format(feedback=feedback) for _, name in spec.couplings]
+        self._who = {
+            "couplings": [_who(registry, "couplings", name) for name in names],
+            "detectors": [_who(registry, "detectors", name) for name in spec.detectors],
+            "automations": ([_who(registry, "automations", spec.automation)]
+                            if spec.automation else []),
+        }
         self.couplings = tuple(
-            (AXES[axis], registry.get("couplings", name.format(feedback=feedback))(
-                task.couplings, axis))
-            for axis, name in spec.couplings
+            (AXES[axis], self._built("couplings", i, registry.get("couplings", name),
+                                     task.couplings, axis))
+            for i, ((axis, _), name) in enumerate(zip(spec.couplings, names, strict=True))
         )
-        for _, coupling in self.couplings:
-            coupling.reset()
-        self.detectors = tuple(registry.get("detectors", d)(spec, run) for d in spec.detectors)
-        self.automation = (registry.get("automations", spec.automation)(spec, run, reading)
-                           if spec.automation else None)
+        for i, (_, coupling) in enumerate(self.couplings):
+            self._built("couplings", i, coupling.reset)
+        self.detectors = tuple(self._built("detectors", i, registry.get("detectors", d), spec,
+                                           run) for i, d in enumerate(spec.detectors))
+        self.automation = (self._built("automations", 0,
+                                       registry.get("automations", spec.automation), spec,
+                                       run, reading) if spec.automation else None)
+        self._watch = bool(self.detectors) or self.automation is not None
+        self._measured = [NAN] * 7
+        """The measured signals as the tick set them, to tell a plugin's write."""
 
     def latch(self, run: RunContext, sig: Signals) -> None:
         """Copy the task's latched values the couplings read into ``sig``."""
+        if self._view is None or self._view._signals is not sig:
+            self._view = ReadOnlySignals(sig)
         task = run.task
         tip = self.spec.tip
         sig.approach = APPROACH.get(tip, 1.0)
@@ -73,7 +104,10 @@ class Phase:
         sig.transport_stiffness = task.transport_stiffness
 
     def step(self, reading: Reading, sig: Signals, handle, cmd: Command, dt: float) -> str | None:
-        """One tick: select signals, drive the actuator, sum the couplings, run detectors."""
+        """One tick: select signals, drive the actuator, sum the couplings, run detectors.
+
+        Raises ``PluginFault`` when a plugin misbehaves (module docstring).
+        """
         diode = self.photodiode
         if diode == "I":
             sig.amplitude, sig.force = sig.amplitude_I, sig.force_I
@@ -81,10 +115,26 @@ class Phase:
             sig.amplitude, sig.force = sig.amplitude_II, sig.force_II
         elif diode == "sum":
             sig.amplitude, sig.force = NAN, sig.force_I + sig.force_II
+        measured = self._measured
+        if self._watch:
+            measured[0], measured[1], measured[2] = sig.t, sig.amplitude_I, sig.amplitude_II
+            measured[3], measured[4] = sig.force_I, sig.force_II
+            measured[5], measured[6] = sig.amplitude, sig.force
         cmd.actuator = self.actuator
         event = None
-        if self.automation is not None:
-            event = self.automation(reading, sig, cmd, dt)
+        automation = self.automation
+        if automation is not None:
+            try:
+                event = automation(reading, sig, cmd, dt)
+            except RigFault:
+                raise
+            except BaseException as exc:
+                raise self._fault("automations", 0, f"raised {describe(exc)}") from exc
+            if event is not None and type(event) is not str:
+                raise self._fault("automations", 0, f"returned {shown(event)}, not an event "
+                                  "name or None")
+            if self._tampered(sig, measured):
+                raise self._fault("automations", 0, self._tampering(sig, measured))
         elif self._ref_setpoint is not None:
             ref_s, ref_h, gain = self._ref_setpoint, self._ref_handle, self._gain
             sp = cmd.setpoint
@@ -92,15 +142,76 @@ class Phase:
             for axis in self._axes:
                 sp[axis] = ref_s[axis] + gain * (handle[axis] - ref_h[axis])
         self._tip(reading, sig, cmd)
-        force = cmd.force
+        force, view = cmd.force, self._view
         force[0] = force[1] = force[2] = 0.0
         for axis, coupling in self.couplings:
-            force[axis] += coupling(sig, dt)
+            try:
+                value = coupling(view, dt)
+            except BaseException as exc:
+                raise self._fault("couplings", coupling, f"raised {describe(exc)}") from exc
+            if type(value) is not float or value - value != 0.0:  # NaN and ±inf fail too
+                value = self._finite(coupling, value)
+            force[axis] += value
+        index = -1
         for check in self.detectors:
-            fired = check(reading, sig)
+            index += 1
+            try:
+                fired = check(reading, sig)
+            except RigFault:
+                raise
+            except BaseException as exc:
+                raise self._fault("detectors", index, f"raised {describe(exc)}") from exc
+            if self._tampered(sig, measured):
+                raise self._fault("detectors", index, self._tampering(sig, measured))
             if fired is not None:
+                if type(fired) is not str:
+                    raise self._fault("detectors", index, f"returned {shown(fired)}, not an "
+                                      "event name or None")
                 return fired
         return event
+
+    # -- faults of plugins (the slow path) ----------------------------------------------------
+
+    def _built(self, kind: str, which: int, factory, *args):
+        """``factory(*args)`` at the leaf's entry; what it raises is the plugin's fault."""
+        try:
+            return factory(*args)
+        except RigFault:
+            raise
+        except BaseException as exc:
+            raise PluginFault(f"{self._who[kind][which]} raised {describe(exc)} while "
+                              f"{self.name} was entered") from exc
+
+    @staticmethod
+    def _tampered(sig: Signals, measured: list) -> bool:
+        """True when a measured signal is no longer the very float the tick put there."""
+        return (sig.force is not measured[6] or sig.amplitude is not measured[5]
+                or sig.force_I is not measured[3] or sig.force_II is not measured[4]
+                or sig.amplitude_I is not measured[1] or sig.amplitude_II is not measured[2]
+                or sig.t is not measured[0])
+
+    @staticmethod
+    def _tampering(sig: Signals, measured: list) -> str:
+        names = ("t", "amplitude_I", "amplitude_II", "force_I", "force_II", "amplitude",
+                 "force")
+        changed = [name for name, was in zip(names, measured, strict=True)
+                   if getattr(sig, name) is not was]
+        return f"changed the measured signal(s) {', '.join(changed)}"
+
+    def _finite(self, coupling, value: object) -> float:
+        """``value`` as a float if it is a finite float (a NumPy float is one), else the
+        coupling's fault."""
+        if isinstance(value, float) and value - value == 0.0:
+            return float(value)
+        raise self._fault("couplings", coupling,
+                          f"returned {shown(value)}, not a finite float (N)")
+
+    def _fault(self, kind: str, which, what: str) -> PluginFault:
+        """The fault of the plugin that provided ``kind`` number ``which`` (or the coupling
+        object ``which``)."""
+        if kind == "couplings" and not isinstance(which, int):
+            which = next(i for i, (_, c) in enumerate(self.couplings) if c is which)
+        return PluginFault(f"{self._who[kind][which]} {what} in {self.name}")
 
     def _tip(self, reading: Reading, sig: Signals, cmd: Command) -> None:
         """The driven point in the sample frame (m), the point the couplings render against.
@@ -124,3 +235,10 @@ class Phase:
         elif source == "motorized":
             m = reading.motorized
             sig.tip_x, sig.tip_y, sig.tip_z = m[0], m[1], m[2]
+
+
+def _who(registry, kind: str, name: str) -> str:
+    """``coupling 'assist_z' (plugin 'couplings', hook dualtip_couplings)``."""
+    provided = registry.provided[kind].get(name)
+    source = provided.source if provided is not None else "?"
+    return f"{kind[:-1]} {name!r} (plugin {source!r}, hook dualtip_{kind})"

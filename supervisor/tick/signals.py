@@ -7,13 +7,15 @@ no pull-off latched).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
+from operator import attrgetter
 
 from dualtip.supervisor.inputs.rig_config import Cantilevers
 from dualtip.supervisor.rig import Reading
 
-__all__ = ["APPROACH", "NAN", "Sensing", "Signals"]
+__all__ = ["APPROACH", "NAN", "ReadOnlySignals", "Sensing", "Signals"]
 
 NAN = math.nan
 APPROACH = {"I": 1.0, "II": -1.0}
@@ -48,6 +50,34 @@ class Signals:
     pull_off_height: float = NAN
     transport_stiffness: float = NAN
     valid: bool = True
+
+
+class ReadOnlySignals:
+    """A read-only view of one ``Signals``: what a coupling is given (issue 16).
+
+    Every field of ``Signals`` reads through (≈ 50 ns a field, no copy per tick); any
+    assignment raises ``AttributeError``, which the phase reports as a fault of the
+    coupling that tried it.
+    """
+
+    __slots__ = ("_signals",)
+
+    def __init__(self, signals: Signals):
+        object.__setattr__(self, "_signals", signals)
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise AttributeError(f"signals are read-only for a coupling (it set {name!r})")
+
+    def __delattr__(self, name: str) -> None:
+        raise AttributeError(f"signals are read-only for a coupling (it deleted {name!r})")
+
+    def __repr__(self) -> str:
+        return f"ReadOnlySignals({self._signals!r})"
+
+
+for _field in dataclasses.fields(Signals):
+    setattr(ReadOnlySignals, _field.name, property(attrgetter(f"_signals.{_field.name}")))
+del _field
 
 
 class Sensing:
