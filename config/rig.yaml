@@ -90,6 +90,10 @@ push:                      # push task: Tip I rolls the sphere along +x
   overshoot: 30 nm         # push past the target by this: the residual amplitude (≈ 20 nm) reads
                            # as a gap while the tip touches, and it seats the sphere on a layer
 
+timeouts:                  # a phase group lasting longer fails the task (a fault: reset retries it)
+  phase: 300 s             # any group not named below (a whole sphere by hand: < 5 min)
+  groups: {grasp: 120 s, release: 60 s}
+
 safety:
   force_limit: 3 N
   stale_after: 20 ms

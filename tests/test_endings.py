@@ -189,7 +189,7 @@ def test_kill_term_ramps_the_force_to_zero_and_says_terminated(tmp_path):
         out, err = process.communicate("go on\n", timeout=60)  # the tick goes on, then ends
     finally:
         process.kill()
-    assert process.returncode == 1, err
+    assert process.returncode == 128 + signal.SIGTERM, err
     summary = json.loads(out.splitlines()[-1])
     assert summary["reason"] == "terminated"
     assert summary["final_state"] == "task1.alignI.contact"

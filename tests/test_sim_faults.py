@@ -43,9 +43,10 @@ def test_injected_fault_ends_in_fault_with_zero_force(fault, cause, when):
     assert run.setup.haptic.force == [0.0, 0.0, 0.0]
 
 
-def test_frozen_piezotube_after_the_detection_goes_unnoticed():
-    """Open loop, no readback: a freeze once Tip II is set is not something it can see;
-    Tip II's alignment never meets the sphere and the run ends at its time limit."""
+def test_frozen_piezotube_in_tip_IIs_alignment_ends_at_the_time_limit_before_its_timeout():
+    """Open loop, no readback: a freeze once Tip II is set shows only in Tip II's own
+    measurement; its alignment never meets the sphere, and the run's 40 s limit comes
+    before the phase's 300 s timeout."""
     _, summary = run_with(("frozen_piezotube", 4.3), max_time=40.0)
     assert summary["ok"] is False and "fault" not in summary
     assert summary["final_state"].startswith("task1.alignII.")
@@ -77,6 +78,80 @@ def test_sphere_slip_in_transport_is_detected_as_lost():
     lost = [t for t, event, _, _ in run.events if event == "lost"]
     assert lost and slip_at <= lost[0] <= slip_at + 0.02
     assert run.evaluator.world.spheres[0].lost
+
+
+def _tick_until(run, state, limit=60.0):
+    loop, sup, clock = run.loop, run.supervisor, run.setup.clock
+    deadline = clock.now()
+    while sup.state != state and deadline < limit:
+        loop.tick()
+        deadline += loop.dt
+        clock.wait_until(deadline)
+    assert sup.state == state
+    return deadline
+
+
+@pytest.mark.parametrize("leaf", ["DE", "E", "EF", "F"])
+def test_sphere_slip_in_any_later_sub_state_is_a_loss_not_a_placement(leaf):
+    """A slip while placing used to read as `placed` (both forces at zero ≥ F0 − tol)."""
+    run = prepare(RunOptions(protocol=PROTOCOL))
+    run.loop.start()
+    deadline = _tick_until(run, f"task1.pickplace.{leaf}")
+    slip_at = run.setup.clock.now() + 0.001
+    inject(run.setup.rig, "sphere_slip", slip_at)
+    sup, loop, clock = run.supervisor, run.loop, run.setup.clock
+    while sup.state.startswith("task1.pickplace.") and sup.state != "task1.pickplace.lost":
+        loop.tick()
+        deadline += loop.dt
+        clock.wait_until(deadline)
+    assert sup.state == "task1.pickplace.lost"
+    assert sup.run.task.outcome == "lost"
+    assert [e for _, e, _, _ in run.events].count("placed") == (leaf == "F")
+    lost = [t for t, event, _, _ in run.events if event == "lost"]
+    assert slip_at <= lost[0] <= slip_at + 0.02
+
+
+def test_frozen_piezotube_before_release_faults_instead_of_parting():
+    """The set-point of the open-loop tube says Tip II parted; its force says it did not."""
+    _, summary = run_with(("frozen_piezotube", 30.0), max_time=45.0)
+    assert summary["ok"] is False and summary["final_state"] == "fault"
+    assert summary["fault"].startswith("Tip II still presses on sphere s1 after parting: its "
+                                       "force is -5")
+    assert "the piezotube did not follow its set-point" in summary["fault"]
+    assert summary["tasks"][0]["outcome"] == "failed"
+    assert summary["last_force_N"] == [0.0, 0.0, 0.0]
+
+
+def test_a_phase_outliving_its_timeout_fails_the_task_with_the_reason(tmp_path):
+    """A frozen tube in grasp: the operator never reaches the grip; the grasp's timeout
+    (here tightened to 2 s by the protocol) stops it instead of the run's time limit."""
+    text = PROTOCOL.read_text(encoding="utf-8").replace("../config/", f"{ROOT}/config/")
+    protocol = tmp_path / "grasp_timeout.yaml"
+    protocol.write_text(text + "rig_overrides:\n  timeouts: {groups: {grasp: 2 s}}\n",
+                        encoding="utf-8")
+    run = prepare(RunOptions(protocol=protocol, max_time=60.0,
+                             extra={"sim_faults": (("frozen_piezotube", 25.8),)}))
+    run.loop.run()
+    summary = summarise(run)
+    entered = next(t for t, event, _, dest in run.events if dest == "task1.grasp.squeeze")
+    t, reason = run.supervisor.faults[0]
+    assert reason == ("grasp of task1 (sphere s1) timed out: still in task1.grasp.squeeze "
+                      "after 2 s (timeouts); reset to retry it")
+    assert t == pytest.approx(entered + 2.0, abs=2e-3)
+    assert summary["final_state"] == "fault" and summary["tasks"][0]["outcome"] == "timed out"
+
+
+def test_reset_after_a_timeout_retries_the_phase_with_a_fresh_budget():
+    run = prepare(RunOptions(protocol=PROTOCOL))
+    run.loop.start()
+    _tick_until(run, "task1.alignI.explore")
+    sup = run.supervisor
+    sup.deadline = sup.reading.t  # as if the group had used up its budget
+    _tick_until(run, "fault", limit=20.0)
+    assert sup.fault_reason.startswith("alignI of task1 (sphere s1) timed out")
+    assert sup.fire("reset")
+    assert sup.state == "task1.alignI.explore"
+    assert sup.deadline == pytest.approx(sup.reading.t + 300.0)
 
 
 def test_faults_are_armed_only_from_their_time():

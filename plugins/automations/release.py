@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import math
 
+from dualtip.plugins.detectors.pickplace import Level
 from dualtip.supervisor.estimation.layout import clearance, planned, support_height
 from dualtip.supervisor.machine.groups import LeafSpec
 from dualtip.supervisor.rig import Reading
 from dualtip.supervisor.tick.context import Command, RunContext
+from dualtip.supervisor.tick.faults import RigFault
 from dualtip.supervisor.tick.motion import AxisMove
 from dualtip.supervisor.tick.signals import APPROACH, Signals
 
@@ -60,10 +62,15 @@ def release_path(run: RunContext, tip: str) -> tuple[float, float]:
 
 
 class Part:
-    """Move the leaf's tip away from the sphere along y (``release_path``), then settle.
+    """Move the leaf's tip away from the sphere along y (``release_path``), then settle,
+    then confirm the parting by a measurement.
 
-    Fires ``parted`` ``settle_time`` after covering the path; the last tip to part marks
-    the task ``placed``.
+    The set-point alone proves nothing (the piezotube is open loop: a frozen tube takes
+    every command and moves not at all), so the tip's own force must show it has let go:
+    ``pick_place.samples`` consecutive readings within ``pick_place.lost_force`` of zero
+    (the free cantilever) by the end of the motion and its settling, or at the latest
+    ``settle_time`` later. Then it fires ``parted``
+    (the last tip to part marks the task ``placed``); otherwise it raises ``RigFault``.
     """
 
     def __init__(self, spec: LeafSpec, run: RunContext, reading: Reading):
@@ -72,12 +79,26 @@ class Part:
         setpoint = list(run.setpoints[spec.actuator])
         direction, distance = release_path(run, spec.tip)
         target = setpoint[1] + direction * distance
-        self.motion = AxisMove(setpoint, 1, target, config.release_speed,
-                               run.config.alignment.settle_time)
+        self.settle = run.config.alignment.settle_time
+        self.motion = AxisMove(setpoint, 1, target, config.release_speed, self.settle)
         self.marks = spec.tip == "I"
+        self.tip, self.actuator = spec.tip, spec.actuator
+        self.limit, self.level = config.lost_force, Level(config.samples)
+        self.waited = 0.0
 
     def __call__(self, reading: Reading, sig: Signals, cmd: Command, dt: float) -> str | None:
+        force = sig.force_II if self.tip == "II" else sig.force_I
+        free = self.level(-self.limit < force < self.limit)
         if not self.motion.advance(cmd, dt):
+            return None
+        if not free:
+            self.waited += dt
+            if self.waited > self.settle:
+                raise RigFault(
+                    f"Tip {self.tip} still presses on sphere {self.run.task.task.sphere} after "
+                    f"parting: its force is {force * 1e9:.0f} nN, not within "
+                    f"±{self.limit * 1e9:g} nN of the free cantilever (the {self.actuator} did "
+                    "not follow its set-point)")
             return None
         if self.marks:
             self.run.task.outcome = "placed"

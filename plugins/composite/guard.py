@@ -2,8 +2,9 @@
 
 ``Guard.close`` runs each device's ``close`` once, in reverse order of opening: when the run
 ends (``Setup.close``), at interpreter exit (a fault, an exception, Ctrl-C), or on SIGTERM
-or SIGHUP — turned into ``SystemExit`` in the main thread, so every ``finally`` (the loop's
-hold: zero force, actuators held) runs before the devices close.
+or SIGHUP — turned into ``SystemExit`` in the main thread, so every ``finally`` runs before
+the devices close. While the loop runs it handles these signals itself (its ending ramps the
+force to zero, ``dualtip.supervisor.tick.ending``), and the devices close after it.
 """
 
 from __future__ import annotations

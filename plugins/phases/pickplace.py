@@ -6,8 +6,10 @@ task's scheme, ``feel_z`` (Eq. 9) or ``assist_z`` (Eq. 10). The leaves are the s
 Table III; ``A`` has no feedback yet (``F0`` just acquired: on the substrate the
 assistive law has a negative stiffness, so it only starts once the lift is under way),
 ``F`` stops following the handle in z (the automatic vertical stop) and has no
-feedback. A sphere that slips out while lifting or carried raises ``lost``; from there the
-operator's ``again`` re-aligns Tip I and picks the sphere again.
+feedback. A sphere that slips out of the grip in any sub-state — lifted, carried, placed or
+waiting for release — raises ``lost`` (its detector runs before ``placed``: both forces at
+zero would otherwise read as "back at F0"); from there the operator's ``again`` re-aligns
+Tip I and picks the sphere again.
 """
 
 from __future__ import annotations
@@ -46,11 +48,11 @@ PICKPLACE = GroupSpec(
         _carry("BC", "pull-off", "detached", *LOST),
         _carry("CD", "detached: carry the sphere towards {target}", "transport", *LOST),
         _carry("D", "transport to {target}", "placing", *LOST),
-        _carry("DE", "placing", "back", "placed"),
-        _carry("E", "back at the pull-off height", "descend", "placed"),
-        _carry("EF", "lower onto the substrate", "placed"),
+        _carry("DE", "placing", *LOST, "back", "placed"),
+        _carry("E", "back at the pull-off height", *LOST, "descend", "placed"),
+        _carry("EF", "lower onto the substrate", *LOST, "placed"),
         LeafSpec("F", "placed: vertical motion stopped; confirm to release",
-                 actuator="nanostage", axes="xy", photodiode="sum"),
+                 actuator="nanostage", axes="xy", photodiode="sum", detectors=LOST),
         LeafSpec("lost", "sphere {sphere} lost: confirm 'again' to re-align and pick it",
                  actuator="nanostage", photodiode="sum", couplings=FEEDBACK),
     ),
@@ -66,7 +68,7 @@ PICKPLACE = GroupSpec(
         ("placed", "E", "F"),
         ("placed", "EF", "F"),
         ("confirm", "F", NEXT),
-        *(("lost", leaf, "lost") for leaf in ("A", "AB", "BC", "CD", "D")),
+        *(("lost", leaf, "lost") for leaf in ("A", "AB", "BC", "CD", "D", "DE", "E", "EF", "F")),
         ("again", "lost", "alignI"),
     ),
 )

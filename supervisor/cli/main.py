@@ -144,9 +144,11 @@ def run_protocol(args: argparse.Namespace, drive: Callable[..., str | None]) -> 
     """Prepare a run, record it if asked, let ``drive(run)`` tick it, print the summary.
 
     ``drive`` returns a reason to put in the summary (e.g. the operator quit) or None. The
-    recording is closed with the summary whatever happens, so nothing ticked is lost.
+    recording is closed with the summary whatever happens, so nothing ticked is lost. A run
+    ended by SIGTERM or SIGHUP exits 143 or 129 once the hold and the summary are done.
     """
     from dualtip.supervisor.run import prepare, summarise
+    from dualtip.supervisor.tick.ending import EXIT_STATUS
 
     run = prepare(run_options(args))
     recorder = _recorder(run, args)
@@ -165,6 +167,8 @@ def run_protocol(args: argparse.Namespace, drive: Callable[..., str | None]) -> 
             recorder.close(summary)
         observe("dualtip_run_finished", summary=summary)
     _print_summary(summary, as_json=args.json)
+    if run.loop.ending in EXIT_STATUS:
+        return EXIT_STATUS[run.loop.ending]
     return EXIT_OK if summary["ok"] else EXIT_FAILED
 
 

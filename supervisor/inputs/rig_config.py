@@ -47,6 +47,7 @@ __all__ = [
     "RigConfig",
     "Safety",
     "Stage",
+    "Timeouts",
     "load_model",
     "validate_model",
 ]
@@ -217,6 +218,29 @@ class Safety(Model):
         gt=0, description="amplitude above the latched free amplitude A0 that faults, m")
 
 
+class Timeouts(Model):
+    """How long each phase group of a task (coarse, alignI, …, release) may last, from its
+    entry, before the supervisor stops it: the task is marked ``timed out`` and the run
+    faults with the reason; the operator may ``reset`` (retry that phase with a fresh
+    budget) or ``abort``. Time in a hold or waiting for the operator's ``confirm`` does not
+    count."""
+
+    phase: Time = Field(300.0, gt=0, description="limit of a group not named in groups, s")
+    groups: dict[str, Time] = Field(default_factory=dict,
+                                    description="limit per phase group name, s")
+
+    def of(self, group: str) -> float:
+        """The limit of phase group ``group`` (s)."""
+        return self.groups.get(group, self.phase)
+
+    @model_validator(mode="after")
+    def _positive(self) -> Timeouts:
+        bad = sorted(name for name, limit in self.groups.items() if not limit > 0)
+        if bad:
+            raise ValueError(f"timeouts of {', '.join(bad)} must be positive times")
+        return self
+
+
 class PiezotubeModel(Model):
     """The piezotube's calibrated model, compensated by the supervisor
     (`dualtip.supervisor.estimation.hysteresis`): one play operator of full width
@@ -269,6 +293,7 @@ class RigConfig(Model):
     pick_place: PickPlace
     push: Push = Push()
     safety: Safety
+    timeouts: Timeouts = Timeouts()
     piezotube_model: PiezotubeModel = Field(default_factory=PiezotubeModel)
     calibration: Calibration = Calibration()
     rate: Frequency = Field(gt=0, le=10_000, description="tick rate of the loop, Hz")

@@ -18,6 +18,12 @@ operator command leaves it: ``reset`` re-enters the leaf the fault interrupted (
 simulated operator never does) the run ends in ``fault`` once the ramp is complete and the
 console had no command pending on that tick (``finished``).
 
+Every phase group of a task is bounded in time (``timeouts`` in the rig configuration):
+entering a group from another group, a hold or the start arms ``deadline`` (s, the loop's
+sample time); while a task leaf runs and no ``confirm`` is awaited, the loop calls
+``timed_out`` once the deadline has passed, which marks the task ``timed out`` and faults
+with the reason (``reset`` retries the leaf with a fresh budget, ``abort`` stops).
+
 An event the current state does not accept (a detector naming an event its leaf has no
 transition for, ``confirm`` where nothing awaits it, a name no state knows) changes nothing:
 it is *rejected* — logged once as a warning naming the event and the state, reported to
@@ -29,6 +35,7 @@ fires every tick must not flood the log or the record).
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -155,6 +162,9 @@ class Supervisor:
         self.fault_reason: str | None = None
         self.faults: list[tuple[float, str]] = []
         self.return_to: str | None = None
+        self.deadline = math.inf
+        """Sample time (s) by which the current phase group must have ended."""
+        self._group = ""
         self._entry_fault: str | None = None
         """Why the leaf just entered could not be built (fault once the entry is over)."""
         self.state = ""
@@ -180,6 +190,7 @@ class Supervisor:
     def start(self, reading: Reading, handle) -> None:
         """Build the initial leaf's phase (the machine is already in it) and announce it."""
         self.reading, self.handle = reading, handle
+        self._arm_deadline(self.state)
         self._enter_leaf(self.state, "start")
         if self.notify is not None:
             self.notify(reading.t, "start", "", self.state)
@@ -261,11 +272,36 @@ class Supervisor:
         if event_data.transition.dest in HOLDS and self.state.startswith("task"):
             self.return_to = self.state
 
+    def timed_out(self) -> bool:
+        """Fault because the current phase group outlived its timeout (True when it did)."""
+        task = self.run.task
+        head, _, rest = self.state.partition(".")
+        group = rest.partition(".")[0]
+        limit = self.run.config.timeouts.of(group)
+        task.outcome = "timed out"
+        self.deadline = math.inf
+        return self.fail(f"{group} of {head} (sphere {task.task.sphere}) timed out: still in "
+                         f"{self.state} after {limit:g} s (timeouts); reset to retry it")
+
+    def _arm_deadline(self, state: str) -> None:
+        """A fresh deadline when a task's phase group is entered; none outside tasks."""
+        head, _, rest = state.partition(".")
+        if not head.startswith("task"):
+            self._group = "" if state in HOLDS else state
+            self.deadline = math.inf
+            return
+        group = f"{head}.{rest.partition('.')[0]}"
+        if group != self._group:
+            self._group = group
+            t = self.reading.t if self.reading is not None else 0.0
+            self.deadline = t + self.run.config.timeouts.of(rest.partition(".")[0])
+
     def _entered(self, event_data) -> None:
         transition = event_data.transition
         source = transition.source if transition else ""
         self.pending = None
         self._refused.clear()
+        self._arm_deadline(self.state)
         self._enter_leaf(self.state, event_data.event.name)
         if self.notify is not None:
             t = self.reading.t if self.reading is not None else 0.0

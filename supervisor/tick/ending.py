@@ -21,7 +21,8 @@ import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-__all__ = ["QUIT", "SIGNAL_REASONS", "TIME_LIMIT", "RunEnded", "ending_on_signals"]
+__all__ = ["EXIT_STATUS", "QUIT", "SIGNAL_REASONS", "TIME_LIMIT", "RunEnded",
+           "ending_on_signals"]
 
 TIME_LIMIT = "time limit reached"
 QUIT = "quit by the operator"
@@ -31,6 +32,12 @@ SIGNAL_REASONS = {
     if hasattr(signal, name)
 }
 """The summary's ``reason`` for each signal that ends a run."""
+EXIT_STATUS = {
+    reason: 128 + getattr(signal, name) for name, reason in SIGNAL_REASONS.items()
+    if name != "SIGINT"
+}
+"""``dualtip run``'s exit status after SIGTERM (143) or SIGHUP (129), as a shell reports a
+process killed by them, once the hold and the summary are done; Ctrl-C exits 1 as ever."""
 
 
 class RunEnded(BaseException):

@@ -148,6 +148,8 @@ class Loop:
         if reason is not None:
             sig.valid = False
             sup.fail(reason)
+        elif reading.t > sup.deadline and sup.pending is None:
+            sup.timed_out()
         try:
             event = sup.phase.step(reading, sig, handle, cmd, self.dt)
         except (PluginFault, RigFault) as exc:  # fault, and hold from this very tick
