@@ -165,6 +165,8 @@ def run_protocol(args: argparse.Namespace, drive: Callable[..., str | None]) -> 
             summary["reason"] = reason
         if recorder is not None:
             recorder.close(summary)
+            if recorder.failure is not None:
+                summary["recording"] = recorder.failure
         observe("dualtip_run_finished", summary=summary)
     _print_summary(summary, as_json=args.json)
     if run.loop.ending in EXIT_STATUS:
@@ -181,16 +183,37 @@ def _recorder(run, args: argparse.Namespace):
     """The run's recorder when ``--record`` was given; an existing file is bad input."""
     if args.record is None:
         return None
-    from dualtip.supervisor.records.hdf5 import RecordingExists
+    from dualtip.supervisor.records.hdf5 import RecordingExists, RecordingRefused
     from dualtip.supervisor.records.run_recorder import RunRecorder
 
+    overwritten = _input_at(run, args.record)
+    if overwritten is not None:
+        raise InputError(args.record, None, "--record",
+                         f"is {overwritten} of this run: refusing to overwrite it")
     try:
         return RunRecorder(run, args.record, force=args.force)
     except RecordingExists:
         raise InputError(args.record, None, "--record",
                          "the recording already exists; pass --force to overwrite it") from None
+    except RecordingRefused as exc:
+        raise InputError(args.record, None, "--record", str(exc)) from None
     except OSError as exc:
         raise InputError(args.record, None, "", f"cannot write recording ({exc})") from None
+
+
+def _input_at(run, path: Path) -> str | None:
+    """Which input of ``run`` (protocol, rig or sim configuration, a plugin file) ``path``
+    is, or None; compared after resolving links, so no name of it slips through."""
+    loaded, manager = run.loaded, run.registry.manager
+    inputs = {"the protocol": loaded.path, "the rig configuration": loaded.rig_path,
+              "the simulation configuration": loaded.sim_path}
+    for name in run.registry.imported:
+        source = getattr(manager.get_plugin(name), "__file__", None)
+        if source:
+            inputs[f"the plugin module {name}"] = Path(source)
+    target = path.resolve()
+    return next((name for name, source in inputs.items() if Path(source).resolve() == target),
+                None)
 
 
 def _plot_options(parser: argparse.ArgumentParser) -> None:

@@ -75,6 +75,7 @@ __all__ = [
     "Recorder",
     "Recording",
     "RecordingExists",
+    "RecordingRefused",
     "join_ticks",
     "load",
     "package_versions",
@@ -130,6 +131,11 @@ _RESERVED_ATTRS = frozenset({"format", "format_version", "columns", "json_keys",
 
 _STR = h5py.string_dtype("utf-8")
 _MIN_CHUNK_CACHE_BYTES = 1 << 20
+
+
+class RecordingRefused(ValueError):
+    """The recording's path is one the recorder will not write: a symbolic link (``force``
+    never follows one), or not a regular file."""
 
 
 class RecordingExists(Exception):
@@ -322,10 +328,17 @@ class Recorder:
         self._closed = True
 
     def _create(self, metadata: Mapping[str, Any], force: bool) -> None:
+        if self.path.is_symlink():
+            raise RecordingRefused(f"recording {str(self.path)!r} is a symbolic link: refusing "
+                                   "to write through it")
         if self.path.exists() and not force:
             raise RecordingExists(self.path)
+        if self.path.exists() and not self.path.is_file():
+            raise RecordingRefused(f"recording {str(self.path)!r} is not a regular file")
+        if force:
+            self.path.unlink(missing_ok=True)  # a fresh file, never the old one's inode
         try:
-            f = h5py.File(self.path, "w" if force else "x", locking=False)
+            f = h5py.File(self.path, "x", locking=False)
         except FileExistsError as exc:
             raise RecordingExists(self.path) from exc
         with f:

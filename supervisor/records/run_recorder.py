@@ -4,6 +4,12 @@ Per tick it appends the measurements, set-points, handle position and haptic for
 tuple, ≈ 1 µs); per event the transition and, when a guide is fitted, its contact points
 and fit; operator commands are recorded as events from source ``operator`` (what the
 replay adapter feeds back). The file flushes at least once a wall-clock second.
+
+Recording degrades, it never stops the run: the first ``OSError`` while writing (a full
+disk, ENOSPC; a vanished mount) stops the recording with one warning on stderr naming the
+error and the ticks kept; the file stays as it was after its last complete flush (readable:
+``dualtip.supervisor.records.hdf5``), and the run goes on unrecorded. ``failure`` keeps the
+warning (the run summary's ``recording``).
 """
 
 from __future__ import annotations
@@ -81,6 +87,8 @@ class RunRecorder:
         self.recorder = Recorder(path, metadata=run_metadata(run, argv), force=force,
                                  chunk_ticks=1024)
         self.t = 0.0
+        self.failure: str | None = None
+        """Why the recording stopped early, or None."""
         self._state = 0
         self._couplings = 0
         run.setup.console = _RecordingConsole(run.setup.console, self)
@@ -93,21 +101,34 @@ class RunRecorder:
         self._state = self.recorder.code(sup.state)
         self._couplings = self.recorder.code(couplings_label(sup.phase))
 
+    def _stop(self, exc: OSError) -> None:
+        """Stop recording after a write failed: one warning, nothing more is written."""
+        self.failure = (f"recording {str(self.recorder.path)!r} stopped at t = {self.t:.3f} s: "
+                        f"{exc}; it keeps the first {self.recorder.flushed_ticks} ticks")
+        print(f"dualtip: warning: {self.failure}", file=sys.stderr, flush=True)
+
     def tick(self, reading, sig, handle, cmd) -> None:
         """Tick observer: one row per tick."""
+        if self.failure is not None:
+            return
         self.t = reading.t
         setpoints = self.supervisor.run.setpoints
         n, p = setpoints["nanostage"], setpoints["piezotube"]
         r, m, f = reading.nanostage, reading.motorized, cmd.force
-        self.recorder.append_tick(
-            (reading.t, handle[0], handle[1], handle[2], n[0], n[1], n[2], r[0], r[1], r[2],
-             p[0], p[1], p[2], sig.amplitude_I, sig.amplitude_II, sig.force_I, sig.force_II,
-             f[0], f[1], f[2], m[0], m[1], m[2]),
-            self._state, self._couplings)
-        self.recorder.maybe_flush()
+        try:
+            self.recorder.append_tick(
+                (reading.t, handle[0], handle[1], handle[2], n[0], n[1], n[2], r[0], r[1], r[2],
+                 p[0], p[1], p[2], sig.amplitude_I, sig.amplitude_II, sig.force_I, sig.force_II,
+                 f[0], f[1], f[2], m[0], m[1], m[2]),
+                self._state, self._couplings)
+            self.recorder.maybe_flush()
+        except OSError as exc:
+            self._stop(exc)
 
     def event(self, t: float, event: str, source: str, dest: str) -> None:
         """Event observer: the transition, and the guide when one was fitted."""
+        if self.failure is not None:
+            return
         self.recorder.event(t, event, source, dest)
         self._codes()
         if event == "guided":
@@ -122,7 +143,12 @@ class RunRecorder:
         self.recorder.guide(tip, t, collector.points, collector.amplitudes, _fit_dict(fit))
 
     def close(self, summary: Mapping[str, Any]) -> None:
-        self.recorder.close(summary)
+        """Write the rest and the summary (with the failure, if the recording stopped)."""
+        if self.failure is None:
+            try:
+                self.recorder.close(summary)
+            except OSError as exc:
+                self._stop(exc)
 
 
 def _fit_dict(fit) -> dict[str, Any] | None:
