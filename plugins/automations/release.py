@@ -19,6 +19,8 @@ PART_MARGIN = 50e-9
 """m: the least clearance a parting tip keeps to a neighbouring sphere."""
 PART_STEP = 20e-9
 """m: the step at which a parting path is checked against the neighbours."""
+MAX_STEPS = 5000
+"""At most this many checks of a path (100 µm at ``PART_STEP``): bounded planning time."""
 
 
 def release_path(run: RunContext, tip: str) -> tuple[float, float]:
@@ -52,7 +54,7 @@ def release_path(run: RunContext, tip: str) -> tuple[float, float]:
     behind = clearance(x, y, y - default * distance, z, others)
     direction = -default if behind > ahead else default
     free = distance
-    steps = max(1, math.ceil(distance / PART_STEP))
+    steps = min(max(1, math.ceil(distance / PART_STEP)), MAX_STEPS)
     for step in range(1, steps + 1):
         along = distance * step / steps
         if clearance(x, y + direction * along, y + direction * along, z, others) < PART_MARGIN:

@@ -185,7 +185,8 @@ class PickPlace(Model):
     place_drop: Length = Field(gt=0, description="z below the transport height: placing, m")
     contact_tolerance: Force = Field(gt=0, description="F_ao back within this of F0: placed, N")
     samples: int = Field(ge=1, description="consecutive samples a level detector needs")
-    release_distance: Length = Field(gt=0, description="each tip moves apart along y, m")
+    release_distance: Length = Field(gt=0, le=1e-4, description="each tip moves apart along y "
+                                     "(at most 100 µm: beyond any stage's fine travel), m")
     release_speed: LengthRate = Field(gt=0, description="speed of the tips moving apart, m/s")
     k_z_range: tuple[Stiffness, Stiffness] = Field(
         (1e4, 1e7), description="bounds of the transport spring k_z set at pull-off from the "
