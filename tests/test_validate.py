@@ -149,8 +149,8 @@ def test_adapter_without_validate_is_not_checked():
      "no group 'push' in a pick_place task"),
     ("detectors", {"pickplace.G": ["lost"]}, "detectors.pickplace.G",
      "no leaf 'G' in group 'pickplace'"),
-    ("detectors", {"pickplace.F": ["lost", "lost"]}, "detectors.pickplace.F.1",
-     "detector 'lost' is already active in pickplace.F"),
+    ("detectors", {"pickplace.F": ["placed", "placed"]}, "detectors.pickplace.F.1",
+     "detector 'placed' is already active in pickplace.F"),
     ("detectors", {"coarse.lowerI": ["surface"]}, "detectors.coarse.lowerI.0",
      "detector 'surface' is already active in coarse.lowerI"),
     ("detectors", {"coarse.lowerI": ["sonar"]}, "detectors.coarse.lowerI.0",
@@ -169,9 +169,9 @@ def test_a_tasks_overrides_name_leaves_and_plugins_that_exist(tmp_path, capsys, 
 
 def test_detectors_a_task_adds_run_after_the_leafs_own():
     task = SimpleNamespace(couplings={"pickplace.DE.z": "null"},
-                           detectors={"pickplace.DE": ["lost"], "pickplace.D": ["back"]})
+                           detectors={"pickplace.DE": ["descend"], "pickplace.D": ["back"]})
     spec = with_overrides(PICKPLACE.leaf("DE"), "pickplace", task)
-    assert spec.detectors == ("back", "placed", "lost")
+    assert spec.detectors == ("lost", "back", "placed", "descend")
     assert spec.couplings == (("z", "null"),)
     assert with_overrides(PICKPLACE.leaf("F"), "pickplace", task) == PICKPLACE.leaf("F")
 
