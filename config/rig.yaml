@@ -90,6 +90,10 @@ push:                      # push task: Tip I rolls the sphere along +x
   overshoot: 0 nm          # push past the target by this; the goal is the touching geometry, and
                            # a sphere pushed on in a notch slides out of it
 
+timeouts:                  # a phase group lasting longer fails the task (a fault: reset retries it)
+  phase: 300 s             # any group not named below (a whole sphere by hand: < 5 min)
+  groups: {grasp: 120 s, release: 60 s}
+
 safety:
   force_limit: 3 N
   stale_after: 20 ms

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -298,11 +297,13 @@ def summarise(run: Run) -> dict[str, Any]:
     misplaced = [t for t in tasks if t["outcome"] == "misplaced"]
     if final == "fault":
         summary["fault"] = sup.fault_reason or "fault"
+    ending = run.loop.ending
+    if ending is not None:
+        summary["reason"] = ending
+    elif final == "failed":
+        summary["reason"] = "aborted by the operator"
     elif final == "done" and misplaced:
         summary["reason"] = "misplaced: " + ", ".join(
             f"{t['sphere']} ({_nm(t.get('error_nm'))} from its target, tolerance "
             f"{t['tolerance_nm']:.0f} nm)" for t in misplaced)
-    elif final != "done" and not math.isnan(stats.sim_time_s):
-        summary["reason"] = ("time limit reached" if final not in ("failed",)
-                             else "aborted by the operator")
     return summary

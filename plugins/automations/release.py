@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import math
 
+from dualtip.plugins.detectors.pickplace import Level
 from dualtip.supervisor.estimation.layout import clearance
 from dualtip.supervisor.machine.groups import LeafSpec
 from dualtip.supervisor.rig import Reading
 from dualtip.supervisor.tick.context import Command, RunContext
+from dualtip.supervisor.tick.faults import RigFault
 from dualtip.supervisor.tick.motion import AxisMove
 from dualtip.supervisor.tick.signals import APPROACH, Signals
 
@@ -20,6 +22,8 @@ PART_SIGMAS = 3.0
 """The neighbour's estimated x–y σ counts this many times into its margin."""
 PART_STEP = 20e-9
 """m: the step at which a parting path is checked against the neighbours."""
+MAX_STEPS = 5000
+"""At most this many checks of a path (100 µm at ``PART_STEP``): bounded planning time."""
 
 
 def release_path(run: RunContext, tip: str, t: float) -> tuple[float, float]:
@@ -51,7 +55,7 @@ def release_path(run: RunContext, tip: str, t: float) -> tuple[float, float]:
     behind = clearance(x, y, y - default * distance, z, others)
     direction = -default if behind > ahead else default
     free = distance
-    steps = max(1, math.ceil(distance / PART_STEP))
+    steps = min(max(1, math.ceil(distance / PART_STEP)), MAX_STEPS)
     for step in range(1, steps + 1):
         along = distance * step / steps
         if clearance(x, y + direction * along, y + direction * along, z, others) < 0.0:
@@ -61,10 +65,15 @@ def release_path(run: RunContext, tip: str, t: float) -> tuple[float, float]:
 
 
 class Part:
-    """Move the leaf's tip away from the sphere along y (``release_path``), then settle.
+    """Move the leaf's tip away from the sphere along y (``release_path``), then settle,
+    then confirm the parting by a measurement.
 
-    Fires ``parted`` ``settle_time`` after covering the path; the last tip to part marks
-    the task ``placed``.
+    The set-point alone proves nothing (the piezotube is open loop: a frozen tube takes
+    every command and moves not at all), so the tip's own force must show it has let go:
+    ``pick_place.samples`` consecutive readings within ``pick_place.lost_force`` of zero
+    (the free cantilever) by the end of the motion and its settling, or at the latest
+    ``settle_time`` later. Then it fires ``parted``
+    (the last tip to part marks the task ``placed``); otherwise it raises ``RigFault``.
     """
 
     def __init__(self, spec: LeafSpec, run: RunContext, reading: Reading):
@@ -73,12 +82,26 @@ class Part:
         setpoint = list(run.setpoints[spec.actuator])
         direction, distance = release_path(run, spec.tip, reading.t)
         target = setpoint[1] + direction * distance
-        self.motion = AxisMove(setpoint, 1, target, config.release_speed,
-                               run.config.alignment.settle_time)
+        self.settle = run.config.alignment.settle_time
+        self.motion = AxisMove(setpoint, 1, target, config.release_speed, self.settle)
         self.marks = spec.tip == "I"
+        self.tip, self.actuator = spec.tip, spec.actuator
+        self.limit, self.level = config.lost_force, Level(config.samples)
+        self.waited = 0.0
 
     def __call__(self, reading: Reading, sig: Signals, cmd: Command, dt: float) -> str | None:
+        force = sig.force_II if self.tip == "II" else sig.force_I
+        free = self.level(-self.limit < force < self.limit)
         if not self.motion.advance(cmd, dt):
+            return None
+        if not free:
+            self.waited += dt
+            if self.waited > self.settle:
+                raise RigFault(
+                    f"Tip {self.tip} still presses on sphere {self.run.task.task.sphere} after "
+                    f"parting: its force is {force * 1e9:.0f} nN, not within "
+                    f"±{self.limit * 1e9:g} nN of the free cantilever (the {self.actuator} did "
+                    "not follow its set-point)")
             return None
         if self.marks:
             self.run.task.outcome = "placed"

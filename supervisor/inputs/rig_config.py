@@ -49,6 +49,7 @@ __all__ = [
     "Safety",
     "SceneEstimate",
     "Stage",
+    "Timeouts",
     "load_model",
     "validate_model",
 ]
@@ -186,7 +187,8 @@ class PickPlace(Model):
     place_drop: Length = Field(gt=0, description="z below the transport height: placing, m")
     contact_tolerance: Force = Field(gt=0, description="F_ao back within this of F0: placed, N")
     samples: int = Field(ge=1, description="consecutive samples a level detector needs")
-    release_distance: Length = Field(gt=0, description="each tip moves apart along y, m")
+    release_distance: Length = Field(gt=0, le=1e-4, description="each tip moves apart along y "
+                                     "(at most 100 µm: beyond any stage's fine travel), m")
     release_speed: LengthRate = Field(gt=0, description="speed of the tips moving apart, m/s")
     k_z_range: tuple[Stiffness, Stiffness] = Field(
         (1e4, 1e7), description="bounds of the transport spring k_z set at pull-off from the "
@@ -217,6 +219,29 @@ class Safety(Model):
         gt=0, description="measured force on a tip that faults, N")
     amplitude_excess: Annotated[Length, Limit("lower", "m")] = Field(
         gt=0, description="amplitude above the latched free amplitude A0 that faults, m")
+
+
+class Timeouts(Model):
+    """How long each phase group of a task (coarse, alignI, …, release) may last, from its
+    entry, before the supervisor stops it: the task is marked ``timed out`` and the run
+    faults with the reason; the operator may ``reset`` (retry that phase with a fresh
+    budget) or ``abort``. Time in a hold or waiting for the operator's ``confirm`` does not
+    count."""
+
+    phase: Time = Field(300.0, gt=0, description="limit of a group not named in groups, s")
+    groups: dict[str, Time] = Field(default_factory=dict,
+                                    description="limit per phase group name, s")
+
+    def of(self, group: str) -> float:
+        """The limit of phase group ``group`` (s)."""
+        return self.groups.get(group, self.phase)
+
+    @model_validator(mode="after")
+    def _positive(self) -> Timeouts:
+        bad = sorted(name for name, limit in self.groups.items() if not limit > 0)
+        if bad:
+            raise ValueError(f"timeouts of {', '.join(bad)} must be positive times")
+        return self
 
 
 class PiezotubeModel(Model):
@@ -288,6 +313,7 @@ class RigConfig(Model):
     pick_place: PickPlace
     push: Push = Push()
     safety: Safety
+    timeouts: Timeouts = Timeouts()
     piezotube_model: PiezotubeModel = Field(default_factory=PiezotubeModel)
     calibration: Calibration = Calibration()
     scene_estimate: SceneEstimate = Field(default_factory=SceneEstimate)

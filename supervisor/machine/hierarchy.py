@@ -21,6 +21,12 @@ operator command leaves it: ``reset`` re-enters the leaf the fault interrupted (
 simulated operator never does) the run ends in ``fault`` once the ramp is complete and the
 console had no command pending on that tick (``finished``).
 
+Every phase group of a task is bounded in time (``timeouts`` in the rig configuration):
+entering a group from another group, a hold or the start arms ``deadline`` (s, the loop's
+sample time); while a task leaf runs and no ``confirm`` is awaited, the loop calls
+``timed_out`` once the deadline has passed, which marks the task ``timed out`` and faults
+with the reason (``reset`` retries the leaf with a fresh budget, ``abort`` stops).
+
 An event the current state does not accept (a detector naming an event its leaf has no
 transition for, ``confirm`` where nothing awaits it, a name no state knows) changes nothing:
 it is *rejected* — logged once as a warning naming the event and the state, reported to
@@ -32,6 +38,7 @@ fires every tick must not flood the log or the record).
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -40,8 +47,10 @@ from dualtip.supervisor.estimation.targets import TargetError, resolve
 from dualtip.supervisor.machine.groups import NEXT, TASK_GROUPS, GroupSpec, LeafSpec
 from dualtip.supervisor.machine.overrides import with_overrides
 from dualtip.supervisor.machine.screen import Screen
+from dualtip.supervisor.registry import describe
 from dualtip.supervisor.rig import Console, Reading
 from dualtip.supervisor.tick.context import RunContext, TaskContext
+from dualtip.supervisor.tick.faults import PluginFault, RigFault
 from dualtip.supervisor.tick.hold import Hold
 from dualtip.supervisor.tick.phase import Phase
 from dualtip.supervisor.tick.signals import Signals
@@ -162,6 +171,11 @@ class Supervisor:
         self.fault_reason: str | None = None
         self.faults: list[tuple[float, str]] = []
         self.return_to: str | None = None
+        self.deadline = math.inf
+        """Sample time (s) by which the current phase group must have ended."""
+        self._group = ""
+        self._entry_fault: str | None = None
+        """Why the leaf just entered could not be built (fault once the entry is over)."""
         self.state = ""
         states, transitions = build_states([t.task for t in run.tasks],
                                            run.registry.table("phase_groups"))
@@ -185,10 +199,11 @@ class Supervisor:
     def start(self, reading: Reading, handle) -> None:
         """Build the initial leaf's phase (the machine is already in it) and announce it."""
         self.reading, self.handle = reading, handle
+        self._arm_deadline(self.state)
         self._enter_leaf(self.state, "start")
         if self.notify is not None:
             self.notify(reading.t, "start", "", self.state)
-        self._refuse()
+        self._entry_failed()
 
     def fire(self, event: str, reading: Reading | None = None, handle=None) -> bool:
         """Trigger ``event``; in confirm mode an automatic event waits for ``confirm``.
@@ -229,11 +244,22 @@ class Supervisor:
         does not accept is rejected (module docstring), never raised to the loop."""
         if event not in self._refused and event in self.machine.events:
             try:
-                return self.trigger(event)
+                changed = self.trigger(event)
             except MachineError:
                 pass
+            else:
+                self._entry_failed()
+                return changed
         self._rejected(event)
         return False
+
+    def _entry_failed(self) -> None:
+        """Fault if the leaf just entered could not start: building it failed (a plugin's
+        factory raised), or its task's target could not be resolved from the scene."""
+        reason = self._entry_fault or self.unresolved
+        self._entry_fault = self.unresolved = None
+        if reason is not None:
+            self.fail(reason)
 
     def _rejected(self, event: str) -> None:
         state = self.state
@@ -257,22 +283,40 @@ class Supervisor:
         if event_data.transition.dest in HOLDS and self.state.startswith("task"):
             self.return_to = self.state
 
+    def timed_out(self) -> bool:
+        """Fault because the current phase group outlived its timeout (True when it did)."""
+        task = self.run.task
+        head, _, rest = self.state.partition(".")
+        group = rest.partition(".")[0]
+        limit = self.run.config.timeouts.of(group)
+        task.outcome = "timed out"
+        self.deadline = math.inf
+        return self.fail(f"{group} of {head} (sphere {task.task.sphere}) timed out: still in "
+                         f"{self.state} after {limit:g} s (timeouts); reset to retry it")
+
+    def _arm_deadline(self, state: str) -> None:
+        """A fresh deadline when a task's phase group is entered; none outside tasks."""
+        head, _, rest = state.partition(".")
+        if not head.startswith("task"):
+            self._group = "" if state in HOLDS else state
+            self.deadline = math.inf
+            return
+        group = f"{head}.{rest.partition('.')[0]}"
+        if group != self._group:
+            self._group = group
+            t = self.reading.t if self.reading is not None else 0.0
+            self.deadline = t + self.run.config.timeouts.of(rest.partition(".")[0])
+
     def _entered(self, event_data) -> None:
         transition = event_data.transition
         source = transition.source if transition else ""
         self.pending = None
         self._refused.clear()
+        self._arm_deadline(self.state)
         self._enter_leaf(self.state, event_data.event.name)
         if self.notify is not None:
             t = self.reading.t if self.reading is not None else 0.0
             self.notify(t, event_data.event.name, source, self.state)
-        self._refuse()
-
-    def _refuse(self) -> None:
-        """A task whose target could not be resolved faults, with the reason."""
-        if self.unresolved is not None:
-            reason, self.unresolved = self.unresolved, None
-            self.fail(reason)
 
     def _start_task(self, index: int) -> None:
         """Resolve the task's target from the scene estimate, once, when it starts."""
@@ -301,7 +345,15 @@ class Supervisor:
             return
         else:
             spec = IDLE
-        self.phase = Phase(state, spec, run, self.reading, self.handle)
+        try:
+            self.phase = Phase(state, spec, run, self.reading, self.handle)
+        except (PluginFault, RigFault) as exc:
+            self._entry_fault = str(exc)
+        except Exception as exc:
+            self._entry_fault = f"{describe(exc)} while {state} was entered"
+        if self._entry_fault is not None:  # hold until the fault is entered, just after
+            self.phase = Hold(state, "", run.config.safety.fault_ramp)
+            return
         self.phase.latch(run, self.signals)
         prompt = spec.prompt.format(**self._prompt_fields()) if spec.prompt else state
         self._show(state, prompt)
