@@ -188,7 +188,7 @@ def write_input(name: str, content: str | bytes) -> Path:
     return path
 
 
-@campaign(1500)
+@campaign(1700)  # with the 400 configuration draws: 2100 generated protocols a run
 @given(hostile.hostile_yaml(hostile.PROTOCOLS))
 def test_validate_on_a_hostile_protocol_exits_0_or_2_with_locations(content):
     path = write_input("protocol.yaml", content)
