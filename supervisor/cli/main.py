@@ -230,6 +230,16 @@ def _print_summary(summary: dict, *, as_json: bool) -> None:
         print(f"  fault: {summary['fault']}")
 
 
+def _version() -> str:
+    """The installed distribution's version (``unknown`` when run from an uninstalled tree)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("dualtip")
+    except PackageNotFoundError:
+        return "unknown"
+
+
 def build_parser() -> argparse.ArgumentParser:
     # register the sub-commands: bench; validate, step, plugins, graph; check
     from dualtip.supervisor import bench  # noqa: F401
@@ -238,6 +248,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="dualtip", description="Supervisor for haptic teleoperated 3D microassembly with a "
         "dual-tip AFM gripper, on a simulated rig or real hardware.")
+    parser.add_argument("--version", action="version", version=f"dualtip {_version()}")
     COMMANDS.add_to(parser, "command", "COMMAND")
     return parser
 

@@ -34,8 +34,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.interpolate import BSpline
-from scipy.optimize import lsq_linear
 
 __all__ = ["CONTACT_FROM", "MIN_CONTACT", "AmplitudeCurve", "Approach", "fit_approach",
            "touch_height"]
@@ -77,6 +75,9 @@ class AmplitudeCurve:
     @classmethod
     def fit(cls, gaps, amplitudes, *, high: float, intervals: int = INTERVALS) -> AmplitudeCurve:
         """Least-squares monotone spline ``gap(A)`` through samples with ``A ≤ high`` (m)."""
+        from scipy.interpolate import BSpline  # here, not at import: start-up stays fast
+        from scipy.optimize import lsq_linear
+
         gaps, amplitudes = np.asarray(gaps, float), np.asarray(amplitudes, float)
         kept = amplitudes <= high
         gaps, amplitudes = gaps[kept], amplitudes[kept]

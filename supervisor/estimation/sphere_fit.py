@@ -33,9 +33,12 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from enum import StrEnum
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.optimize import OptimizeResult, least_squares
+
+if TYPE_CHECKING:  # scipy is imported by the fits that use it: start-up stays fast
+    from scipy.optimize import OptimizeResult
 
 __all__ = [
     "ESTIMATORS",
@@ -480,6 +483,8 @@ def _geometric_solution(xyz: np.ndarray, start: _Solution, noise_floor: float) -
         distances = np.linalg.norm(offsets, axis=1)
         return np.column_stack([-offsets / distances[:, None], -np.ones(len(unit))])
 
+    from scipy.optimize import least_squares
+
     fit = least_squares(residuals, initial, jac=jacobian, method="lm")
     if not fit.success:
         raise FitRefused(Refusal.NOT_CONVERGED, fit.message)
@@ -515,6 +520,8 @@ def _known_radius_solution(
         offsets = unit - centre
         return -offsets / (residuals(centre) + reach)[:, None]
 
+    from scipy.optimize import least_squares
+
     fit = least_squares(residuals, initial, jac=jacobian, method="lm")
     if not fit.success:
         raise FitRefused(Refusal.NOT_CONVERGED, fit.message)
@@ -534,7 +541,7 @@ def _nonlinear_solution(
     radius: float,
     mean: np.ndarray,
     scale: float,
-    fit: OptimizeResult,
+    fit: "OptimizeResult",
     noise_floor: float,
 ) -> _Solution:
     """A `_Solution` from a `least_squares` result whose residuals and parameters are lengths

@@ -17,12 +17,14 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from dualtip.supervisor.records.hdf5 import Recording, load
-from matplotlib.axes import Axes
-from matplotlib.figure import Figure
-from matplotlib.patches import Circle, Patch
+
+if TYPE_CHECKING:  # matplotlib is imported when a figure is drawn: start-up stays fast
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
 
 __all__ = ["FIGURES", "render"]
 
@@ -72,6 +74,8 @@ def _runs(labels: np.ndarray) -> list[tuple[int, int]]:
 
 def _shade(axes: Sequence[Axes], t: np.ndarray, labels: np.ndarray, title: str = "phase") -> None:
     """Shade each run of ``labels`` over time ``t`` on every axes, one colour a label."""
+    from matplotlib.patches import Patch
+
     names = sorted(set(labels.tolist()))
     colours = {name: _PHASE_COLOURS[i % len(_PHASE_COLOURS)] for i, name in enumerate(names)}
     for start, stop in _runs(labels):
@@ -123,6 +127,8 @@ def _masked(values: np.ndarray, mask: np.ndarray) -> np.ndarray:
 def _new_figure(
     rows: int, cols: int = 1, *, sharex: bool = True, size: tuple[float, float] = (10.0, 7.0)
 ) -> tuple[Figure, np.ndarray]:
+    from matplotlib.figure import Figure
+
     fig = Figure(figsize=size, layout="constrained")
     axes = fig.subplots(rows, cols, sharex=sharex, squeeze=False)
     return fig, axes
@@ -214,6 +220,8 @@ def _guide_end(t: np.ndarray, mask: np.ndarray | None, t_fit: float) -> float:
 
 def sphere_fit(rec: Recording) -> Figure:
     """Explored contact points (x–y and x–z, µm) and the fitted sphere's sections, per guide."""
+    from matplotlib.patches import Circle
+
     guides = [g for g in rec.guides if len(g["points"])]
     if not guides:
         raise ValueError("the recording has no guide with contact points")
@@ -310,6 +318,8 @@ def pick_place(rec: Recording) -> Figure:
 
 def pyramid(rec: Recording) -> Figure:
     """Top and side views (µm) of each sphere's final position against its target."""
+    from matplotlib.patches import Circle
+
     tasks = (rec.summary or {}).get("tasks") or []
     if not tasks:
         raise ValueError("the recording has no summary['tasks'] to draw the pyramid from")
