@@ -38,7 +38,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 from dualtip.supervisor.bench import benchmark
-from dualtip.supervisor.cli.main import length, positive
+from dualtip.supervisor.cli.main import length, positive, quiet_option
+from dualtip.supervisor.cli.progress import Progress, progress_for
 from dualtip.supervisor.estimation.sphere_fit import ESTIMATORS, crlb_y0
 from dualtip.supervisor.run import RunOptions, prepare
 
@@ -116,24 +117,27 @@ def _protocol(path: Path, seed: int, rng: np.random.Generator, n: int, d: float,
 
 def run_trial(seed: int, tips: tuple[str, ...], n: int, d: float, estimator: str,
               workdir: Path, max_time: float = 120.0,
-              sim_overrides: dict | None = None, compensate: bool = True) -> list[Trial]:
+              sim_overrides: dict | None = None, compensate: bool = True,
+              progress: Progress | None = None) -> list[Trial]:
     """Run one seeded trial; one `Trial` per requested tip. ``sim_overrides`` is a
     protocol's ``sim_overrides`` block (e.g. ``{"sample_drift": 0}``); ``compensate`` switches
-    the supervisor's piezotube hysteresis compensation (rig ``piezotube_model``)."""
+    the supervisor's piezotube hysteresis compensation (rig ``piezotube_model``); ``progress``
+    shows the trial's run while it ticks."""
     rng = np.random.default_rng([seed, 7])
     path = workdir / f"trial{seed}.yaml"
     _protocol(path, seed, rng, n, d, estimator, sim_overrides or {}, compensate)
     watch = _Watch(tips)
     run = prepare(RunOptions(protocol=path, max_time=max_time), observers=(watch,))
     watch.run = run
-    loop, clock = run.loop, run.setup.clock
-    loop.start()
-    deadline = clock.now()
-    while (len(watch.scored) < len(tips) and not run.supervisor.finished
-           and deadline < max_time):
-        loop.tick()
-        deadline += loop.dt
-        clock.wait_until(deadline)
+    with (progress or Progress(False)).watch(run, f"{estimator} seed {seed}"):
+        loop, clock = run.loop, run.setup.clock
+        loop.start()
+        deadline = clock.now()
+        while (len(watch.scored) < len(tips) and not run.supervisor.finished
+               and deadline < max_time):
+            loop.tick()
+            deadline += loop.dt
+            clock.wait_until(deadline)
     trials = []
     task = run.supervisor.run.task
     for tip in tips:
@@ -173,9 +177,11 @@ def summarise_trials(trials: list[Trial]) -> dict:
 
 def guide_bench(*, tips: tuple[str, ...], n: int, d: float, trials: int,
                 estimators: tuple[str, ...], seed: int,
-                sim_overrides: dict | None = None, compensate: bool = True) -> list[dict]:
+                sim_overrides: dict | None = None, compensate: bool = True,
+                progress: Progress | None = None, advance=None) -> list[dict]:
     """Every (tip, estimator) summary for ``trials`` seeded trials at ``n`` points, ``d`` m,
-    on the simulator's defaults changed by ``sim_overrides`` (see `run_trial`)."""
+    on the simulator's defaults changed by ``sim_overrides`` (see `run_trial`); ``progress``
+    shows each trial's run and ``advance(detail)`` is called after each trial."""
     results = []
     with tempfile.TemporaryDirectory(prefix="dualtip-bench-") as tmp:
         workdir = Path(tmp)
@@ -183,30 +189,40 @@ def guide_bench(*, tips: tuple[str, ...], n: int, d: float, trials: int,
             by_tip: dict[str, list[Trial]] = {tip: [] for tip in tips}
             for k in range(trials):
                 for trial in run_trial(seed * 100_000 + k, tips, n, d, name, workdir,
-                                       sim_overrides=sim_overrides, compensate=compensate):
+                                       sim_overrides=sim_overrides, compensate=compensate,
+                                       progress=progress):
                     by_tip[trial.tip].append(trial)
+                if advance is not None:
+                    advance(f"n = {n}, d = {d * 1e6:g} µm, {name}")
             results.extend(summarise_trials(by_tip[tip]) for tip in tips)
     return results
 
 
 def _configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--tip", choices=("I", "II", "both"), default="both")
+    parser.add_argument("--tip", choices=("I", "II", "both"), default="both",
+                        help="which tip's alignment to localise (default both)")
     parser.add_argument("--n", type=positive(int), default=12,
                         help="contact points before the fit (at least 4)")
     parser.add_argument("--d", type=length, default="0.3 um", help="minimum spacing (with units)")
     parser.add_argument("--trials", type=positive(int), default=None,
                         help="trials per estimator (default 8; 5 per cell with --grid)")
-    parser.add_argument("--estimator", default="all", help="estimator NAME or all")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--estimator", default="all",
+                        help=f"estimator NAME ({', '.join(sorted(ESTIMATORS))}) or all "
+                             "(default)")
+    parser.add_argument("--seed", type=int, default=0,
+                        help="first seed; trial k runs seed·100000 + k (default 0)")
     parser.add_argument("--no-compensation", action="store_true",
                         help="leave the piezotube's hysteresis uncompensated")
     parser.add_argument("--sim", action="append", default=[], metavar="KEY=VALUE",
                         help="override a simulator value, e.g. sample_drift=0 or "
                         "piezotube.hysteresis=0 (repeatable)")
     parser.add_argument("--grid", action="store_true",
-                        help="also run the n × d grid of SPEC §3 (long)")
+                        help="also run the n × d grid the method explored, n ∈ "
+                             f"{{{', '.join(map(str, GRID_N))}}} × d ∈ "
+                             f"{{{', '.join(f'{d * 1e6:g}' for d in GRID_D)}}} µm (long)")
     parser.add_argument("--json", action="store_true",
                         help="print the results as one JSON object on the last line")
+    quiet_option(parser)
 
 
 def _sim_overrides(items: list[str]) -> dict:
@@ -226,14 +242,17 @@ def _sim_overrides(items: list[str]) -> dict:
     return overrides
 
 
-def _print_table(rows: list[dict]) -> None:
-    print(f"{'tip':>3} {'estimator':>13} {'rms':>7} {'med|e|':>7} {'p95':>7} {'bias':>7} "
+def _print_table(rows: list[dict], grid: bool = False) -> None:
+    """One row per (tip, estimator), and per (n, d) with ``grid`` (nm, s)."""
+    cell = f"{'n':>3} {'d µm':>5} " if grid else ""
+    print(f"{cell}{'tip':>3} {'estimator':>13} {'rms':>7} {'med|e|':>7} {'p95':>7} {'bias':>7} "
           f"{'crlb':>6} {'ratio':>6} {'t_loc':>6} fail  (nm, s)")
     for r in rows:
         def f(key, fmt="7.1f", r=r):
             return format(r[key], fmt) if r.get(key) is not None else "   -  "
-        print(f"{r['tip']:>3} {r['name']:>13} {f('rms_nm')} {f('median_abs_nm')} {f('p95_nm')} "
-              f"{f('bias_nm')} {f('crlb_nm', '6.2f')} {f('crlb_ratio', '6.2f')} "
+        where = f"{r['n']:>3} {r['d_m'] * 1e6:>5.2f} " if grid else ""
+        print(f"{where}{r['tip']:>3} {r['name']:>13} {f('rms_nm')} {f('median_abs_nm')} "
+              f"{f('p95_nm')} {f('bias_nm')} {f('crlb_nm', '6.2f')} {f('crlb_ratio', '6.2f')} "
               f"{f('time_to_localise_s', '6.2f')} {r['failures']}/{r['trials']}")
 
 
@@ -255,19 +274,25 @@ def guide_command(args: argparse.Namespace) -> int:
     sim = _sim_overrides(args.sim)
     common = {"estimators": names, "seed": args.seed, "sim_overrides": sim,
               "compensate": not args.no_compensation}
-    rows = guide_bench(tips=tips, n=args.n, d=d, trials=trials, **common)
+    cell_trials = args.trials or 5
+    total = len(names) * (trials + (len(GRID_N) * len(GRID_D) * cell_trials if args.grid else 0))
+    with (progress := progress_for(args)), progress.trials(total) as advance:
+        common |= {"progress": progress, "advance": advance}
+        rows = guide_bench(tips=tips, n=args.n, d=d, trials=trials, **common)
+        grid = []
+        for n in GRID_N if args.grid else ():
+            for spacing in GRID_D:
+                for row in guide_bench(tips=tips, n=n, d=spacing, trials=cell_trials, **common):
+                    grid.append({"n": n, "d_m": spacing} | row)
     output = {"estimators": rows, "n": args.n, "d_m": d, "trials": trials, "seed": args.seed,
               "compensation": common["compensate"], "sim_overrides": sim}
     if args.grid:
-        grid = []
-        for n in GRID_N:
-            for spacing in GRID_D:
-                for row in guide_bench(tips=tips, n=n, d=spacing, trials=args.trials or 5,
-                                       **common):
-                    grid.append({"n": n, "d_m": spacing} | row)
         output["grid"] = grid
     output["wall_time_s"] = time.perf_counter() - started
     if not args.json:
         _print_table(rows)
+        if args.grid:
+            print(f"grid: {cell_trials} trials per cell")
+            _print_table(grid, grid=True)
     print(json.dumps(output) if args.json else f"wall time {output['wall_time_s']:.1f} s")
     return 0

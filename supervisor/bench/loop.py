@@ -265,7 +265,9 @@ def _configure(parser: argparse.ArgumentParser) -> None:
                         help="tick rate, Hz (default 1000)")
     parser.add_argument("--seconds", type=positive(float), default=5.0,
                         help="wall-clock run length, s (default 5)")
-    parser.add_argument("--rig", choices=("null", "sim"), default="null")
+    parser.add_argument("--rig", choices=("null", "sim"), default="null",
+                        help="rig adapter timed: null (the supervisor alone) or sim (with the "
+                             "simulated world's step); default null")
     parser.add_argument("--json", action="store_true",
                         help="print the results as one JSON object on the last line")
 

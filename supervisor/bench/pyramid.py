@@ -44,7 +44,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 from dualtip.supervisor.bench import benchmark
-from dualtip.supervisor.cli.main import positive
+from dualtip.supervisor.cli.main import positive, quiet_option
+from dualtip.supervisor.cli.progress import Progress, progress_for
 from dualtip.supervisor.inputs.rig_config import RigConfig, load_model
 from dualtip.supervisor.inputs.yaml_lines import InputError
 from dualtip.supervisor.run import RunOptions, prepare, summarise
@@ -217,9 +218,11 @@ def _task_times(events: list[tuple[float, str, str, str]], end: float) -> dict[s
     return times
 
 
-def run_trial(seed: int, feedback: str, workdir: Path, max_time: float = MAX_TIME) -> dict:
+def run_trial(seed: int, feedback: str, workdir: Path, max_time: float = MAX_TIME,
+              progress: Progress | None = None) -> dict:
     """Plan, validate and run trial ``seed``: its outcome (``ok``, ``reason``, times, the
-    summary's per-sphere errors). The protocol stays in ``workdir`` as ``pyramid<seed>.yaml``."""
+    summary's per-sphere errors). The protocol stays in ``workdir`` as ``pyramid<seed>.yaml``;
+    ``progress`` shows the run while it ticks."""
     try:
         document = pyramid_protocol(seed, feedback)
     except PlanRefused as refused:
@@ -230,7 +233,8 @@ def run_trial(seed: int, feedback: str, workdir: Path, max_time: float = MAX_TIM
         run = prepare(RunOptions(protocol=path, max_time=max_time))
     except InputError as error:
         return {"seed": seed, "ok": False, "planned": False, "reason": f"invalid: {error}"}
-    run.loop.run()
+    with (progress or Progress(False)).watch(run, f"seed {seed}"):
+        run.loop.run()
     summary = summarise(run)
     errors = {t["sphere"]: t["error_nm"] for t in summary["tasks"]}
     bad = [f"{t['sphere']} {t['outcome']}" + (f" {t['error_nm']:.0f} nm off"
@@ -280,25 +284,34 @@ def summarise_trials(trials: list[dict], feedback: str) -> dict:
 
 
 def pyramid_bench(*, trials: int, seed: int, feedback: str,
-                  keep: Path | None = None) -> dict:
+                  keep: Path | None = None, progress: Progress | None = None) -> dict:
     """``trials`` randomized pyramids from ``seed`` (trial seeds ``seed·100000 + k``); the
-    generated protocols are written to ``keep`` when given (else a temporary directory)."""
-    with tempfile.TemporaryDirectory(prefix="dualtip-bench-pyramid-") as tmp:
+    generated protocols are written to ``keep`` when given (else a temporary directory);
+    ``progress`` counts the trials and shows each run."""
+    progress = progress or Progress(False)
+    results = []
+    with (tempfile.TemporaryDirectory(prefix="dualtip-bench-pyramid-") as tmp,
+          progress.trials(trials, "pyramids") as advance):
         workdir = keep or Path(tmp)
         workdir.mkdir(parents=True, exist_ok=True)
-        results = [run_trial(seed * 100_000 + k, feedback, workdir) for k in range(trials)]
+        for k in range(trials):
+            results.append(run_trial(seed * 100_000 + k, feedback, workdir, progress=progress))
+            ok = sum(r["ok"] for r in results)
+            advance(f"{ok}/{len(results)} succeeded")
     return summarise_trials(results, feedback) | {"seed": seed}
 
 
 def _configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--trials", type=positive(int), default=20, help="pyramids (default 20)")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=int, default=0,
+                        help="first seed; trial k runs seed·100000 + k (default 0)")
     parser.add_argument("--feedback", choices=("feel", "assist"), default="assist",
                         help="pick-and-place feedback scheme (default assist)")
     parser.add_argument("--keep", type=Path, metavar="DIR",
                         help="write the generated protocols to DIR (pyramid<seed>.yaml)")
     parser.add_argument("--json", action="store_true",
                         help="print the results as one JSON object on the last line")
+    quiet_option(parser)
 
 
 def _print_table(result: dict) -> None:
@@ -323,8 +336,9 @@ def _print_table(result: dict) -> None:
 def pyramid_command(args: argparse.Namespace) -> int:
     if args.trials < 1:
         raise InputError("--trials", 0, "trials", f"expected at least 1, got {args.trials}")
-    result = pyramid_bench(trials=args.trials, seed=args.seed, feedback=args.feedback,
-                           keep=args.keep)
+    with (progress := progress_for(args)):
+        result = pyramid_bench(trials=args.trials, seed=args.seed, feedback=args.feedback,
+                               keep=args.keep, progress=progress)
     if not args.json:
         _print_table(result)
     else:

@@ -168,9 +168,29 @@ def run_protocol(args: argparse.Namespace, drive: Callable[..., str | None]) -> 
     return EXIT_OK if summary["ok"] else EXIT_FAILED
 
 
-@command("run", "run a protocol (on the simulated rig by default)", _run_options)
+def quiet_option(parser: argparse.ArgumentParser) -> None:
+    """``--quiet``: no progress on standard error (it is shown only on a terminal anyway)."""
+    parser.add_argument("-q", "--quiet", action="store_true",
+                        help="no progress line on standard error (none is drawn when "
+                             "standard error is not a terminal)")
+
+
+def _run_command_options(parser: argparse.ArgumentParser) -> None:
+    _run_options(parser)
+    quiet_option(parser)
+
+
+@command("run", "run a protocol (on the simulated rig by default)", _run_command_options)
 def run_command(args: argparse.Namespace) -> int:
-    return run_protocol(args, lambda run: run.loop.run() and None)
+    from dualtip.supervisor.cli.progress import progress_for
+
+    progress = progress_for(args)
+
+    def drive(run) -> None:
+        with progress, progress.watch(run):
+            run.loop.run()
+
+    return run_protocol(args, drive)
 
 
 def _recorder(run, args: argparse.Namespace):
