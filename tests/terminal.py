@@ -37,6 +37,13 @@ def _env(**extra: str) -> dict[str, str]:
             "HOME": os.environ.get("HOME", "/tmp"), "INPUTRC": "/dev/null", **extra}
 
 
+def _controlling_terminal() -> None:
+    """In the child: a session of its own whose controlling terminal is the pty on stdin,
+    so Ctrl-C typed there is a SIGINT, as in a shell."""
+    os.setsid()
+    fcntl.ioctl(0, termios.TIOCSCTTY, 0)
+
+
 class Terminal:
     """``dualtip ARGV`` with stdin, stdout and stderr on one pseudo-terminal."""
 
@@ -44,7 +51,7 @@ class Terminal:
         self.controller, terminal = _pty(columns, rows)
         self.process = subprocess.Popen([sys.executable, "-c", CODE, *argv], stdin=terminal,
                                         stdout=terminal, stderr=terminal, cwd=ROOT, env=_env(),
-                                        start_new_session=True)
+                                        preexec_fn=_controlling_terminal)
         os.close(terminal)
         self.output = ""
         self.seen = 0

@@ -58,8 +58,10 @@ def test_each_stop_shows_switches_couplings_readings_and_prompt():
     block = result.stdout.split("== task1.coarse.place")[1].split("step>")[0]
     assert "actuator: piezotube" in block and "photodiode: none" in block
     assert "couplings: none" in block
-    assert "readings: A_I" in block and "F_II" in block and "tip (x,y,z)" in block
-    assert "prompt: bring both tips beside sphere s1" in block
+    assert "signals   A_I" in block and "F_II" in block
+    assert "driven    (0.000, 0.000, 0.000) µm in the piezotube frame" in block
+    assert "handle    p_h (0.00, 0.00, 0.00) mm · haptic force F_h (0.000, 0.000, 0.000) N" in block
+    assert "prompt    bring both tips beside sphere s1" in block
 
 
 def run_in_process(commands: str, monkeypatch, capsys, *args: str) -> tuple[int, str]:
@@ -85,7 +87,7 @@ def test_status_help_and_unknown_keep_the_phase(monkeypatch, capsys):
     status, out = run_in_process("status\nhelp\nfly\nquit\n", monkeypatch, capsys)
     assert status == 1
     assert phases(out) == [COARSE[0], COARSE[0]]
-    assert "continue  run to the end" in out
+    assert "continue   run to the end" in out
     assert "unknown command 'fly'; try help" in out
 
 
@@ -100,7 +102,7 @@ def test_continue_prints_one_line_per_phase_to_the_end(monkeypatch, capsys):
     _, out = run_in_process("continue\n", monkeypatch, capsys)
     seen = phases(out)
     assert seen[:len(COARSE)] == COARSE and seen[-1] in TERMINAL
-    assert out.count("readings:") == 1
+    assert out.count("signals ") == 1
 
 
 def test_on_a_terminal_commands_are_read_with_a_prompt():
@@ -113,3 +115,86 @@ def test_on_a_terminal_commands_are_read_with_a_prompt():
         os.close(terminal)
     assert phases(result.stdout)[:2] == COARSE[:2]
     assert result.stdout.count("step> ") == 2
+
+
+@pytest.mark.parametrize(("word", "command"), [
+    ("n", "next"), ("", "next"), ("NE", "next"), ("c", "continue"), ("cont", "continue"),
+    ("conf", "confirm"), ("q", "quit"), ("exit", "quit"), ("?", "help"), ("res", None),
+    ("co", None), ("fly", None),
+], ids=lambda v: repr(v))
+def test_commands_are_known_by_alias_and_unambiguous_prefix(word, command):
+    from dualtip.supervisor.cli.stepper import resolve
+
+    assert resolve(word)[0] == command
+
+
+def test_an_ambiguous_prefix_names_the_candidates(monkeypatch, capsys):
+    _, out = run_in_process("re\nquit\n", monkeypatch, capsys)
+    assert "'re' is ambiguous: resume, reset" in out
+
+
+def test_pause_holds_and_resume_enters_the_phase_afresh(monkeypatch, capsys):
+    status, out = run_in_process("n\npause\nnext\nquit\n", monkeypatch, capsys, "--json")
+    assert phases(out) == [COARSE[0], COARSE[1], "paused", COARSE[1]]
+    assert "paused in task1.coarse.level: resume to continue" in out
+    summary = json.loads(out.splitlines()[-1])
+    assert (status, summary["reason"]) == (1, "quit by the operator")
+    assert "invalid_events" not in summary  # the console fires only what the state accepts
+
+
+def test_help_says_where_each_event_command_applies(monkeypatch, capsys):
+    _, out = run_in_process("help\nquit\n", monkeypatch, capsys)
+    helped = " ".join(out.split())
+    assert "again re-align and pick the same sphere again; not here (applies in: pickplace.lost)"\
+        in helped
+    assert "pause hold the rig" in helped and "available here (applies in: every task phase)" \
+        in helped
+    assert "confirm take the transition" in helped and "coarse.place" in helped
+
+
+def test_confirm_takes_the_transition_the_prompt_asks_for(monkeypatch, capsys):
+    _, out = run_in_process("confirm\nconfirm\nquit\n", monkeypatch, capsys)
+    assert phases(out) == COARSE[:2]  # taken at coarse.place, refused in coarse.level
+    assert "confirm: not available in task1.coarse.level (applies in: " in out
+
+
+def test_a_terminal_session_edits_recalls_and_holds_on_ctrl_c():
+    """Driven through a pseudo-terminal: Up recalls the last command, ``n`` is ``next``,
+    ``pause``/``resume`` hold and re-enter, Ctrl-C while running holds the rig and asks, and
+    ``abort`` then ends the run failed with the true reason."""
+    from terminal import Terminal
+
+    term = Terminal("step", str(PROTOCOL), "--json")
+    try:
+        term.expect("step> ")
+        term.send("n\r")
+        term.expect(f"== {COARSE[1]}")
+        term.expect("step> ")
+        term.send("\x1b[A\r")  # Up: the last command again
+        assert term.expect(f"== {COARSE[2]}").startswith("n\n")
+        term.expect("step> ")
+        term.send("pause\r")
+        term.expect("== paused")
+        term.expect("step> ")
+        term.send("resume\r")
+        term.expect(f"== {COARSE[2]}")
+        term.expect("step> ")
+        term.send("cont\r")
+        term.expect("== task1.")
+        term.send("\x03")  # Ctrl-C while it runs on
+        held = term.expect("continue (resume the run) or abort?")
+        assert "== paused" in held and "paused in task1." in held
+        term.expect("step> ")
+        term.send("abort\r")
+        term.expect("== failed")
+    finally:
+        status = term.close()
+    summary = json.loads(plain_lines(term.output)[-1])
+    assert (status, summary["final_state"]) == (1, "failed")
+    assert summary["reason"] == "aborted by the operator"
+
+
+def plain_lines(output: str) -> list[str]:
+    from terminal import plain
+
+    return [line for line in plain(output).splitlines() if line.strip()]

@@ -290,7 +290,8 @@ class Supervisor:
 
     def _prompt_fields(self) -> dict[str, Any]:
         task = self.run.task.task
-        return {"sphere": task.sphere, "target": task.target}
+        target = ", ".join(f"{v * 1e6:.2f}" for v in task.target)
+        return {"sphere": task.sphere, "target": f"({target}) µm"}
 
 
 def new_task_contexts(tasks, couplings) -> list[TaskContext]:
