@@ -101,8 +101,8 @@ def test_protocol_uses_the_plugin_coupling_in_its_phase(installed):
     result = cli("step", str(PROTOCOL), path=[installed, EXAMPLE],
                  commands="next\n" * 5 + "quit\n")
     lowering = result.stdout.split("== task1.coarse.lowerI ")[1].split("step>")[0]
-    assert "couplings: z: Viscous(axis='z'" in lowering
-    assert "detectors: surface   automation: lower" in lowering
+    assert "couplings  z: Viscous(axis='z'" in lowering
+    assert "detectors: surface · automation: lower" in lowering
     assert result.returncode == 1, result.stderr
 
 

@@ -47,9 +47,12 @@ def test_a_row_names_exactly_the_commands_options(command):
     parser = _commands()[command]
     usage = _row("run" if command == "step" else command).split("` |", 1)[0]
     written = set(re.findall(r"(?<![\w-])(--[\w-]+|-[a-z])\b", usage))
+    if command == "step":  # run's options but --quiet
+        written -= {"-q", "--quiet"}
     options = _options(parser)
     assert [spellings for spellings in options if not written & set(spellings)] == []
     assert written <= {spelling for spellings in options for spelling in spellings}
     if command == "step":
-        assert "[run's options]" in _row("step")
-        assert _options(parser) == _options(_commands()["run"])
+        assert "[run's options but --quiet]" in _row("step")
+        assert _options(parser) == [o for o in _options(_commands()["run"])
+                                    if o != ("-q", "--quiet")]

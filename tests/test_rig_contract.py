@@ -82,8 +82,9 @@ def test_a_console_written_from_the_protocol_drives_step(tmp_path, monkeypatch, 
     assert status == 1
     headers = [line.split()[1] for line in out.splitlines() if line.startswith("== ")]
     assert headers == ["task1.coarse.place", "task1.coarse.level", "task1.coarse.lowerII"]
-    assert "   prompt: bring both tips beside sphere s1 under the microscope, then confirm" in out
-    assert "   prompt: detecting the substrate under Tip II" in out
+    assert "   prompt     bring both tips beside sphere s1 under the microscope, then confirm" \
+        in out
+    assert "   prompt     detecting the substrate under Tip II" in out
     shown = lab_console.SHOWN
     assert [state for state, *_ in shown] == headers
     assert all(isinstance(display, Signals) for *_, display in shown)

@@ -256,7 +256,7 @@ def _print_table(rows: list[dict], grid: bool = False) -> None:
               f"{f('time_to_localise_s', '6.2f')} {r['failures']}/{r['trials']}")
 
 
-@benchmark("guide", "Monte Carlo localisation of the grasp line (SPEC §3)", _configure)
+@benchmark("guide", "Monte Carlo localisation of the grasp line (method §3)", _configure)
 def guide_command(args: argparse.Namespace) -> int:
     from dualtip.supervisor.inputs.yaml_lines import InputError
 

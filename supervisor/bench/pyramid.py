@@ -1,4 +1,4 @@
-"""``dualtip bench pyramid``: randomized two-layer pyramids (SPEC §5) on the simulated rig.
+"""``dualtip bench pyramid``: randomized two-layer pyramids (method §5) on the simulated rig.
 
 Each trial generates one pyramid protocol from its seed (`pyramid_protocol`), validates it
 as ``dualtip validate`` does (``load_checked``) and runs it headless as ``dualtip run`` does,
@@ -73,7 +73,7 @@ HANG = 0.25e-6
 MARGIN = 50e-9
 """m: least clearance of sphere 4's bottom over the first layer the plan accepts."""
 TOLERANCE = 150e-9
-"""m: x–y distance from its target within which a sphere counts as placed (SPEC §5's
+"""m: x–y distance from its target within which a sphere counts as placed (method §5's
 Must-show)."""
 MAX_TIME = 600.0
 """s: simulated-time limit of a trial."""
@@ -331,7 +331,7 @@ def _print_table(result: dict) -> None:
         print(f"  seed {failure['seed']}: {failure['reason']}")
 
 
-@benchmark("pyramid", "randomized two-layer pyramids: success rate, time, error (SPEC §5)",
+@benchmark("pyramid", "randomized two-layer pyramids: success rate, time, error (method §5)",
            _configure)
 def pyramid_command(args: argparse.Namespace) -> int:
     if args.trials < 1:

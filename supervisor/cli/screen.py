@@ -34,6 +34,8 @@ FRAMES = {
 }
 """The frame the driven point is given in, by the actuator that moves it."""
 
+LABEL = len("couplings")
+"""Width of a row's label: the block's rows line up the same at every stop."""
 RED, YELLOW, BOLD, RESET = "\x1b[31m", "\x1b[33m", "\x1b[1m", "\x1b[0m"
 
 
@@ -71,6 +73,7 @@ class Screen:
         field is its emphasis (``""``, ``"warn"`` or ``"fault"``)."""
         lines = [self._paint(header, "bold")]
         label_width = max((len(label) for label, _, _ in rows), default=0)
+        label_width = max(label_width, LABEL) if label_width else 0
         indent = " " * (3 + label_width + 2)
         for label, text, emphasis in rows:
             wrapped = textwrap.wrap(text, width=max(20, self.width - len(indent)),
@@ -98,11 +101,10 @@ def status_rows(supervisor, command, clamps: dict, frame: str | None) -> list[tu
     phase = sup.phase
     if phase is not None and sup.state.startswith("task"):
         spec = phase.spec
-        scheme = getattr(sup.run.task.task, "feedback", "")
-        couplings = ", ".join(f"{axis}: {name.format(feedback=scheme)}"
-                              for axis, name in spec.couplings)
         rows.append(("switches", f"actuator: {spec.actuator or 'none'} (S1) · photodiode: "
-                     f"{spec.photodiode or 'none'} (S2) · couplings: {couplings or 'none'}", ""))
+                     f"{spec.photodiode or 'none'} (S2)", ""))
+        laws = " · ".join(f"{'xyz'[axis]}: {coupling!r}" for axis, coupling in phase.couplings)
+        rows.append(("couplings", laws or "none", ""))
         rows.append(("runs", f"detectors: {', '.join(spec.detectors) or 'none'} · automation: "
                      f"{spec.automation or 'none'}", ""))
     rows.append(("handle", f"p_h {_vector(sup.handle, 1e3, 'mm', 2)} · haptic force F_h "
