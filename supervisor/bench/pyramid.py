@@ -1,4 +1,4 @@
-"""``dualtip bench pyramid``: randomized two-layer pyramids (SPEC §5) on the simulated rig.
+"""``dualtip bench pyramid``: randomized two-layer pyramids (method §5) on the simulated rig.
 
 Each trial generates one pyramid protocol from its seed (`pyramid_protocol`), validates it
 as ``dualtip validate`` does (``load_checked``) and runs it headless as ``dualtip run`` does,
@@ -52,7 +52,8 @@ import numpy as np
 import yaml
 from dualtip.plugins.sim.config import SimConfig
 from dualtip.supervisor.bench import benchmark
-from dualtip.supervisor.cli.main import positive
+from dualtip.supervisor.cli.main import positive, quiet_option
+from dualtip.supervisor.cli.progress import Progress, progress_for
 from dualtip.supervisor.estimation.layout import pocket
 from dualtip.supervisor.inputs.rig_config import RigConfig, load_model
 from dualtip.supervisor.inputs.units import parse_quantity
@@ -225,9 +226,10 @@ def _task_times(events: list[tuple[float, str, str, str]], end: float) -> dict[s
 
 
 def run_trial(seed: int, feedback: str, workdir: Path, max_time: float = MAX_TIME,
-              sim_overrides: dict | None = None) -> dict:
+              sim_overrides: dict | None = None, progress: Progress | None = None) -> dict:
     """Plan, validate and run trial ``seed``: its outcome (``ok``, ``reason``, times, the
-    summary's per-sphere errors). The protocol stays in ``workdir`` as ``pyramid<seed>.yaml``."""
+    summary's per-sphere errors). The protocol stays in ``workdir`` as ``pyramid<seed>.yaml``;
+    ``progress`` shows the run while it ticks."""
     try:
         document = pyramid_protocol(seed, feedback, sim_overrides=sim_overrides)
     except PlanRefused as refused:
@@ -238,7 +240,8 @@ def run_trial(seed: int, feedback: str, workdir: Path, max_time: float = MAX_TIM
         run = prepare(RunOptions(protocol=path, max_time=max_time))
     except InputError as error:
         return {"seed": seed, "ok": False, "planned": False, "reason": f"invalid: {error}"}
-    run.loop.run()
+    with (progress or Progress(False)).watch(run, f"seed {seed}"):
+        run.loop.run()
     summary = summarise(run)
     errors = {t["sphere"]: t["error_nm"] for t in summary["tasks"]
               if t.get("error_nm") is not None}
@@ -293,7 +296,7 @@ def truth_errors(map_error: float | None = None, map_radius_error: float | None 
     """The simulator's truth against what the supervisor is told, for a bench: the
     ``sim_overrides`` that set it (empty for config/sim.yaml's own) and the figures in use
     (``map_error_m``: ``position`` σ and ``radius`` bound, m; ``calibration_spread``).
-    ``map_radius_error`` defaults to ⅔ of ``map_error`` when only that is given (SPEC's
+    ``map_radius_error`` defaults to ⅔ of ``map_error`` when only that is given (the method's
     0.2 µm for 0.3 µm), so that ``map_error=0`` is the perfect map."""
     sim = load_model(SimConfig, SIM)
     overrides: dict = {}
@@ -317,23 +320,32 @@ def truth_errors(map_error: float | None = None, map_radius_error: float | None 
 
 def pyramid_bench(*, trials: int, seed: int, feedback: str, keep: Path | None = None,
                   map_error: float | None = None, map_radius_error: float | None = None,
-                  calibration_spread: float | None = None) -> dict:
+                  calibration_spread: float | None = None,
+                  progress: Progress | None = None) -> dict:
     """``trials`` randomized pyramids from ``seed`` (trial seeds ``seed·100000 + k``); the
     generated protocols are written to ``keep`` when given (else a temporary directory).
     ``map_error`` etc.: the simulator's truth against the map and the calibration
-    (`truth_errors`; None: config/sim.yaml's), stated in the result."""
+    (`truth_errors`; None: config/sim.yaml's), stated in the result; ``progress`` counts the
+    trials and shows each run."""
     overrides, used = truth_errors(map_error, map_radius_error, calibration_spread)
-    with tempfile.TemporaryDirectory(prefix="dualtip-bench-pyramid-") as tmp:
+    progress = progress or Progress(False)
+    results = []
+    with (tempfile.TemporaryDirectory(prefix="dualtip-bench-pyramid-") as tmp,
+          progress.trials(trials, "pyramids") as advance):
         workdir = keep or Path(tmp)
         workdir.mkdir(parents=True, exist_ok=True)
-        results = [run_trial(seed * 100_000 + k, feedback, workdir, sim_overrides=overrides)
-                   for k in range(trials)]
+        for k in range(trials):
+            results.append(run_trial(seed * 100_000 + k, feedback, workdir,
+                                     sim_overrides=overrides, progress=progress))
+            ok = sum(r["ok"] for r in results)
+            advance(f"{ok}/{len(results)} succeeded")
     return summarise_trials(results, feedback) | {"seed": seed} | used
 
 
 def _configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--trials", type=positive(int), default=20, help="pyramids (default 20)")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=int, default=0,
+                        help="first seed; trial k runs seed·100000 + k (default 0)")
     parser.add_argument("--feedback", choices=("feel", "assist"), default="assist",
                         help="pick-and-place feedback scheme (default assist)")
     parser.add_argument("--keep", type=Path, metavar="DIR",
@@ -349,6 +361,7 @@ def _configure(parser: argparse.ArgumentParser) -> None:
                              "calibration (e.g. 0.03; 0: perfect); default config/sim.yaml's")
     parser.add_argument("--json", action="store_true",
                         help="print the results as one JSON object on the last line")
+    quiet_option(parser)
 
 
 def length(text: str) -> float:
@@ -393,15 +406,16 @@ def _print_table(result: dict) -> None:
         print(f"  seed {failure['seed']}: {failure['reason']}")
 
 
-@benchmark("pyramid", "randomized two-layer pyramids: success rate, time, error (SPEC §5)",
+@benchmark("pyramid", "randomized two-layer pyramids: success rate, time, error (method §5)",
            _configure)
 def pyramid_command(args: argparse.Namespace) -> int:
     if args.trials < 1:
         raise InputError("--trials", 0, "trials", f"expected at least 1, got {args.trials}")
-    result = pyramid_bench(trials=args.trials, seed=args.seed, feedback=args.feedback,
-                           keep=args.keep, map_error=args.map_error,
-                           map_radius_error=args.map_radius_error,
-                           calibration_spread=args.calibration_spread)
+    with (progress := progress_for(args)):
+        result = pyramid_bench(trials=args.trials, seed=args.seed, feedback=args.feedback,
+                               keep=args.keep, map_error=args.map_error,
+                               map_radius_error=args.map_radius_error,
+                               calibration_spread=args.calibration_spread, progress=progress)
     if not args.json:
         _print_table(result)
     else:

@@ -17,7 +17,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from dualtip.supervisor.estimation.sphere_fit import NOISE_FLOOR
-from scipy.optimize import least_squares
 
 __all__ = ["MODEL_SIGMA", "SphereSize", "sphere_size"]
 
@@ -44,6 +43,8 @@ def sphere_size(points: np.ndarray, amplitudes: np.ndarray, tip_height: float,
     The amplitude noise is taken as the residual rms, at least ``NOISE_FLOOR``; the radius's
     σ adds ``MODEL_SIGMA`` in quadrature. Needs at least 3 points.
     """
+    from scipy.optimize import least_squares  # lazily: validate and --help load no scipy
+
     xy = np.asarray(points, dtype=float)[:, :2]
     gaps = np.asarray(amplitudes, dtype=float)
     if len(xy) < 3:

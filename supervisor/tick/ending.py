@@ -52,8 +52,9 @@ class RunEnded(BaseException):
 @contextmanager
 def ending_on_signals(loop) -> Iterator[None]:
     """While the block runs, SIGINT, SIGTERM and SIGHUP call ``loop.request_end(reason)``
-    instead of killing the process; the previous handlers are restored after. Off the main
-    thread (where Python allows no handler) nothing is installed."""
+    instead of killing the process; the previous handlers are restored after. A SIGINT
+    handler of the caller's own (not Python's default) is kept. Off the main thread (where
+    Python allows no handler) nothing is installed."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -62,6 +63,8 @@ def ending_on_signals(loop) -> Iterator[None]:
     def handler(signum: int, frame) -> None:
         loop.request_end(reasons[signum])
 
+    if signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        reasons.pop(signal.SIGINT)  # its caller handles Ctrl-C (``dualtip step`` holds, asks)
     previous = {number: signal.signal(number, handler) for number in reasons}
     try:
         yield
