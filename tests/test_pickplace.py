@@ -21,7 +21,7 @@ def run_recorded(tmp_path, monkeypatch, **options):
 
     def observe(reading, sig, handle, cmd):
         leaf = run.supervisor.state.rpartition(".")[2]
-        trace[leaf].append((sig.t, sig.tip_z, cmd.force[2]))
+        trace[leaf].append((sig.t, sig.tip_z, cmd.force[2], sig.force - sig.grip_offset))
 
     run.loop.observers = (observe,)
     run.loop.run()
@@ -94,6 +94,29 @@ def test_feel_lift_off_is_attractive_then_residual(scheme):
     pull = trace["AB"][:, 2].min()
     residual = np.median(trace["D"][:, 2])
     assert pull < residual < 0.0
+
+
+def test_placing_never_lifts_the_sphere_again(scheme):
+    """Issue 14 (1): exactly one pull-off (an upward jump of ``F_ao`` of more than 300 nN
+    within 2 ms) in the whole pick-and-place; the touch-down's adhesion gives no upward push
+    in assist (the E–F feedback never rises above its value on entry, and never pulls)."""
+    feedback, _, trace = scheme
+    steps = ["A", "AB", "BC", "CD", "D", "DE", "E", "EF", "F"]
+    force = np.concatenate([trace[leaf][:, 3] for leaf in steps if leaf in trace])
+    jumps = np.flatnonzero(force[2:] - force[:-2] > 300e-9)
+    assert jumps.size > 0 and jumps[-1] - jumps[0] <= 2
+    if feedback == "assist":
+        assert trace["EF"][:, 2].max() <= trace["EF"][0, 2] + 1e-3
+        assert trace["EF"][:, 2].min() >= 0.0
+
+
+def test_vertical_stop_ends_within_20_nN_of_F0(scheme):
+    """Issue 14 (1): once the vertical motion stopped (F, after the stage settled), the
+    sphere is pressed no more than the noise beyond ``F0``."""
+    _, _, trace = scheme
+    stopped = trace["F"][20:, 3]
+    assert stopped.size > 100
+    assert np.abs(stopped).max() <= 20e-9
 
 
 def transport_height(tmp_path, monkeypatch, k_z):

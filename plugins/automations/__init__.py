@@ -20,7 +20,9 @@ def dualtip_automations():
     from .height import Lower, Retract
     from .push import BackOff
     from .release import Part
+    from .stop import VerticalStop
 
     return {"centre": Centre, "level": Level, "lower": Lower, "retract": Retract,
             "calibrate": Calibrate,
-            "record_grip": RecordGrip, "part": Part, "back_off": BackOff}
+            "record_grip": RecordGrip, "part": Part, "back_off": BackOff,
+            "vertical_stop": VerticalStop}

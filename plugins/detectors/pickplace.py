@@ -141,17 +141,49 @@ def descend(spec: LeafSpec, run: RunContext):
 def placed(spec: LeafSpec, run: RunContext):
     """→ F: on the substrate the force is back at ``F0`` (within ``contact_tolerance``).
 
-    The scene estimate then fixes the sphere where it was carried to (``measurements.placed``).
+    Latches the vertical stop (``task.vertical_stop``, the nanostage z, m) where ``F_ao``
+    crossed ``F0``: interpolated on the readback between the last sample below
+    ``F0 − contact_tolerance`` and the first at or above it (at most ``STOP_REACH`` steps
+    on, which bounds the noise a slow crossing would amplify). The debounce and the stage's
+    lag carry the stage on past that point; leaf F (``vertical_stop``) returns it there, so
+    the sphere ends pressed by no more than the noise and the drift beyond ``F0``. The scene
+    estimate then fixes the sphere where it was carried to (``measurements.placed``).
     """
     tolerance, level = run.config.pick_place.contact_tolerance, _level(run)
+    task = run.task
+    below = [NAN, NAN]
+    """The last sample below the tolerance: F_ao (N), nanostage z readback (m)."""
+    crossing = [NAN]
 
     def check(reading: Reading, sig: Signals) -> str | None:
-        if not level(sig.force >= sig.grip_offset - tolerance):
+        force, z = sig.force, reading.nanostage[2]
+        met = force >= sig.grip_offset - tolerance
+        if not met:
+            below[0], below[1] = force, z
+            crossing[0] = NAN
+        elif crossing[0] != crossing[0]:
+            crossing[0] = _crossing(below, force, z, sig.grip_offset)
+        if not level(met):
             return None
+        task.vertical_stop = crossing[0]
         measurements.placed(run, reading.nanostage, sig.t)
         return "placed"
 
     return check
+
+
+STOP_REACH = 3.0
+"""The vertical stop extrapolates the last step towards ``F0`` by at most this many steps."""
+
+
+def _crossing(below: list[float], force: float, z: float, offset: float) -> float:
+    """Nanostage z (m) where the force line through ``below`` and ``(force, z)`` meets
+    ``offset``; ``z`` itself when there is no earlier sample or the force did not rise."""
+    rise = force - below[0]
+    if below[0] != below[0] or rise <= 0.0:
+        return z
+    share = min(max((offset - below[0]) / rise, 0.0), STOP_REACH)
+    return below[1] + share * (z - below[1])
 
 
 def lost(spec: LeafSpec, run: RunContext):

@@ -5,11 +5,12 @@ feedback comes from the sum of both photodiodes (switch S2, ``F_ao``, Eq. 8) thr
 task's scheme, ``feel_z`` (Eq. 9) or ``assist_z`` (Eq. 10). The leaves are the steps of
 Table III; ``A`` has no feedback yet (``F0`` just acquired: on the substrate the
 assistive law has a negative stiffness, so it only starts once the lift is under way),
-``F`` stops following the handle in z (the automatic vertical stop) and has no
-feedback. A sphere that slips out of the grip in any sub-state — lifted, carried, placed or
-waiting for release — raises ``lost`` (its detector runs before ``placed``: both forces at
-zero would otherwise read as "back at F0"); from there the operator's ``again`` re-aligns
-Tip I and picks the sphere again.
+``F`` stops following the handle and holds the nanostage where the force came back to
+``F0`` (the automatic vertical stop, automation ``vertical_stop``) and has no feedback.
+A sphere that slips out of the grip in any sub-state — lifted, carried, placed or waiting
+for release — raises ``lost`` (its detector runs before ``placed``: both forces at zero
+would otherwise read as "back at F0"); from there the operator's ``again`` re-aligns Tip I
+and picks the sphere again.
 """
 
 from __future__ import annotations
@@ -52,7 +53,8 @@ PICKPLACE = GroupSpec(
         _carry("E", "back at the pull-off height", *LOST, "descend", "placed"),
         _carry("EF", "lower onto the substrate", *LOST, "placed"),
         LeafSpec("F", "placed: vertical motion stopped; confirm to release",
-                 actuator="nanostage", axes="xy", photodiode="sum", detectors=LOST),
+                 actuator="nanostage", photodiode="sum", automation="vertical_stop",
+                 detectors=LOST),
         LeafSpec("lost", "sphere {sphere} lost: confirm 'again' to re-align and pick it",
                  actuator="nanostage", photodiode="sum", couplings=FEEDBACK),
     ),

@@ -34,7 +34,8 @@ class TaskContext:
     the tip's frame (x, y; m). Pick-and-place: the grip forces ``F_I0``, ``F_II0`` and
     ``F0`` (N), the pull-off height ``z_PO`` (m), the transport spring ``k_z`` set from the
     residual force at pull-off when the task asks for a transport height (N/m, nan
-    otherwise), the nanostage readback at grasp (m).
+    otherwise), the nanostage readback at grasp (m), and the vertical stop: the nanostage
+    z (m) at which placing found the force back at ``F0`` (nan until then).
     """
 
     index: int
@@ -56,6 +57,7 @@ class TaskContext:
     pull_off_height: float = math.nan
     transport_stiffness: float = math.nan
     pickup: tuple[float, float, float] | None = None
+    vertical_stop: float = math.nan
     outcome: str | None = None
     notes: dict[str, Any] = field(default_factory=dict)
 
