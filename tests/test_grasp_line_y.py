@@ -2,6 +2,7 @@
 
 import math
 
+import numpy as np
 import pytest
 from dualtip.plugins.couplings.grasp_line_y import GraspLineY
 from dualtip.supervisor.tick.signals import Signals
@@ -18,10 +19,26 @@ def test_absent_before_the_guide_exists():
 
 @pytest.mark.parametrize("offset", [50e-9, -50e-9], ids=["above", "below"])
 def test_restoring_towards_the_grasp_line(offset):
+    guide = GraspLineY(Params, "y")
     sig = Signals(tip_y=0.3e-6 + offset, grasp_line=0.3e-6)
-    force = GraspLineY(Params, "y")(sig, 1e-3)
-    assert force == pytest.approx(-10e6 * offset)
-    assert force * offset < 0
+    forces = [guide(sig, 1e-3) for _ in range(100)]
+    assert forces[-1] == pytest.approx(-10e6 * offset)
+    assert forces[-1] * offset < 0
+
+
+@pytest.mark.parametrize("offset", [1.9e-6, -1.9e-6], ids=["above", "below"])
+def test_engages_from_far_off_the_line_at_a_bounded_rate(offset):
+    """Issue 14 (4): appearing 1.9 µm off the line, the guide starts at no force and its
+    force on a handle held still grows by at most 10 N/s (3 N takes 0.3 s), always
+    restoring, until it is Eq. 4's full spring."""
+    guide = GraspLineY(Params, "y")
+    sig = Signals(tip_y=offset, grasp_line=0.0)
+    forces = np.array([guide(sig, 1e-3) for _ in range(2500)])
+    assert abs(forces[0]) <= 10.0 * 1e-3 + 1e-12
+    assert np.abs(np.diff(forces)).max() <= 10.0 * 1e-3 + 1e-12
+    assert np.all(forces * offset <= 0.0)
+    assert np.abs(forces[:300]).max() <= 3.0
+    assert forces[-1] == pytest.approx(-10e6 * offset)
 
 
 def test_null_on_the_grasp_line():

@@ -161,3 +161,5 @@ def test_dualtip_run_places_the_sphere(feedback, capsys):
     assert task["target_m"][:2] == pytest.approx([12e-6, 4e-6])
     assert len(task["final_m"]) == 3
     assert task["error_nm"] <= 100.0
+    assert summary["clamps"] == {}  # issue 14 (4): no haptic force saturates, no step limit
+    assert summary["clamps"] == {}  # issue 14 (4): no haptic force saturates, no step limit
