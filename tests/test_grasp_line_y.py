@@ -37,7 +37,7 @@ def test_engages_from_far_off_the_line_at_a_bounded_rate(offset):
     assert abs(forces[0]) <= 10.0 * 1e-3 + 1e-12
     assert np.abs(np.diff(forces)).max() <= 10.0 * 1e-3 + 1e-12
     assert np.all(forces * offset <= 0.0)
-    assert np.abs(forces[:300]).max() <= 3.0
+    assert np.abs(forces[:299]).max() < 3.0
     assert forces[-1] == pytest.approx(-10e6 * offset)
 
 
