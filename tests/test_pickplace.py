@@ -21,7 +21,8 @@ def run_recorded(tmp_path, monkeypatch, **options):
 
     def observe(reading, sig, handle, cmd):
         leaf = run.supervisor.state.rpartition(".")[2]
-        trace[leaf].append((sig.t, sig.tip_z, cmd.force[2], sig.force - sig.grip_offset))
+        trace[leaf].append((sig.t, sig.tip_z, cmd.force[2], sig.force - sig.grip_offset,
+                            reading.nanostage[2]))
 
     run.loop.observers = (observe,)
     run.loop.run()
@@ -108,6 +109,17 @@ def test_placing_never_lifts_the_sphere_again(scheme):
     if feedback == "assist":
         assert trace["EF"][:, 2].max() <= trace["EF"][0, 2] + 1e-3
         assert trace["EF"][:, 2].min() >= 0.0
+
+
+def test_pull_off_height_is_latched_where_the_pull_peaked(scheme):
+    """Issue 14 (4): ``z_PO`` is the sphere's height at the deepest pull (the nanostage
+    readback above the pick-up at the least ``F_ao`` of A–B), within 10 nm, in both
+    schemes (assist's push throws the handle up as the sphere breaks free)."""
+    _, run, trace = scheme
+    task = run.supervisor.run.task
+    pull = trace["AB"]
+    deepest = pull[np.argmin(pull[:, 3]), 4]
+    assert task.pull_off_height == pytest.approx(task.pickup[2] - deepest, abs=10e-9)
 
 
 def test_vertical_stop_ends_within_20_nN_of_F0(scheme):

@@ -49,7 +49,13 @@ def lift(spec: LeafSpec, run: RunContext):
 
 
 def pulloff(spec: LeafSpec, run: RunContext):
-    """AB → BC: ``F_ao`` jumps up; ``z_PO`` is latched (task and signals) at that sample.
+    """AB → BC: ``F_ao`` jumps up; ``z_PO`` is latched (task and signals).
+
+    ``z_PO`` is the sphere's height where the pull peaked: the nanostage readback (relative
+    to the pick-up position) at the least ``F_ao`` of the samples the jump detector looked
+    at. The detection itself comes a few samples after the break, and the handle, freed
+    by the break (and thrown up by Eq. 10's push in assist), carries the stage tens of nm
+    on meanwhile: the height at detection would latch ``z_PO`` that much late.
 
     A task with a ``transport_height`` ``H`` (m above the pick-up height) gets its transport
     spring here, from the residual force measured at that sample (the jump has happened:
@@ -59,16 +65,23 @@ def pulloff(spec: LeafSpec, run: RunContext):
     latched as ``transport_stiffness`` (task and signals) and noted (``k_z``, ``F_res``).
     """
     config = run.config.pick_place
-    jump = JumpDetector(config.pull_off_jump, round(config.pull_off_window / run.dt))
+    window = round(config.pull_off_window / run.dt)
+    jump = JumpDetector(config.pull_off_jump, window)
+    span = max(1, window) + jump.confirm + 1
+    forces, heights, index = [math.inf] * span, [NAN] * span, [0]
     task = run.task
     height = getattr(task.task, "transport_height", None)
     alpha_f = task.couplings.alpha_f_assist
     low, high = config.k_z_range
 
     def check(reading: Reading, sig: Signals) -> str | None:
+        i = index[0]
+        forces[i] = sig.force
+        heights[i] = task.pickup[2] - reading.nanostage[2] if task.pickup else sig.tip_z
+        index[0] = (i + 1) % span
         if not jump(sig.force):
             return None
-        z_po = sig.tip_z
+        z_po = heights[forces.index(min(forces))]
         task.pull_off_height = sig.pull_off_height = z_po
         if height is not None:
             residual = sig.force - sig.grip_offset
