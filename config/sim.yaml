@@ -12,7 +12,7 @@ tapping:                   # amplitude vs gap: plugins/sim/tapping.py
 force_noise: 1 nN
 
 adhesion:
-  model: dmt               # pull-off 2πRW
+  model: dmt               # pull-off 2πRW (dmt) or 1.5πRW (jkr)
   work: 0.07 J/m^2
   spread: 0.5              # ±50 % per sphere
   rolling_resistance: 0.01 # of the pull-off force

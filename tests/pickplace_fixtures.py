@@ -42,7 +42,8 @@ def aligned_world(*, work: float = 0.07, seed: int = 0, offset_y: tuple[float, f
                   sim_overrides: dict | None = None, height: float = H0) -> World:
     """A sphere at the sample origin and both tips beside it, as after alignII."""
     rig, sim = configs(sim_overrides)
-    world = World(rig, sim, [Sphere("s1", [0.0, 0.0, RADIUS], RADIUS, work)], seed=seed)
+    world = World(rig, sim, [Sphere("s1", [0.0, 0.0, RADIUS], RADIUS, work,
+                                    model=sim.adhesion.model)], seed=seed)
     reach = section(RADIUS, height) + GAP
     world.motorized.position[:] = [-reach, offset_y[0], height]
     world.motorized.setpoint[:] = world.motorized.position

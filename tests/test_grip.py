@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 from pickplace_fixtures import RADIUS, aligned_world, lift, squeeze
 
@@ -85,3 +87,16 @@ def test_weak_or_off_line_grip_loses_the_sphere(depth, offset, lost):
     if lost:
         assert world.force["I"] == 0.0 and world.force["II"] == 0.0
         assert sphere.centre[2] == pytest.approx(RADIUS)
+
+
+@pytest.mark.parametrize(("model", "factor"), [("dmt", 2.0), ("jkr", 1.5)])
+def test_the_configured_contact_model_sets_the_measured_pull_off(model, factor):
+    """Issue 14 (6): ``adhesion.model`` is not ignored: the deepest pull before the force
+    jumps is ``F0 − 2πRW`` (DMT) or ``F0 − 1.5πRW`` (JKR), measured on the tips."""
+    world = aligned_world(sim_overrides={**QUIET, "adhesion": {"model": model}})
+    squeeze(world, 0.24e-6)
+    f0 = total(world)
+    up: list = []
+    lift(world, 0.8e-6, record=up)
+    forces = [f for _, _, f in up]
+    assert f0 - min(forces) == pytest.approx(factor * math.pi * RADIUS * 0.07, rel=0.02)

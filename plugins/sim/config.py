@@ -47,7 +47,8 @@ class Tapping(Model):
 class Adhesion(Model):
     """Contact mechanics of sphere–substrate and sphere–tip contacts."""
 
-    model: str = Field(pattern="^(dmt|jkr)$", description="pull-off model")
+    model: str = Field(pattern="^(dmt|jkr)$", description="pull-off model: dmt (2πRW) or jkr "
+                       "(1.5πRW), world.PULL_OFF")
     work: SurfaceEnergy = Field(gt=0, description="work of adhesion W, J/m²")
     spread: Dimensionless = Field(ge=0, lt=1, description="per-sphere ± fraction of W")
     rolling_resistance: Dimensionless = Field(ge=0, description="fraction of the pull-off force")

@@ -46,7 +46,8 @@ def spheres_from_scene(scene, sim: SimConfig, rng, map_rng) -> list[Sphere]:
         radius = spec.radius + error.radius * float(map_rng.uniform(-1.0, 1.0))
         ox, oy = sim.map_offsets.get(spec.id, (0.0, 0.0))
         x, y = x + error.position * dx + ox, y + error.position * dy + oy
-        sphere = Sphere(spec.id, [x, y, rest[0] if rest else radius], radius, work)
+        sphere = Sphere(spec.id, [x, y, rest[0] if rest else radius], radius, work,
+                        model=sim.adhesion.model)
         spheres.append(sphere)
         if rest:
             stacked.append(sphere)

@@ -28,14 +28,21 @@ from dualtip.plugins.sim.streams import CALIBRATION, seeded
 from dualtip.plugins.sim.tapping import AmplitudeCurve
 from dualtip.supervisor.inputs.rig_config import RigConfig
 
-__all__ = ["Sphere", "World"]
+__all__ = ["PULL_OFF", "Sphere", "World"]
 
 TIPS = ("I", "II")
 
 
+PULL_OFF = {"dmt": 2.0, "jkr": 1.5}
+"""Pull-off force of a sphere on a flat in units of πRW, by contact model (``adhesion.model``):
+DMT (stiff, small spheres: a long-range attraction outside the contact) gives 2πRW, JKR
+(compliant, large: a neck that tears at the contact's edge) 1.5πRW."""
+
+
 @dataclass(slots=True)
 class Sphere:
-    """A microsphere: centre in the sample frame (m), radius (m), work of adhesion (J/m²)."""
+    """A microsphere: centre in the sample frame (m), radius (m), work of adhesion (J/m²),
+    and the contact model of its adhesion (a key of ``PULL_OFF``)."""
 
     id: str
     centre: list[float]
@@ -43,10 +50,11 @@ class Sphere:
     work: float
     held: bool = False
     lost: bool = False
+    model: str = "dmt"
 
     def pull_off_force(self) -> float:
-        """DMT pull-off from the substrate, 2πRW (N)."""
-        return 2.0 * math.pi * self.radius * self.work
+        """Pull-off from the substrate (N): 2πRW (DMT) or 1.5πRW (JKR)."""
+        return PULL_OFF[self.model] * math.pi * self.radius * self.work
 
 
 class World:
