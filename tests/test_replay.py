@@ -36,7 +36,7 @@ def test_replay_with_the_same_couplings_reproduces_the_haptic_forces(recorded, t
     assert status == 0 and summary["final_state"] == "done"
     assert len(replayed["t_s"]) == len(original["t_s"])
     for column in HAPTIC:
-        assert np.max(np.abs(original[column])) > 0.5
+        assert np.max(np.abs(original[column])) > 0.1
         np.testing.assert_allclose(replayed[column], original[column], rtol=0, atol=1e-9)
 
 

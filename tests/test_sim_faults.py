@@ -116,7 +116,9 @@ def test_frozen_piezotube_before_release_faults_instead_of_parting():
     _, summary = run_with(("frozen_piezotube", 30.0), max_time=45.0)
     assert summary["ok"] is False and summary["final_state"] == "fault"
     assert summary["fault"].startswith("Tip II still presses on sphere s1 after parting: its "
-                                       "force is -5")
+                                       "force is -")
+    force = float(summary["fault"].split("its force is ")[1].split(" nN")[0])
+    assert force < -300.0  # still about its half of the grip F0 ≈ −1.2 µN
     assert "the piezotube did not follow its set-point" in summary["fault"]
     assert summary["tasks"][0]["outcome"] == "failed"
     assert summary["last_force_N"] == [0.0, 0.0, 0.0]
