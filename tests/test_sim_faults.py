@@ -91,6 +91,36 @@ def _tick_until(run, state, limit=60.0):
     return deadline
 
 
+@pytest.mark.parametrize("feedback", ["assist", "feel"])
+def test_a_sphere_lost_in_transport_is_found_again_and_placed(feedback):
+    """Issue 14 (5): after the slip, ``again`` re-detects the substrate (the tips were at the
+    lifted height) and re-aligns from fresh contact points (the old ones measured the sphere
+    where it was); the sphere is picked again and placed. It used to explore until the
+    phase timed out."""
+    run = prepare(RunOptions(protocol=PROTOCOL, feedback=feedback, max_time=150.0))
+    loop, sup, clock = run.loop, run.supervisor, run.setup.clock
+    loop.start()
+    deadline = 0.0
+    while sup.state != "task1.pickplace.D" and deadline < 60.0:
+        loop.tick()
+        deadline += loop.dt
+        clock.wait_until(deadline)
+    slip_at = clock.now() + 0.1
+    inject(run.setup.rig, "sphere_slip", slip_at)
+    loop.run()
+    summary = summarise(run)
+    visits = [dest for _, _, _, dest in run.events]
+    assert visits.count("task1.pickplace.lost") == 1
+    assert visits.index("task1.coarse.lowerI", visits.index("task1.pickplace.lost")) > 0
+    assert visits.count("task1.pickplace.F") == 1
+    task = summary["tasks"][0]
+    assert summary["ok"] is True and summary["final_state"] == "done"
+    assert task["outcome"] == "placed" and task["error_nm"] <= 100.0
+    # issue 14 (7): each tip's A0 re-measured free (the fallen sphere beside Tip II made it
+    # read 113 nm, and the interlock then faulted on "amplitude drift")
+    assert min(run.supervisor.run.task.free_amplitude.values()) > 0.35e-6
+
+
 @pytest.mark.parametrize("leaf", ["DE", "E", "EF", "F"])
 def test_sphere_slip_in_any_later_sub_state_is_a_loss_not_a_placement(leaf):
     """A slip while placing used to read as `placed` (both forces at zero ≥ F0 − tol)."""

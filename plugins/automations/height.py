@@ -18,7 +18,7 @@ from dualtip.supervisor.tick.context import Command, RunContext
 from dualtip.supervisor.tick.motion import start_point
 from dualtip.supervisor.tick.signals import Signals
 
-__all__ = ["CURVE_HIGH", "Lower", "Retract"]
+__all__ = ["CURVE_HIGH", "MAX_RISE", "RISE", "Lower", "Retract"]
 
 CURVE_HIGH = 0.85
 """Amplitudes up to this fraction of ``A0`` enter the amplitude curve (nearer ``A0`` the
@@ -32,15 +32,26 @@ def driven_z(actuator: str, reading: Reading, setpoint: list[float]) -> float:
     return reading.motorized[2] if actuator == "motorized" else setpoint[2]
 
 
+RISE = 0.5e-6
+"""m: how far ``lower`` raises a tip that is not free before it samples ``A0`` again."""
+MAX_RISE = 5e-6
+"""m: the most ``lower`` raises a tip looking for its free amplitude (then it takes what it
+reads)."""
+
+
 class Lower:
     """Measure the free amplitude A0 and force, then lower the tip at the approach speed,
     recording the approach.
 
     The first ``sample_time`` (s) averages the tip's amplitude and force far from any
     surface: the amplitude is the tip's ``A0`` for the task, the force the free reading the
-    ``surface`` detector and the touch fit compare with. Then every tick adds ``(z, A, F)``
-    to the task's `Approach` for this tip; once the amplitude has dropped ``detect_drop``
-    below ``A0`` (the surface is within the oscillation's reach) the descent slows to
+    ``surface`` detector and the touch fit compare with. A tip is only free if it reads what
+    it read free before: if the average is ``detect_drop`` below the largest ``A0`` this tip
+    measured earlier in the run (a sphere, fallen or pushed, beside it), the tip rises by
+    ``RISE`` at the approach speed and samples again, up to ``MAX_RISE`` (the note
+    ``free_rise_<tip>`` says how far it rose). Then every tick adds ``(z, A, F)`` to the
+    task's `Approach` for this tip; once the amplitude has dropped ``detect_drop`` below
+    ``A0`` (the surface is within the oscillation's reach) the descent slows to
     ``curve_speed``, so that the curve gets more samples; the ``surface`` detector ends it.
     """
 
@@ -58,19 +69,34 @@ class Lower:
         self.force = 0.0
         self.samples = 0
         self.approach: Approach | None = None
+        measured = [task.free_amplitude[spec.tip] for task in run.tasks
+                    if spec.tip in task.free_amplitude]
+        self.free_before = max(measured, default=math.nan)
+        self.start = self.setpoint[2]
+        self.rise_to = math.nan
 
     def __call__(self, reading: Reading, sig: Signals, cmd: Command, dt: float) -> str | None:
-        self.elapsed += dt
-        if self.elapsed <= self.sample_time:
+        if self.rise_to == self.rise_to:
+            self.setpoint[2] = min(self.rise_to, self.setpoint[2] + self.speed * dt)
+            if self.setpoint[2] >= self.rise_to:
+                self.rise_to = math.nan
+        elif self.approach is None and self.elapsed <= self.sample_time:
+            self.elapsed += dt
             self.total += sig.amplitude
             self.force += sig.force
             self.samples += 1
+        elif self.approach is None and self._not_free():
+            self.rise_to = self.setpoint[2] + RISE
+            self.elapsed = self.total = self.force = 0.0
+            self.samples = 0
         else:
             task = self.run.task
             if self.approach is None:
                 task.free_amplitude[self.tip] = self.total / max(self.samples, 1)
                 self.approach = Approach(self.force / max(self.samples, 1))
                 task.approaches[self.tip] = self.approach
+                if self.setpoint[2] > self.start:
+                    task.notes[f"free_rise_{self.tip}"] = self.setpoint[2] - self.start
             self.approach.add(driven_z(self.actuator, reading, self.setpoint), sig.amplitude,
                               sig.force)
             if sig.amplitude < task.free_amplitude[self.tip] - self.drop:
@@ -78,6 +104,13 @@ class Lower:
             self.setpoint[2] -= self.speed * dt
         cmd.setpoint[:] = self.setpoint
         return None
+
+    def _not_free(self) -> bool:
+        """The sampled amplitude is ``detect_drop`` below this tip's earlier ``A0`` and the
+        tip may still rise."""
+        mean = self.total / max(self.samples, 1)
+        return (mean < self.free_before - self.drop
+                and self.setpoint[2] + RISE <= self.start + MAX_RISE)
 
 
 class Retract:

@@ -203,8 +203,10 @@ def lost(spec: LeafSpec, run: RunContext):
     """Both tip forces back at ≈ 0: the sphere slipped out (A … D).
 
     Marks the task ``lost`` and forgets the pick-up position, so that re-alignment runs in
-    the nanostage's own frame again; the scene estimate puts the sphere where it was carried
-    to, within about its radius (``measurements.lost``).
+    the nanostage's own frame again, and the alignments' contact points, fits and grasp
+    lines (they measured the sphere where it was: kept, they would mix with the new
+    exploration's points and no fit would take); the scene estimate puts the sphere where
+    it was carried to, within about its radius (``measurements.lost``).
     """
     limit, level = run.config.pick_place.lost_force, _level(run)
     task = run.task
@@ -214,6 +216,9 @@ def lost(spec: LeafSpec, run: RunContext):
             return None
         task.outcome = "lost"
         task.pickup = None
+        for measured in (task.collectors, task.fits, task.grasp_line, task.contact_points,
+                         task.contacts):
+            measured.clear()
         measurements.lost(run, reading.nanostage, sig.t)
         return "lost"
 

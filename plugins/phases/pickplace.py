@@ -9,8 +9,9 @@ assistive law has a negative stiffness, so it only starts once the lift is under
 ``F0`` (the automatic vertical stop, automation ``vertical_stop``) and has no feedback.
 A sphere that slips out of the grip in any sub-state — lifted, carried, placed or waiting
 for release — raises ``lost`` (its detector runs before ``placed``: both forces at zero
-would otherwise read as "back at F0"); from there the operator's ``again`` re-aligns Tip I
-and picks the sphere again.
+would otherwise read as "back at F0"); from there the operator's ``again`` goes back to
+coarse positioning (the tips are wherever the lift left them: the substrate is detected
+again under each) and the alignments, and the sphere is picked again.
 """
 
 from __future__ import annotations
@@ -71,7 +72,7 @@ PICKPLACE = GroupSpec(
         ("placed", "EF", "F"),
         ("confirm", "F", NEXT),
         *(("lost", leaf, "lost") for leaf in ("A", "AB", "BC", "CD", "D", "DE", "E", "EF", "F")),
-        ("again", "lost", "alignI"),
+        ("again", "lost", "coarse"),
     ),
 )
 
