@@ -172,3 +172,18 @@ def test_alignment_figures_need_an_alignment_state(tmp_path):
             render(path, name, tmp_path / "x.png")
     with pytest.raises(ValueError, match="no guide"):
         render(path, "sphere-fit", tmp_path / "x.png")
+
+
+def test_pick_place_figure_annotates_pull_off_residual_and_touch_down(recording):
+    """Issue 14, Must show: the landmarks of the published trace, read off the run."""
+    from dualtip.supervisor.records.figures import pick_place
+    from dualtip.supervisor.records.hdf5 import load
+
+    fig = pick_place(load(recording))
+    texts = [text.get_text() for ax in fig.axes for text in ax.texts]
+    pull = next(text for text in texts if text.startswith("pull-off "))
+    residual = next(text for text in texts if text.startswith("residual "))
+    assert pull == "pull-off -1.00 µN"  # the synthetic adhesion's deepest pull
+    assert residual == "residual -0.10 µN (0.10 of the pull-off)"
+    assert any(text.startswith("touch-down ") for text in texts)
+    assert any(text.startswith("stop ") for text in texts)

@@ -305,7 +305,56 @@ def pick_place(rec: Recording) -> Figure:
     ax_fh.legend(title="sub-state", fontsize="small", markerscale=2)
     pick_window = np.where(in_pick[window], substates[window], "")
     _shade([ax_ft, ax_ht], tw, pick_window, title="sub-state")
+    for start, stop in runs[:1]:
+        _annotate_pick_place(ax_ft, t[start:stop], force_sum[start:stop], substates[start:stop])
     return fig
+
+
+def pick_place_marks(t: np.ndarray, force: np.ndarray,
+                     substates: np.ndarray) -> dict[str, tuple[float, float, float]]:
+    """The published trace's landmarks in one pick-and-place (SPEC §4), from the summed force
+    ``force`` (any unit) by sub-state: name → (time s, force, force − F0).
+
+    ``F0`` is the mean of sub-state A; the pull-off is the least force of A–B, the residual
+    the median force of C–D and D (carried), the touch-down the least force of E and E–F
+    (the snap-in), the stop the force at entering F. A landmark whose sub-states the run
+    did not reach is left out.
+    """
+    def where(*steps: str) -> np.ndarray:
+        return np.flatnonzero(np.isin(substates, steps))
+
+    first = where("A")
+    if not len(first):
+        return {}
+    f0 = float(np.mean(force[first]))
+    marks = {}
+    for name, steps, pick in (("pull-off", ("AB",), np.argmin),
+                              ("touch-down", ("E", "EF"), np.argmin),
+                              ("stop", ("F",), lambda values: 0)):
+        idx = where(*steps)
+        if len(idx):
+            i = idx[pick(force[idx])]
+            marks[name] = (float(t[i]), float(force[i]), float(force[i]) - f0)
+    carried = where("CD", "D")
+    if len(carried):
+        value = float(np.median(force[carried]))
+        marks["residual"] = (float(t[carried[len(carried) // 2]]), value, value - f0)
+    return marks
+
+
+def _annotate_pick_place(ax: Axes, t: np.ndarray, force: np.ndarray,
+                         substates: np.ndarray) -> None:
+    """Label the pull-off, the residual (as a share of the pull-off), the touch-down and the
+    stop on the force-in-time axes, each relative to ``F0``."""
+    marks = pick_place_marks(t, force, substates)
+    pull = marks.get("pull-off", (0.0, 0.0, 0.0))[2]
+    for name, (when, value, relative) in marks.items():
+        text = f"{name} {relative:+.2f} µN"
+        if name == "residual" and pull < 0.0:
+            text += f" ({relative / pull:.2f} of the pull-off)"
+        ax.annotate(text, (when, value), xytext=(8, -14 if relative < 0 else 8),
+                    textcoords="offset points", fontsize="small",
+                    arrowprops={"arrowstyle": "-", "lw": 0.5})
 
 
 def pyramid(rec: Recording) -> Figure:
