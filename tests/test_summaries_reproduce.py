@@ -1,9 +1,11 @@
 """Behaviour is kept across refactors: the pick-and-place (both schemes) and pyramid runs
 reproduce, for seed 1, the summaries in ``tests/fixtures`` (wall-clock time aside). Retaken
-whenever behaviour changes on purpose; last when the scene estimate was merged and the
-simulator's map and calibration errors were switched on (config/sim.yaml: 0.3 µm, 0.2 µm,
-3 %): the truth moved off the map, the plans and the operator's screen came from the
-estimate, and the summaries gained the estimate's and the judge's fields."""
+whenever behaviour changes on purpose; last for issue 14's physics: assist's placing feedback
+only decreases and the vertical stop holds the stage where the force crossed F0, x_CP
+latches on the low-passed amplitude, the y guide's anchor ramps to the grasp line (no
+clamp is left in the summaries), z_PO is the height of the deepest pull, and a lost sphere
+is found again (coarse positioning, fresh alignments, A0 re-sampled when a tip is not
+free)."""
 
 from __future__ import annotations
 
