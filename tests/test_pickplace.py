@@ -21,7 +21,8 @@ def run_recorded(tmp_path, monkeypatch, **options):
 
     def observe(reading, sig, handle, cmd):
         leaf = run.supervisor.state.rpartition(".")[2]
-        trace[leaf].append((sig.t, sig.tip_z, cmd.force[2]))
+        trace[leaf].append((sig.t, sig.tip_z, cmd.force[2], sig.force - sig.grip_offset,
+                            reading.nanostage[2]))
 
     run.loop.observers = (observe,)
     run.loop.run()
@@ -96,6 +97,40 @@ def test_feel_lift_off_is_attractive_then_residual(scheme):
     assert pull < residual < 0.0
 
 
+def test_placing_never_lifts_the_sphere_again(scheme):
+    """Issue 14 (1): exactly one pull-off (an upward jump of ``F_ao`` of more than 300 nN
+    within 2 ms) in the whole pick-and-place; the touch-down's adhesion gives no upward push
+    in assist (the E–F feedback never rises above its value on entry, and never pulls)."""
+    feedback, _, trace = scheme
+    steps = ["A", "AB", "BC", "CD", "D", "DE", "E", "EF", "F"]
+    force = np.concatenate([trace[leaf][:, 3] for leaf in steps if leaf in trace])
+    jumps = np.flatnonzero(force[2:] - force[:-2] > 300e-9)
+    assert jumps.size > 0 and jumps[-1] - jumps[0] <= 2
+    if feedback == "assist":
+        assert trace["EF"][:, 2].max() <= trace["EF"][0, 2] + 1e-3
+        assert trace["EF"][:, 2].min() >= 0.0
+
+
+def test_pull_off_height_is_latched_where_the_pull_peaked(scheme):
+    """Issue 14 (4): ``z_PO`` is the sphere's height at the deepest pull (the nanostage
+    readback above the pick-up at the least ``F_ao`` of A–B), within 10 nm, in both
+    schemes (assist's push throws the handle up as the sphere breaks free)."""
+    _, run, trace = scheme
+    task = run.supervisor.run.task
+    pull = trace["AB"]
+    deepest = pull[np.argmin(pull[:, 3]), 4]
+    assert task.pull_off_height == pytest.approx(task.pickup[2] - deepest, abs=10e-9)
+
+
+def test_vertical_stop_ends_within_20_nN_of_F0(scheme):
+    """Issue 14 (1): once the vertical motion stopped (F, after the stage settled), the
+    sphere is pressed no more than the noise beyond ``F0``."""
+    _, _, trace = scheme
+    stopped = trace["F"][20:, 3]
+    assert stopped.size > 100
+    assert np.abs(stopped).max() <= 20e-9
+
+
 def transport_height(tmp_path, monkeypatch, k_z):
     _, trace = run_recorded(tmp_path, monkeypatch, feedback="assist", k_z=k_z)
     return float(np.median(trace["D"][:, 1]))
@@ -138,3 +173,5 @@ def test_dualtip_run_places_the_sphere(feedback, capsys):
     assert task["target_m"][:2] == pytest.approx([12e-6, 4e-6])
     assert len(task["final_m"]) == 3
     assert task["error_nm"] <= 100.0
+    assert summary["clamps"] == {}  # issue 14 (4): no haptic force saturates, no step limit
+    assert summary["clamps"] == {}  # issue 14 (4): no haptic force saturates, no step limit

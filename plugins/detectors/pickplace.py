@@ -49,7 +49,13 @@ def lift(spec: LeafSpec, run: RunContext):
 
 
 def pulloff(spec: LeafSpec, run: RunContext):
-    """AB → BC: ``F_ao`` jumps up; ``z_PO`` is latched (task and signals) at that sample.
+    """AB → BC: ``F_ao`` jumps up; ``z_PO`` is latched (task and signals).
+
+    ``z_PO`` is the sphere's height where the pull peaked: the nanostage readback (relative
+    to the pick-up position) at the least ``F_ao`` of the samples the jump detector looked
+    at. The detection itself comes a few samples after the break, and the handle, freed
+    by the break (and thrown up by Eq. 10's push in assist), carries the stage tens of nm
+    on meanwhile: the height at detection would latch ``z_PO`` that much late.
 
     A task with a ``transport_height`` ``H`` (m above the pick-up height) gets its transport
     spring here, from the residual force measured at that sample (the jump has happened:
@@ -59,16 +65,23 @@ def pulloff(spec: LeafSpec, run: RunContext):
     latched as ``transport_stiffness`` (task and signals) and noted (``k_z``, ``F_res``).
     """
     config = run.config.pick_place
-    jump = JumpDetector(config.pull_off_jump, round(config.pull_off_window / run.dt))
+    window = round(config.pull_off_window / run.dt)
+    jump = JumpDetector(config.pull_off_jump, window)
+    span = max(1, window) + jump.confirm + 1
+    forces, heights, index = [math.inf] * span, [NAN] * span, [0]
     task = run.task
     height = getattr(task.task, "transport_height", None)
     alpha_f = task.couplings.alpha_f_assist
     low, high = config.k_z_range
 
     def check(reading: Reading, sig: Signals) -> str | None:
+        i = index[0]
+        forces[i] = sig.force
+        heights[i] = task.pickup[2] - reading.nanostage[2] if task.pickup else sig.tip_z
+        index[0] = (i + 1) % span
         if not jump(sig.force):
             return None
-        z_po = sig.tip_z
+        z_po = heights[forces.index(min(forces))]
         task.pull_off_height = sig.pull_off_height = z_po
         if height is not None:
             residual = sig.force - sig.grip_offset
@@ -141,25 +154,59 @@ def descend(spec: LeafSpec, run: RunContext):
 def placed(spec: LeafSpec, run: RunContext):
     """→ F: on the substrate the force is back at ``F0`` (within ``contact_tolerance``).
 
-    The scene estimate then fixes the sphere where it was carried to (``measurements.placed``).
+    Latches the vertical stop (``task.vertical_stop``, the nanostage z, m) where ``F_ao``
+    crossed ``F0``: interpolated on the readback between the last sample below
+    ``F0 − contact_tolerance`` and the first at or above it (at most ``STOP_REACH`` steps
+    on, which bounds the noise a slow crossing would amplify). The debounce and the stage's
+    lag carry the stage on past that point; leaf F (``vertical_stop``) returns it there, so
+    the sphere ends pressed by no more than the noise and the drift beyond ``F0``. The scene
+    estimate then fixes the sphere where it was carried to (``measurements.placed``).
     """
     tolerance, level = run.config.pick_place.contact_tolerance, _level(run)
+    task = run.task
+    below = [NAN, NAN]
+    """The last sample below the tolerance: F_ao (N), nanostage z readback (m)."""
+    crossing = [NAN]
 
     def check(reading: Reading, sig: Signals) -> str | None:
-        if not level(sig.force >= sig.grip_offset - tolerance):
+        force, z = sig.force, reading.nanostage[2]
+        met = force >= sig.grip_offset - tolerance
+        if not met:
+            below[0], below[1] = force, z
+            crossing[0] = NAN
+        elif crossing[0] != crossing[0]:
+            crossing[0] = _crossing(below, force, z, sig.grip_offset)
+        if not level(met):
             return None
+        task.vertical_stop = crossing[0]
         measurements.placed(run, reading.nanostage, sig.t)
         return "placed"
 
     return check
 
 
+STOP_REACH = 3.0
+"""The vertical stop extrapolates the last step towards ``F0`` by at most this many steps."""
+
+
+def _crossing(below: list[float], force: float, z: float, offset: float) -> float:
+    """Nanostage z (m) where the force line through ``below`` and ``(force, z)`` meets
+    ``offset``; ``z`` itself when there is no earlier sample or the force did not rise."""
+    rise = force - below[0]
+    if below[0] != below[0] or rise <= 0.0:
+        return z
+    share = min(max((offset - below[0]) / rise, 0.0), STOP_REACH)
+    return below[1] + share * (z - below[1])
+
+
 def lost(spec: LeafSpec, run: RunContext):
     """Both tip forces back at ≈ 0: the sphere slipped out (A … D).
 
     Marks the task ``lost`` and forgets the pick-up position, so that re-alignment runs in
-    the nanostage's own frame again; the scene estimate puts the sphere where it was carried
-    to, within about its radius (``measurements.lost``).
+    the nanostage's own frame again, and the alignments' contact points, fits and grasp
+    lines (they measured the sphere where it was: kept, they would mix with the new
+    exploration's points and no fit would take); the scene estimate puts the sphere where
+    it was carried to, within about its radius (``measurements.lost``).
     """
     limit, level = run.config.pick_place.lost_force, _level(run)
     task = run.task
@@ -169,6 +216,9 @@ def lost(spec: LeafSpec, run: RunContext):
             return None
         task.outcome = "lost"
         task.pickup = None
+        for measured in (task.collectors, task.fits, task.grasp_line, task.contact_points,
+                         task.contacts):
+            measured.clear()
         measurements.lost(run, reading.nanostage, sig.t)
         return "lost"
 
