@@ -3,7 +3,7 @@
 import json
 
 import pytest
-from dualtip.supervisor.bench.loop import NULL_PHASES, NULL_TICKS
+from dualtip.supervisor.bench.loop import NULL_PHASES, NULL_TICKS, PacedClock
 from dualtip.supervisor.cli.main import main
 from dualtip.supervisor.registry import SetupRequest, build_registry
 from dualtip.supervisor.rig import Clock, Console, Haptic, Rig
@@ -30,8 +30,9 @@ def test_bench_loop_null_json_has_every_figure(null_bench):
     assert (result["rig"], result["rate_hz"], result["seconds"]) == ("null", 1000.0, 0.2)
     assert 0 < result["tick_p50_us"] <= result["tick_p99_us"] <= result["tick_max_us"]
     assert result["max_rate_hz"] == int(1e6 / (2 * result["tick_p99_us"]))
-    assert result["period_p99_us"] >= 0.0 and result["overruns"] >= 0
-    assert 0 < result["wall_ticks"] <= 200
+    assert result["wall_ticks"] == 200, "0.2 s at 1 kHz, whatever the machine's load"
+    assert 0.0 <= result["period_p50_us"] <= result["period_p99_us"] <= result["period_max_us"]
+    assert 0 <= result["overruns"] <= 200
 
 
 def test_bench_loop_null_holds_each_phase_for_its_ticks(null_bench):
@@ -41,6 +42,32 @@ def test_bench_loop_null_holds_each_phase_for_its_ticks(null_bench):
     assert result["ticks"] == NULL_TICKS * len(NULL_PHASES)
     assert result["compute_final_state"] == NULL_PHASES[-1]
     assert result["wall_final_state"] == NULL_PHASES[0]
+
+
+class _Virtual:
+    """A virtual clock that records where it was asked to go."""
+
+    def __init__(self):
+        self.t, self.waits = 0.0, []
+
+    def now(self):
+        return self.t
+
+    def wait_until(self, t):
+        self.waits.append(t)
+        self.t = t
+
+
+def test_paced_clock_steps_the_virtual_clock_and_counts_lateness_from_the_first_wait():
+    inner = _Virtual()
+    clock = PacedClock(inner, capacity=2)
+    inner.t = 5.0
+    assert clock.now() == 5.0, "before the first tick: the virtual clock's time"
+    for t in (5.001, 5.002, 5.003):
+        clock.wait_until(t)
+        assert clock.now() >= t, "never early"
+    assert inner.waits == [5.001, 5.002, 5.003]
+    assert clock.count == 2 and all(clock.late >= 0.0), "one lateness per wait, up to capacity"
 
 
 @pytest.mark.parametrize("argv", [["--rate", "0"], ["--seconds", "-1"]], ids=["rate", "seconds"])

@@ -10,7 +10,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from dualtip.supervisor.bench.pyramid import CLEARANCE, PUSH, PlanRefused, pyramid_protocol
+from dualtip.supervisor.bench.pyramid import (
+    CLEARANCE,
+    PUSH,
+    PlanRefused,
+    pyramid_protocol,
+    summarise_trials,
+)
 from dualtip.supervisor.cli.main import main
 from dualtip.supervisor.estimation.layout import pocket
 from dualtip.supervisor.estimation.targets import resolve
@@ -114,11 +120,38 @@ def test_one_bench_trial_prints_every_field(capsys):
     result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert set(result) >= FIELDS
     assert (result["trials"], result["feedback"]) == (1, "assist")
-    assert result["success_rate"] in (0.0, 1.0)
-    assert len(result["failures"]) == round(1 - result["success_rate"])
+    assert (result["success_rate"], result["failures"]) == (1.0, []), "seed 0's pyramid"
     assert set(result["per_sphere_sim_time_median_s"]) == {"s1", "s2", "s3", "s4"}
     assert all(t > 0 for t in result["per_sphere_sim_time_median_s"].values())
     assert result["sim_time_median_s"] == pytest.approx(
         sum(result["per_sphere_sim_time_median_s"].values()), rel=0.01)
-    assert result["rtf"] > 1
+    assert result["rtf"] == result["rtf_median"] == pytest.approx(
+        result["sim_time_median_s"] / result["wall_time_median_s"])
     assert 0 <= result["placement_error_median_nm"] <= result["placement_error_p95_nm"]
+
+
+def _trial(seed, ok, sim, wall, errors, times=None):
+    return {"seed": seed, "ok": ok, "planned": True, "reason": None if ok else "s4 lost",
+            "sim_time_s": sim, "wall_time_s": wall, "errors_nm": errors,
+            "task_times_s": times or {}}
+
+
+def test_the_figures_of_known_trials():
+    trials = [
+        _trial(1, True, 30.0, 1.0, {"s1": 10.0, "s2": 20.0}, {"s1": 10.0, "s2": 20.0}),
+        _trial(2, False, 50.0, 4.0, {"s1": 30.0}, {"s1": 20.0}),
+        {"seed": 3, "ok": False, "planned": False, "reason": "lost: its worker died"},
+    ]
+    result = summarise_trials(trials, "feel")
+    assert (result["trials"], result["success_rate"]) == (3, pytest.approx(1 / 3))
+    assert result["failures"] == [{"seed": 2, "reason": "s4 lost"},
+                                  {"seed": 3, "reason": "lost: its worker died"}]
+    assert result["rtf"] == 80.0 / 5.0, "total simulated over total wall time"
+    assert result["rtf_median"] == (30.0 + 12.5) / 2
+    assert (result["sim_time_median_s"], result["wall_time_median_s"]) == (40.0, 2.5)
+    assert result["placement_error_median_nm"] == 20.0
+    assert result["placement_error_p95_nm"] == pytest.approx(29.0)
+    assert result["placement_error_median_nm_per_sphere"] == {"s1": 20.0, "s2": 20.0,
+                                                             "s3": None, "s4": None}
+    assert result["per_sphere_sim_time_median_s"] == {"s1": 15.0, "s2": 20.0, "s3": None,
+                                                      "s4": None}

@@ -38,6 +38,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 from dualtip.supervisor.bench import benchmark
+from dualtip.supervisor.bench.sweep import Lost, add_options, run_trials
 from dualtip.supervisor.cli.main import length, positive
 from dualtip.supervisor.estimation.sphere_fit import ESTIMATORS, crlb_y0
 from dualtip.supervisor.run import RunOptions, prepare
@@ -115,11 +116,16 @@ def _protocol(path: Path, seed: int, rng: np.random.Generator, n: int, d: float,
 
 
 def run_trial(seed: int, tips: tuple[str, ...], n: int, d: float, estimator: str,
-              workdir: Path, max_time: float = 120.0,
+              workdir: Path | None = None, max_time: float = 120.0,
               sim_overrides: dict | None = None, compensate: bool = True) -> list[Trial]:
     """Run one seeded trial; one `Trial` per requested tip. ``sim_overrides`` is a
     protocol's ``sim_overrides`` block (e.g. ``{"sample_drift": 0}``); ``compensate`` switches
-    the supervisor's piezotube hysteresis compensation (rig ``piezotube_model``)."""
+    the supervisor's piezotube hysteresis compensation (rig ``piezotube_model``). The
+    trial's protocol is written to ``workdir`` (None: a temporary directory of its own)."""
+    if workdir is None:
+        with tempfile.TemporaryDirectory(prefix="dualtip-bench-guide-") as tmp:
+            return run_trial(seed, tips, n, d, estimator, Path(tmp), max_time, sim_overrides,
+                             compensate)
     rng = np.random.default_rng([seed, 7])
     path = workdir / f"trial{seed}.yaml"
     _protocol(path, seed, rng, n, d, estimator, sim_overrides or {}, compensate)
@@ -173,19 +179,26 @@ def summarise_trials(trials: list[Trial]) -> dict:
 
 def guide_bench(*, tips: tuple[str, ...], n: int, d: float, trials: int,
                 estimators: tuple[str, ...], seed: int,
-                sim_overrides: dict | None = None, compensate: bool = True) -> list[dict]:
+                sim_overrides: dict | None = None, compensate: bool = True,
+                workers: int | None = 1, scheduler: str | None = None) -> list[dict]:
     """Every (tip, estimator) summary for ``trials`` seeded trials at ``n`` points, ``d`` m,
-    on the simulator's defaults changed by ``sim_overrides`` (see `run_trial`)."""
+    on the simulator's defaults changed by ``sim_overrides`` (see `run_trial`); the trials
+    run on ``workers`` processes or the Dask ``scheduler`` (`sweep.run_trials`). A trial
+    lost on the way counts as a failure of each of its tips and in ``lost``."""
+    jobs = [(seed * 100_000 + k, tips, n, d, name, None, 120.0, sim_overrides, compensate)
+            for name in estimators for k in range(trials)]
+    outcomes = run_trials(run_trial, jobs, workers=workers, scheduler=scheduler)
     results = []
-    with tempfile.TemporaryDirectory(prefix="dualtip-bench-") as tmp:
-        workdir = Path(tmp)
-        for name in estimators:
-            by_tip: dict[str, list[Trial]] = {tip: [] for tip in tips}
-            for k in range(trials):
-                for trial in run_trial(seed * 100_000 + k, tips, n, d, name, workdir,
-                                       sim_overrides=sim_overrides, compensate=compensate):
-                    by_tip[trial.tip].append(trial)
-            results.extend(summarise_trials(by_tip[tip]) for tip in tips)
+    for e, name in enumerate(estimators):
+        by_tip: dict[str, list[Trial]] = {tip: [] for tip in tips}
+        lost = 0
+        for outcome in outcomes[e * trials:(e + 1) * trials]:
+            if isinstance(outcome, Lost):
+                lost += 1
+                outcome = [Trial(tip, name) for tip in tips]
+            for trial in outcome:
+                by_tip[trial.tip].append(trial)
+        results.extend(summarise_trials(by_tip[tip]) | {"lost": lost} for tip in tips)
     return results
 
 
@@ -207,6 +220,7 @@ def _configure(parser: argparse.ArgumentParser) -> None:
                         help="also run the n × d grid of SPEC §3 (long)")
     parser.add_argument("--json", action="store_true",
                         help="print the results as one JSON object on the last line")
+    add_options(parser)
 
 
 def _sim_overrides(items: list[str]) -> dict:
@@ -254,7 +268,8 @@ def guide_command(args: argparse.Namespace) -> int:
     trials = args.trials or 8
     sim = _sim_overrides(args.sim)
     common = {"estimators": names, "seed": args.seed, "sim_overrides": sim,
-              "compensate": not args.no_compensation}
+              "compensate": not args.no_compensation, "workers": args.workers,
+              "scheduler": args.scheduler}
     rows = guide_bench(tips=tips, n=args.n, d=d, trials=trials, **common)
     output = {"estimators": rows, "n": args.n, "d_m": d, "trials": trials, "seed": args.seed,
               "compensation": common["compensate"], "sim_overrides": sim}

@@ -52,6 +52,7 @@ import numpy as np
 import yaml
 from dualtip.plugins.sim.config import SimConfig
 from dualtip.supervisor.bench import benchmark
+from dualtip.supervisor.bench.sweep import Lost, add_options, run_trials
 from dualtip.supervisor.cli.main import positive
 from dualtip.supervisor.estimation.layout import pocket
 from dualtip.supervisor.inputs.rig_config import RigConfig, load_model
@@ -224,10 +225,14 @@ def _task_times(events: list[tuple[float, str, str, str]], end: float) -> dict[s
     return times
 
 
-def run_trial(seed: int, feedback: str, workdir: Path, max_time: float = MAX_TIME,
-              sim_overrides: dict | None = None) -> dict:
+def run_trial(seed: int, feedback: str, workdir: Path | None = None,
+              max_time: float = MAX_TIME, sim_overrides: dict | None = None) -> dict:
     """Plan, validate and run trial ``seed``: its outcome (``ok``, ``reason``, times, the
-    summary's per-sphere errors). The protocol stays in ``workdir`` as ``pyramid<seed>.yaml``."""
+    summary's per-sphere errors). The protocol stays in ``workdir`` as ``pyramid<seed>.yaml``
+    (None: a temporary directory of its own)."""
+    if workdir is None:
+        with tempfile.TemporaryDirectory(prefix="dualtip-bench-pyramid-") as tmp:
+            return run_trial(seed, feedback, Path(tmp), max_time, sim_overrides)
     try:
         document = pyramid_protocol(seed, feedback, sim_overrides=sim_overrides)
     except PlanRefused as refused:
@@ -317,17 +322,24 @@ def truth_errors(map_error: float | None = None, map_radius_error: float | None 
 
 def pyramid_bench(*, trials: int, seed: int, feedback: str, keep: Path | None = None,
                   map_error: float | None = None, map_radius_error: float | None = None,
-                  calibration_spread: float | None = None) -> dict:
+                  calibration_spread: float | None = None, workers: int | None = 1,
+                  scheduler: str | None = None) -> dict:
     """``trials`` randomized pyramids from ``seed`` (trial seeds ``seed·100000 + k``); the
-    generated protocols are written to ``keep`` when given (else a temporary directory).
-    ``map_error`` etc.: the simulator's truth against the map and the calibration
-    (`truth_errors`; None: config/sim.yaml's), stated in the result."""
+    generated protocols are written to ``keep`` when given (else each trial's temporary
+    directory). ``map_error`` etc.: the simulator's truth against the map and the
+    calibration (`truth_errors`; None: config/sim.yaml's), stated in the result. The trials
+    run on ``workers`` processes or the Dask ``scheduler`` (`sweep.run_trials`); a trial lost
+    on the way is a failure saying so."""
     overrides, used = truth_errors(map_error, map_radius_error, calibration_spread)
-    with tempfile.TemporaryDirectory(prefix="dualtip-bench-pyramid-") as tmp:
-        workdir = keep or Path(tmp)
-        workdir.mkdir(parents=True, exist_ok=True)
-        results = [run_trial(seed * 100_000 + k, feedback, workdir, sim_overrides=overrides)
-                   for k in range(trials)]
+    if keep is not None:
+        keep.mkdir(parents=True, exist_ok=True)
+    seeds = [seed * 100_000 + k for k in range(trials)]
+    jobs = [(s, feedback, keep, MAX_TIME, overrides) for s in seeds]
+    results = [
+        {"seed": s, "ok": False, "planned": False, "reason": f"lost: {outcome.reason}"}
+        if isinstance(outcome, Lost) else outcome
+        for s, outcome in zip(seeds, run_trials(run_trial, jobs, workers=workers,
+                                                scheduler=scheduler), strict=True)]
     return summarise_trials(results, feedback) | {"seed": seed} | used
 
 
@@ -349,6 +361,7 @@ def _configure(parser: argparse.ArgumentParser) -> None:
                              "calibration (e.g. 0.03; 0: perfect); default config/sim.yaml's")
     parser.add_argument("--json", action="store_true",
                         help="print the results as one JSON object on the last line")
+    add_options(parser)
 
 
 def length(text: str) -> float:
@@ -401,7 +414,8 @@ def pyramid_command(args: argparse.Namespace) -> int:
     result = pyramid_bench(trials=args.trials, seed=args.seed, feedback=args.feedback,
                            keep=args.keep, map_error=args.map_error,
                            map_radius_error=args.map_radius_error,
-                           calibration_spread=args.calibration_spread)
+                           calibration_spread=args.calibration_spread,
+                           workers=args.workers, scheduler=args.scheduler)
     if not args.json:
         _print_table(result)
     else:
