@@ -110,10 +110,23 @@ def settle(sphere, others) -> None:
     contacts allow (straight down, along one sphere's surface, or along the groove of two),
     then projects it out of any sphere it entered. It stops on the substrate, or when every
     way down is blocked (three supports, or balanced on top of one).
+
+    An iteration is a function of the centre alone (``others`` stay put), so once a centre
+    repeats exactly the sphere is in a cycle it will not leave (it rattles in a pocket):
+    the centre the ``_ITERATIONS``-th iteration would reach is then taken from the cycle at
+    once, bit for bit what running them all gives.
     """
     c, radius = sphere.centre, sphere.radius
     separate(sphere, others)
-    for _ in range(_ITERATIONS):
+    seen: dict[tuple[float, float, float], int] = {}
+    history: list[tuple[float, float, float]] = []
+    for iteration in range(_ITERATIONS):
+        state = (c[0], c[1], c[2])
+        first = seen.setdefault(state, iteration)
+        if first != iteration:
+            c[0], c[1], c[2] = history[first + (_ITERATIONS - first) % (iteration - first)]
+            return
+        history.append(state)
         if c[2] <= radius:
             c[2] = radius
             separate(sphere, others, horizontal=True)

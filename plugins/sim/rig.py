@@ -29,7 +29,7 @@ class SimRig:
 
     def read(self) -> Reading:
         w, r = self._world, self._reading
-        noise = w.rng.normal(0.0, 1.0, 4).tolist()
+        noise = w.noise.take(4)
         r.t = w.t
         r.amplitude_I = (w.amplitude["I"] + self._noise_a * noise[0]) / self._beta["I"]
         r.amplitude_II = (w.amplitude["II"] + self._noise_a * noise[1]) / self._beta["II"]

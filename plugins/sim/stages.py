@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from dualtip.plugins.sim.streams import BlockNormals
 
 __all__ = ["ClosedLoopStage", "ManualStage", "Piezotube"]
 
@@ -24,16 +25,16 @@ class ClosedLoopStage:
     set-point (m); ``readback_noise`` is the rms noise of the position readback (m).
     """
 
-    __slots__ = ("_noise", "_rng", "_tau", "position", "resolution", "setpoint")
+    __slots__ = ("_noise", "_normals", "_tau", "position", "resolution", "setpoint")
 
     def __init__(self, start, *, resolution: float, settle_time: float, readback_noise: float,
-                 rng: np.random.Generator):
+                 noise: BlockNormals):
         self.position = [float(v) for v in start]
         self.setpoint = list(self.position)
         self.resolution = resolution
         self._tau = settle_time / 4.0
         self._noise = readback_noise
-        self._rng = rng
+        self._normals = noise
 
     def command(self, x: float, y: float, z: float) -> None:
         step = self.resolution
@@ -48,9 +49,15 @@ class ClosedLoopStage:
             position[axis] += alpha * (setpoint[axis] - position[axis])
 
     def readback(self, out: list[float]) -> None:
-        noise = self._rng.normal(0.0, self._noise, 3).tolist() if self._noise else (0.0, 0.0, 0.0)
-        for axis in range(3):
-            out[axis] = self.position[axis] + noise[axis]
+        position = self.position
+        if self._noise:
+            sigma = self._noise
+            z = self._normals.take(3)
+            out[0] = position[0] + sigma * z[0]
+            out[1] = position[1] + sigma * z[1]
+            out[2] = position[2] + sigma * z[2]
+        else:
+            out[0], out[1], out[2] = position[0] + 0.0, position[1] + 0.0, position[2] + 0.0
 
 
 class Piezotube:

@@ -1,14 +1,16 @@
 """The simulator's random streams: one per component, each reproducible from the run's seed.
 
 Adding a stream never changes what another draws. In use: the world's physics noise
-(``default_rng(seed)``), and ``seeded(seed, k)`` for ``k`` in the constants below.
+(``default_rng(seed)``, drawn through `BlockNormals`), and ``seeded(seed, k)`` for ``k`` in
+the constants below.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["ADHESION", "CALIBRATION", "MAP_ERROR", "MICROSCOPE", "OPERATOR", "seeded"]
+__all__ = ["ADHESION", "CALIBRATION", "MAP_ERROR", "MICROSCOPE", "OPERATOR", "BlockNormals",
+           "seeded"]
 
 ADHESION = 1
 """Each sphere's work of adhesion (the ±spread of W)."""
@@ -25,3 +27,35 @@ CALIBRATION = 5
 def seeded(seed: int, stream: int) -> np.random.Generator:
     """An independent random stream per component, reproducible from one seed."""
     return np.random.default_rng([seed, stream])
+
+
+class BlockNormals:
+    """Standard normal draws from ``rng`` taken ``BLOCK`` at a time, handed out in order.
+
+    The values are exactly those of drawing them one call at a time: a ``Generator``'s
+    normals come one by one off its bit stream (no value is cached between calls), and
+    ``normal(0, σ, n)`` is ``σ·z`` for the same standard normals ``z``. So a stream whose
+    every consumer draws normals through this object gives bit-identical results at a
+    fraction of the cost of many small ``rng.normal`` calls per tick. Nothing may draw
+    from ``rng`` directly once the first block is taken (it would draw past the block);
+    the first block is taken on the first draw.
+    """
+
+    __slots__ = ("_block", "_next", "_rng")
+
+    BLOCK = 4096
+
+    def __init__(self, rng: np.random.Generator):
+        self._rng = rng
+        self._block: list[float] = []
+        self._next = 0
+
+    def take(self, n: int) -> list[float]:
+        """The next ``n`` standard normal values (a new list)."""
+        start = self._next
+        end = start + n
+        if end > len(self._block):
+            self._block = self._block[start:] + self._rng.standard_normal(self.BLOCK).tolist()
+            start, end = 0, n
+        self._next = end
+        return self._block[start:end]

@@ -24,7 +24,7 @@ from dualtip.plugins.sim.config import SimConfig
 from dualtip.plugins.sim.contacts import separate
 from dualtip.plugins.sim.grip import TOUCH_GAP, Grip
 from dualtip.plugins.sim.stages import ClosedLoopStage, ManualStage, Piezotube
-from dualtip.plugins.sim.streams import CALIBRATION, seeded
+from dualtip.plugins.sim.streams import CALIBRATION, BlockNormals, seeded
 from dualtip.plugins.sim.tapping import AmplitudeCurve
 from dualtip.supervisor.inputs.rig_config import RigConfig
 
@@ -62,6 +62,8 @@ class World:
         self.constants = constants or TrueConstants.draw(rig, sim, seeded(seed, CALIBRATION))
         self.curve = AmplitudeCurve(sim.tapping)
         self.rng = np.random.default_rng(seed)
+        self.noise = BlockNormals(self.rng)
+        """The physics noise: every draw from ``rng`` after set-up goes through it."""
         self.t = 0.0
         self.spheres = spheres
         self.nanostage = ClosedLoopStage(
@@ -69,14 +71,14 @@ class World:
             resolution=rig.stages.nanostage.resolution,
             settle_time=sim.nanostage.settle_time,
             readback_noise=sim.nanostage.readback_noise,
-            rng=self.rng,
+            noise=self.noise,
         )
         self.motorized = ClosedLoopStage(
             (-20e-6, 0.0, 12e-6),
             resolution=rig.stages.motorized.resolution,
             settle_time=0.05,
             readback_noise=rig.stages.motorized.resolution / 4.0,
-            rng=self.rng,
+            noise=self.noise,
         )
         self.manual = ManualStage((20e-6, 0.0, 12e-6), resolution=rig.stages.manual.resolution)
         self.piezotube = Piezotube(
@@ -134,11 +136,18 @@ class World:
 
     def nearest_surface(self, name: str) -> tuple[float, Sphere | None]:
         """Gap from a tip to the nearest surface (m) and the sphere it belongs to, if any."""
-        x, y, z = self.tip_in_sample(name)
-        gap, nearest = z, None
+        n, d = self.nanostage.position, self.drift
+        if name == "I":
+            p = self.motorized.position
+            tx, ty, tz = p[0], p[1], p[2]
+        else:
+            m, q = self.manual.position, self.piezotube.position
+            tx, ty, tz = m[0] + q[0], m[1] + q[1], m[2] + q[2]
+        x, y, z = tx - (n[0] + d[0]), ty - (n[1] + d[1]), tz - (n[2] + d[2])
+        gap, nearest, sqrt = z, None, math.sqrt
         for sphere in self.spheres:
             c = sphere.centre
-            g = math.sqrt((x - c[0]) ** 2 + (y - c[1]) ** 2 + (z - c[2]) ** 2) - sphere.radius
+            g = sqrt((x - c[0]) ** 2 + (y - c[1]) ** 2 + (z - c[2]) ** 2) - sphere.radius
             if g < gap:
                 gap, nearest = g, sphere
         return gap, nearest
@@ -171,9 +180,10 @@ class World:
         self.piezotube.step(dt)
         walk = self.sim.sample_drift * math.sqrt(dt)
         if walk:
-            noise = self.rng.normal(0.0, walk, 3).tolist()
-            for axis in range(3):
-                self.drift[axis] += noise[axis]
+            z, drift = self.noise.take(3), self.drift
+            drift[0] += walk * z[0]
+            drift[1] += walk * z[1]
+            drift[2] += walk * z[2]
         if self.grip is not None:
             self.grip.step(self, dt)
         for name in TIPS:
