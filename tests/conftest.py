@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
+import copy
+import io
+import json
 from pathlib import Path
 
 import pytest
@@ -44,3 +48,27 @@ def _world(rig_config, sim_config, spheres=(("s1", (0.0, 0.0), 2.5e-6),), seed=0
 def make_world():
     """Factory: a world with spheres ``(id, (x, y), radius)`` resting on the substrate."""
     return _world
+
+
+@pytest.fixture(scope="session")
+def cli_run():
+    """``dualtip run PROTOCOL [OPTIONS] --json`` in this process, run once per argument list
+    for the whole session (several test modules check the same shipped runs): returns
+    ``(exit status, summary, stderr)``, the summary a fresh copy for each caller.
+    ``PROTOCOL`` is a file name in ``protocols/``."""
+    from dualtip.supervisor.cli.main import main
+
+    done: dict[tuple[str, ...], tuple[int, dict, str]] = {}
+
+    def run(protocol: str, *options: str) -> tuple[int, dict, str]:
+        key = (protocol, *options)
+        if key not in done:
+            out, err = io.StringIO(), io.StringIO()
+            with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+                status = main(["run", str(ROOT / "protocols" / protocol), "--json", *options])
+            done[key] = (status, json.loads(out.getvalue().strip().splitlines()[-1]),
+                         err.getvalue())
+        status, summary, stderr = done[key]
+        return status, copy.deepcopy(summary), stderr
+
+    return run

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from dualtip.supervisor.cli.main import main
 
 ROOT = Path(__file__).resolve().parent.parent
 PROTOCOL = ROOT / "protocols" / "pick_place.yaml"
@@ -28,10 +29,9 @@ def test_run_json_prints_the_summary_last():
     assert summary["ticks"] > 0 and summary["sim_time_s"] > 0
 
 
-def test_run_that_cannot_finish_exits_1():
-    done = dualtip("run", str(PROTOCOL), "--json", "--max-time", "0.5")
-    summary = json.loads(done.stdout.strip().splitlines()[-1])
-    assert done.returncode == 1
+def test_run_that_cannot_finish_exits_1(cli_run):
+    status, summary, _ = cli_run("pick_place.yaml", "--max-time", "0.5")
+    assert status == 1
     assert summary["ok"] is False
     assert summary["final_state"].startswith("task1.")
 
@@ -50,8 +50,8 @@ def test_missing_protocol_exits_2():
     (["bench", "loop", "--seconds", "0"], "--seconds: must be greater than 0"),
     (["bench", "pyramid", "--trials", "two"], "--trials: expected a int"),
 ], ids=["max-time", "d-unitless", "d-nonsense", "seconds", "trials"])
-def test_bad_options_exit_2_with_a_usage_message(args, message):
-    done = dualtip(*args)
-    assert done.returncode == 2
-    assert message in done.stderr
-    assert "Traceback" not in done.stderr
+def test_bad_options_exit_2_with_a_usage_message(args, message, capsys):
+    assert main(args) == 2, "in this process: the usage error is argparse's, not the shell's"
+    err = capsys.readouterr().err
+    assert message in err
+    assert "Traceback" not in err

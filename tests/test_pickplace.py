@@ -122,16 +122,11 @@ def test_weak_grip_raises_lost_within_20_ms(tmp_path, monkeypatch, feedback):
 
 
 @pytest.mark.parametrize("feedback", ["assist", "feel"])
-def test_dualtip_run_places_the_sphere(feedback, capsys):
-    """End to end from coarse positioning: ``dualtip run protocols/pick_place.yaml --json``."""
-    import json
-
-    from dualtip.supervisor.cli.main import main
-    from pickplace_fixtures import ROOT
-
-    status = main(["run", str(ROOT / "protocols" / "pick_place.yaml"), "--json",
-                   "--feedback", feedback])
-    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+def test_dualtip_run_places_the_sphere(feedback, cli_run):
+    """End to end from coarse positioning: ``dualtip run protocols/pick_place.yaml --json``
+    (assist is the protocol's own scheme)."""
+    status, summary, _ = cli_run("pick_place.yaml",
+                                 *(("--feedback", feedback) if feedback == "feel" else ()))
     task = summary["tasks"][0]
     assert status == 0 and summary["final_state"] == "done"
     assert task["feedback"] == feedback and task["outcome"] == "placed"

@@ -2,36 +2,26 @@
 
 from __future__ import annotations
 
-import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from dualtip.supervisor.cli.main import main
 
 ROOT = Path(__file__).resolve().parent.parent
 PROTOCOL = ROOT / "protocols" / "pyramid.yaml"
-CODE = "import sys; from dualtip.supervisor.cli.main import main; sys.exit(main(sys.argv[1:]))"
 R = 2.5e-6
 
 
-def dualtip(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-c", CODE, *args], capture_output=True, text=True,
-                          timeout=300, cwd=ROOT,
-                          env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})
-
-
 @pytest.fixture(scope="module")
-def pyramid():
-    """One headless run of the pyramid: (exit status, summary)."""
-    result = dualtip("run", str(PROTOCOL), "--json")
-    return result.returncode, json.loads(result.stdout.strip().splitlines()[-1])
+def pyramid(cli_run):
+    """One headless run of the pyramid (the session's): (exit status, summary)."""
+    status, summary, _ = cli_run("pyramid.yaml")
+    return status, summary
 
 
-def test_the_protocol_validates():
-    result = dualtip("validate", str(PROTOCOL))
-    assert result.returncode == 0, result.stdout + result.stderr
+def test_the_protocol_validates(capsys):
+    assert main(["validate", str(PROTOCOL)]) == 0, capsys.readouterr()
 
 
 def test_the_run_exits_0_in_done(pyramid):

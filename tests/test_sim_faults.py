@@ -1,13 +1,11 @@
 """Injected faults of the simulated rig end in their documented states (docs/faults.md)."""
 
-import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 from dualtip.plugins.sim.faults import FAULTS, inject
 from dualtip.plugins.sim.rig import SimRig
+from dualtip.supervisor.cli.main import main
 from dualtip.supervisor.run import RunOptions, prepare, summarise
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -174,16 +172,10 @@ def test_every_kind_is_documented():
     assert all(f"`{kind}`" in text for kind in FAULTS)
 
 
-def dualtip(*args):
-    return subprocess.run([sys.executable, "-m", "dualtip.supervisor.cli.main", *args], cwd=ROOT,
-                          capture_output=True, text=True, timeout=120, check=False)
-
-
-def test_must_show_photodiode_dropout_through_the_cli():
-    done = dualtip("run", "protocols/pick_place.yaml", "--sim-fault", "photodiode_dropout@1.5s",
-                   "--json")
-    assert done.returncode == 1, done.stderr
-    summary = json.loads(done.stdout.strip().splitlines()[-1])
+def test_must_show_photodiode_dropout_through_the_cli(cli_run):
+    status, summary, stderr = cli_run("pick_place.yaml", "--sim-fault",
+                                      "photodiode_dropout@1.5s")
+    assert status == 1, stderr
     assert summary["ok"] is False
     assert summary["final_state"] == "fault"
     assert "photodiode" in summary["fault"] and "dropout" in summary["fault"]
@@ -197,8 +189,8 @@ def test_must_show_photodiode_dropout_through_the_cli():
     ("photodiode_dropout@-1s", "argument --sim-fault"),
     ("photodiode_dropout", "argument --sim-fault: expected KIND@TIME"),
 ], ids=["kind", "time_text", "time_unit", "time_negative", "no_time"])
-def test_bad_sim_fault_exits_2_naming_the_option(value, message):
-    done = dualtip("run", "protocols/pick_place.yaml", "--sim-fault", value)
-    assert done.returncode == 2
-    assert message in done.stderr
-    assert "Traceback" not in done.stderr
+def test_bad_sim_fault_exits_2_naming_the_option(value, message, capsys):
+    assert main(["run", str(ROOT / "protocols" / "pick_place.yaml"), "--sim-fault", value]) == 2
+    err = capsys.readouterr().err
+    assert message in err
+    assert "Traceback" not in err

@@ -11,7 +11,6 @@ import json
 from pathlib import Path
 
 import pytest
-from dualtip.supervisor.cli.main import main
 
 ROOT = Path(__file__).resolve().parents[1]
 FIXTURES = ROOT / "tests" / "fixtures"
@@ -22,9 +21,8 @@ FIXTURES = ROOT / "tests" / "fixtures"
     ("summary_pick_place_feel.json", "pick_place.yaml", ["--feedback", "feel"]),
     ("summary_pyramid.json", "pyramid.yaml", []),
 ], ids=["pick_place-assist", "pick_place-feel", "pyramid"])
-def test_run_reproduces_its_summary(capsys, fixture, protocol, options):
-    status = main(["run", str(ROOT / "protocols" / protocol), "--json", *options])
-    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+def test_run_reproduces_its_summary(cli_run, fixture, protocol, options):
+    status, summary, _ = cli_run(protocol, *options)
     summary.pop("wall_time_s")
     expected = json.loads((FIXTURES / fixture).read_text())
     assert status == 0
