@@ -9,7 +9,8 @@ from dualtip.supervisor.registry import SetupRequest, build_registry
 from dualtip.supervisor.rig import Clock, Console, Haptic, Rig
 
 FIELDS = {"rig", "rate_hz", "seconds", "ticks", "tick_p50_us", "tick_p99_us", "tick_max_us",
-          "period_p99_us", "overruns", "max_rate_hz", "phases", "wall_ticks"}
+          "period_p99_us", "overruns", "max_rate_hz", "phases", "wall_ticks", "tick_cpu_p50_us",
+          "tick_cpu_p99_us"}
 
 
 @pytest.fixture(scope="module")
@@ -29,6 +30,8 @@ def test_bench_loop_null_json_has_every_figure(null_bench):
     assert set(result) >= FIELDS
     assert (result["rig"], result["rate_hz"], result["seconds"]) == ("null", 1000.0, 0.2)
     assert 0 < result["tick_p50_us"] <= result["tick_p99_us"] <= result["tick_max_us"]
+    assert 0 < result["tick_cpu_p50_us"] <= result["tick_cpu_p99_us"]
+    assert result["compute_gc_collections"] == 0, "no collection inside a timed tick"
     assert result["max_rate_hz"] == int(1e6 / (2 * result["tick_p99_us"]))
     assert result["wall_ticks"] == 200, "0.2 s at 1 kHz, whatever the machine's load"
     assert 0.0 <= result["period_p50_us"] <= result["period_p99_us"] <= result["period_max_us"]

@@ -4,7 +4,9 @@ Two measurements, both on the real supervisor and loop (``dualtip run``'s wiring
 ``--rate``:
 
 1. **Compute time** on a virtual clock (no pacing), ``time.perf_counter_ns()`` around each
-   ``Loop.tick()``, with the garbage collector frozen as ``Loop.run`` freezes it. A tick
+   ``Loop.tick()`` (``tick_*``) and the thread's CPU time in it (``tick_cpu_*``: on a
+   loaded machine the wall figures include preemption, the CPU ones do not), with the
+   garbage collector kept out of the ticks as ``Loop.run`` keeps it. A tick
    includes the rig adapter's ``read``/``move``, the handle's ``position``/``apply_force``,
    the console's ``poll`` (on the simulated rig: the simulated operator's), the
    interlocks, sensing, the phase (couplings, detectors, automation), safety, and — on the
@@ -45,6 +47,7 @@ import yaml
 from dualtip.supervisor.bench import benchmark
 from dualtip.supervisor.cli.main import positive
 from dualtip.supervisor.run import Run, RunOptions, prepare
+from dualtip.supervisor.tick.collector import IdleCollector
 from dualtip.supervisor.tick.loop import WallClock
 
 __all__ = ["NULL_PHASES", "NULL_TICKS", "PacedClock", "compute_time", "loop_bench",
@@ -149,6 +152,7 @@ class _GcCount:
 
     def __init__(self):
         self.collections = 0
+        self.in_ticks = 0
 
     def _callback(self, phase: str, info: dict) -> None:
         if phase == "start":
@@ -162,34 +166,44 @@ class _GcCount:
         gc.callbacks.remove(self._callback)
 
 
-def _timed_ticks(run: Run, limit: int, times: list, names: list, sim_steps: list) -> None:
-    """Tick ``run`` on its virtual clock until it finishes or ``limit`` ticks, gc frozen."""
+def _timed_ticks(run: Run, limit: int, times: list, cpu: list, names: list,
+                 sim_steps: list, collections: _GcCount) -> None:
+    """Tick ``run`` on its virtual clock until it finishes or ``limit`` ticks, the collector
+    kept out of the ticks as ``Loop.run`` keeps it (``IdleCollector``: it collects between
+    ticks, outside the timed window). ``times``: each tick's wall time, ``cpu``: the
+    thread's CPU time in it (ns; what a loaded machine's preemption does not inflate).
+    ``collections.in_ticks`` counts the collections that ran in a tick or a simulator
+    step."""
     loop, clock, sup = run.loop, run.setup.clock, run.supervisor
-    clock_ns = time.perf_counter_ns
-    gc.collect()
-    gc.freeze()
-    try:
+    clock_ns, cpu_ns = time.perf_counter_ns, time.thread_time_ns
+    with IdleCollector() as collector:
         loop.start()
         deadline = clock.now()
         for _ in range(limit):
             if sup.finished:
                 break
             names.append(sup.phase.name)
+            before = collections.collections
+            c0 = cpu_ns()
             t0 = clock_ns()
             loop.tick()
             t1 = clock_ns()
+            c1 = cpu_ns()
             deadline += loop.dt
             clock.wait_until(deadline)
             t2 = clock_ns()
+            if collections.collections != before:
+                collections.in_ticks += 1
             times.append(t1 - t0)
+            cpu.append(c1 - c0)
             sim_steps.append(t2 - t1)
-    finally:
-        gc.unfreeze()
+            collector.idle(math.inf)
 
 
 def compute_time(protocol: Path, rig: str) -> dict:
     """Per-tick compute time (µs) over all ticks and per phase, and the simulator's step."""
     times: list[int] = []
+    cpu: list[int] = []
     names: list[str] = []
     sim_steps: list[int] = []
     with _GcCount() as collections:
@@ -197,14 +211,15 @@ def compute_time(protocol: Path, rig: str) -> dict:
             for state in NULL_PHASES:
                 run = _prepare(protocol, rig, max_time=math.inf)
                 _hold_in(run, state)
-                _timed_ticks(run, NULL_TICKS, times, names, sim_steps)
+                _timed_ticks(run, NULL_TICKS, times, cpu, names, sim_steps, collections)
             final = run.supervisor.state
         else:
             run = _prepare(protocol, rig, max_time=900.0)
-            _timed_ticks(run, 10**8, times, names, sim_steps)
+            _timed_ticks(run, 10**8, times, cpu, names, sim_steps, collections)
             final = run.supervisor.state
     ticks_us = np.array(times) / 1e3
     overall = _stats(ticks_us)
+    cpu_us = _stats(np.array(cpu) / 1e3)
     by_name = np.array(names)
     phases = {name: _stats(ticks_us[by_name == name]) for name in dict.fromkeys(names)}
     result = {
@@ -212,10 +227,12 @@ def compute_time(protocol: Path, rig: str) -> dict:
         "tick_p50_us": overall["p50_us"],
         "tick_p99_us": overall["p99_us"],
         "tick_max_us": overall["max_us"],
+        "tick_cpu_p50_us": cpu_us["p50_us"],
+        "tick_cpu_p99_us": cpu_us["p99_us"],
         "max_rate_hz": math.floor(1e6 / (2.0 * overall["p99_us"])),
         "phases": phases,
         "compute_final_state": final,
-        "compute_gc_collections": collections.collections,
+        "compute_gc_collections": collections.in_ticks,
     }
     if rig == "sim":
         step = _stats(np.array(sim_steps) / 1e3)
@@ -276,7 +293,8 @@ def _print_table(result: dict) -> None:
         print(f"{name:<24} {row['ticks']:>7} {row['p50_us']:>7.1f} {row['p99_us']:>7.1f} "
               f"{row['max_us']:>8.1f}")
     print(f"tick p50 {result['tick_p50_us']:.1f} µs, p99 {result['tick_p99_us']:.1f} µs, "
-          f"max {result['tick_max_us']:.1f} µs over {result['ticks']} ticks; "
+          f"max {result['tick_max_us']:.1f} µs over {result['ticks']} ticks (CPU p99 "
+          f"{result['tick_cpu_p99_us']:.1f} µs); "
           f"max rate {result['max_rate_hz']} Hz")
     if "sim_step_p99_us" in result:
         print(f"simulator step (not in the tick) p50 {result['sim_step_p50_us']:.1f} µs, "

@@ -16,7 +16,6 @@ wall clock on hardware (sleep to just before the deadline, then spin; overruns c
 
 from __future__ import annotations
 
-import gc
 import math
 import time
 from collections.abc import Callable
@@ -25,6 +24,7 @@ from dataclasses import dataclass
 from dualtip.supervisor.machine.hierarchy import Supervisor
 from dualtip.supervisor.registry import describe
 from dualtip.supervisor.rig import Reading, Setup
+from dualtip.supervisor.tick.collector import IdleCollector
 from dualtip.supervisor.tick.context import Command
 from dualtip.supervisor.tick.ending import TIME_LIMIT, RunEnded, ending_on_signals
 from dualtip.supervisor.tick.faults import PluginFault, RigFault
@@ -183,41 +183,45 @@ class Loop:
 
         The collector runs once and freezes the set-up's heap *before* the first reading, so
         the first tick follows ``start`` at once (the handle's clutch reference and the
-        first sample are not a collection old: tens of ms on a large heap). Nothing raised
-        in the loop escapes it: an exception becomes the run's ``ending``.
+        first sample are not a collection old: tens of ms on a large heap); then it is off
+        while the loop ticks and collects only between ticks, when the wall clock leaves
+        room (``dualtip.supervisor.tick.collector``). Nothing raised in the loop escapes it:
+        an exception becomes the run's ``ending``.
         """
         clock, stats, sup = self.setup.clock, self.stats, self.supervisor
-        gc.collect()
-        gc.freeze()
-        wall0 = time.perf_counter()
-        deadline = 0.0
-        try:
-            with ending_on_signals(self):
-                try:
-                    self.start()
-                    deadline = clock.now()
-                    while not sup.finished and self.ending is None:
-                        if not deadline < self.max_time:
-                            self.ending = TIME_LIMIT
-                            break
-                        self.tick()
-                        stats.ticks += 1
-                        deadline += self.dt
-                        if clock.realtime:
-                            self._count_overrun(clock.now() - deadline)
-                        self._between = True
-                        clock.wait_until(deadline)
+        with IdleCollector() as collector:
+            wall0 = time.perf_counter()
+            deadline = 0.0
+            try:
+                with ending_on_signals(self):
+                    try:
+                        self.start()
+                        deadline = clock.now()
+                        while not sup.finished and self.ending is None:
+                            if not deadline < self.max_time:
+                                self.ending = TIME_LIMIT
+                                break
+                            self.tick()
+                            stats.ticks += 1
+                            deadline += self.dt
+                            if clock.realtime:
+                                spare = deadline - clock.now()
+                                self._count_overrun(-spare)
+                                collector.idle(spare)
+                            else:
+                                collector.idle(math.inf)
+                            self._between = True
+                            clock.wait_until(deadline)
+                            self._between = False
+                    except RunEnded as ended:
+                        self.ending = ended.reason
+                    except BaseException as exc:  # anywhere in the loop: stop, then hold
+                        self.ending = f"{describe(exc)} (the run stopped in {sup.state})"
+                    finally:
                         self._between = False
-                except RunEnded as ended:
-                    self.ending = ended.reason
-                except BaseException as exc:  # anywhere in the loop: stop, then hold
-                    self.ending = f"{describe(exc)} (the run stopped in {sup.state})"
-                finally:
-                    self._between = False
-                self.wind_down(deadline)
-        finally:
-            gc.unfreeze()
-            stats.wall_time_s = time.perf_counter() - wall0
+                    self.wind_down(deadline)
+            finally:
+                stats.wall_time_s = time.perf_counter() - wall0
         return stats
 
     def wind_down(self, deadline: float) -> None:
