@@ -285,6 +285,9 @@ def _configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--rig", choices=("null", "sim"), default="null")
     parser.add_argument("--json", action="store_true",
                         help="print the results as one JSON object on the last line")
+    parser.add_argument("--realtime", action="store_true",
+                        help="pin the bench to a core and ask for SCHED_FIFO, as `run "
+                             "--realtime` does (the result says what it got)")
 
 
 def _print_table(result: dict) -> None:
@@ -313,7 +316,17 @@ def loop_command(args: argparse.Namespace) -> int:
     if not 0.0 < args.seconds <= 3600.0:
         raise InputError("--seconds", 0, "seconds",
                          f"expected a duration in (0, 3600] s, got {args.seconds}")
-    result = loop_bench(rig=args.rig, rate=args.rate, seconds=args.seconds)
+    if args.realtime:
+        from dualtip.supervisor.cli.main import realtime_grant
+
+        mode = realtime_grant()
+        try:
+            result = loop_bench(rig=args.rig, rate=args.rate, seconds=args.seconds)
+        finally:
+            mode.__exit__(None, None, None)
+        result["realtime"] = mode.grant.as_dict()
+    else:
+        result = loop_bench(rig=args.rig, rate=args.rate, seconds=args.seconds)
     if not args.json:
         _print_table(result)
     else:

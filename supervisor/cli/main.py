@@ -98,6 +98,9 @@ def _run_options(parser: argparse.ArgumentParser) -> None:
                         metavar="KIND@TIME",
                         help="inject a fault in the simulated rig at TIME, e.g. "
                              "photodiode_dropout@1.5s (repeatable; docs/faults.md)")
+    parser.add_argument("--realtime", action="store_true",
+                        help="pin the loop to a core and ask for SCHED_FIFO (for hardware; "
+                             "says on stderr what it got)")
 
 
 def plugin_options(parser: argparse.ArgumentParser) -> None:
@@ -143,7 +146,8 @@ def run_options(args: argparse.Namespace):
 def run_protocol(args: argparse.Namespace, drive: Callable[..., str | None]) -> int:
     """Prepare a run, record it if asked, let ``drive(run)`` tick it, print the summary.
 
-    ``drive`` returns a reason to put in the summary (e.g. the operator quit) or None. The
+    ``drive`` returns a reason to put in the summary (e.g. the operator quit) or None;
+    ``--realtime`` holds while it drives (``realtime_grant``). The
     recording is closed with the summary whatever happens, so nothing ticked is lost. A run
     ended by SIGTERM or SIGHUP exits 143 or 129 once the hold and the summary are done.
     """
@@ -155,9 +159,12 @@ def run_protocol(args: argparse.Namespace, drive: Callable[..., str | None]) -> 
     observe = run.registry.observe
     observe("dualtip_run_started", protocol=run.loaded.protocol, config=run.loaded.rig)
     reason = None
+    mode = realtime_grant() if args.realtime else None
     try:
         reason = drive(run)
     finally:
+        if mode is not None:
+            mode.__exit__(None, None, None)
         if run.setup.close is not None:
             run.setup.close()
         summary = summarise(run)
@@ -172,6 +179,19 @@ def run_protocol(args: argparse.Namespace, drive: Callable[..., str | None]) -> 
     if run.loop.ending in EXIT_STATUS:
         return EXIT_STATUS[run.loop.ending]
     return EXIT_OK if summary["ok"] else EXIT_FAILED
+
+
+def realtime_grant():
+    """``--realtime``: enter ``dualtip.supervisor.tick.realtime.Realtime`` and say on stderr
+    what was granted and what was refused; the context manager to leave."""
+    from dualtip.supervisor.tick.realtime import Realtime
+
+    mode = Realtime()
+    grant = mode.__enter__()
+    for warning in grant.warnings:
+        print(f"dualtip: warning: {warning}", file=sys.stderr)
+    print(f"dualtip: {grant.describe()}", file=sys.stderr)
+    return mode
 
 
 @command("run", "run a protocol (on the simulated rig by default)", _run_options)
