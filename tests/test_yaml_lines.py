@@ -128,3 +128,22 @@ def test_validate_exits_2_with_one_located_line(tmp_path, capsys, content):
     assert main(["validate", str(path)]) == 2
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1 and err[0].startswith(f"dualtip: error: {path}:")
+
+
+def test_a_text_read_again_is_not_parsed_again_and_each_caller_gets_its_own_data(
+        tmp_path, monkeypatch):
+    import dualtip.supervisor.inputs.yaml_lines as yaml_lines
+
+    parses = []
+    parse = yaml_lines._parse
+    monkeypatch.setattr(yaml_lines, "_parse", lambda *a: parses.append(a) or parse(*a))
+    path = tmp_path / "rig.yaml"
+    path.write_text("a:\n  b: [1, 2]\n")
+    first, lines = yaml_lines.load_yaml(path)
+    first["a"]["b"].append(3)
+    again, lines_again = yaml_lines.load_yaml(path)
+    assert again == {"a": {"b": [1, 2]}} and lines_again == lines
+    assert len(parses) == 1
+    path.write_text("a:\n  b: [1, 2, 9]\n")
+    assert yaml_lines.load_yaml(path)[0] == {"a": {"b": [1, 2, 9]}}, "a changed file is read anew"
+    assert len(parses) == 2

@@ -13,6 +13,7 @@ escapes.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -262,15 +263,38 @@ def _walk(node: Node, path: Key, lines: LineMap, file: Path, twice: dict[int, in
             _walk(item, (*path, index), lines, file, twice, errors)
 
 
+_PARSED: dict[tuple[str, str], tuple[Any, LineMap]] = {}
+"""The documents parsed last, by (path, text): a bench's trials and a validation campaign
+read the same rig.yaml and sim.yaml again and again (the pure-Python parse is most of a
+load)."""
+_PARSED_MAX = 64
+
+
 def load_yaml(path: str | Path) -> tuple[Any, LineMap]:
     """Read a YAML document; return its data and the line of every key path.
 
     Raises ``InputError`` (never a YAML traceback) for a missing, oversized, binary or
     non-UTF-8 file, bad syntax, or a document past the loader's bounds; ``InputErrors``
     for keys written twice (each, with the line of its first writing).
+
+    The file is read every time; a text read before at the same path is not parsed again
+    (the caller gets its own copy of the data, which it may change).
     """
     path = Path(path)
-    loader, node = _compose(path, _read_text(path))
+    text = _read_text(path)
+    key = (str(path), text)
+    parsed = _PARSED.get(key)
+    if parsed is None:
+        parsed = _parse(path, text)
+        if len(_PARSED) >= _PARSED_MAX:
+            del _PARSED[next(iter(_PARSED))]
+        _PARSED[key] = parsed
+    data, lines = parsed
+    return copy.deepcopy(data), dict(lines)
+
+
+def _parse(path: Path, text: str) -> tuple[Any, LineMap]:
+    loader, node = _compose(path, text)
     try:
         lines: LineMap = {}
         if node is None:
