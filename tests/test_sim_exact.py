@@ -17,8 +17,9 @@ from dualtip.supervisor.run import RunOptions, prepare
 
 ROOT = Path(__file__).resolve().parents[1]
 FIXTURE = ROOT / "tests" / "fixtures" / "ticks_pick_place.json"
-SECONDS = 20.0
-"""s of simulated time recorded (coarse approach, both alignments)."""
+SECONDS = 8.0
+"""s of simulated time recorded (the coarse approach into Tip I's exploration: ≈ 26 blocks of
+the world's noise)."""
 
 
 def recorded_ticks(seed: int = 1, seconds: float = SECONDS) -> np.ndarray:

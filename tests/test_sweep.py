@@ -48,26 +48,6 @@ def test_in_process_and_process_pool_give_the_same_results_in_the_jobs_order():
     assert run_trials(_draws, JOBS, workers=2) == EXPECTED
 
 
-@pytest.fixture(scope="module")
-def dask_scheduler():
-    distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
-                                  dashboard_address=None) as cluster:
-        yield cluster.scheduler_address
-
-
-def test_a_dask_cluster_gives_the_same_results(dask_scheduler):
-    assert run_trials(_draws, JOBS, scheduler=dask_scheduler) == EXPECTED
-
-
-def test_the_guide_bench_rows_are_identical_in_process_and_on_dask(dask_scheduler):
-    sweep = {"tips": ("I",), "n": 6, "d": 0.3e-6, "trials": 2, "estimators": ("known_radius",),
-             "seed": 5}
-    inline = guide_bench(**sweep, workers=1)
-    assert inline == guide_bench(**sweep, scheduler=dask_scheduler)
-    assert (inline[0]["trials"], inline[0]["failures"], inline[0]["lost"]) == (2, 0, 0)
-
-
 def test_a_trial_whose_worker_always_dies_is_reported_lost_and_the_others_return():
     results = run_trials(_dies_for, [(seed, 2) for seed in range(4)], workers=2)
     assert [r for r in results if not isinstance(r, Lost)] == [0, 1, 9]
@@ -107,3 +87,26 @@ def test_the_guide_bench_reports_lost_trials_as_failures(monkeypatch, capsys):
                  "known_radius", "--json"]) == 0
     (row,) = json.loads(capsys.readouterr().out.strip().splitlines()[-1])["estimators"]
     assert (row["trials"], row["failures"], row["lost"], row["rms_nm"]) == (3, 3, 3, None)
+
+
+# -- on Dask: last in the module, so that no process pool forks while its threads run ----
+
+
+@pytest.fixture(scope="module")
+def dask_scheduler():
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:
+        yield cluster.scheduler_address
+
+
+def test_a_dask_cluster_gives_the_same_results(dask_scheduler):
+    assert run_trials(_draws, JOBS, scheduler=dask_scheduler) == EXPECTED
+
+
+def test_the_guide_bench_rows_are_identical_in_process_and_on_dask(dask_scheduler):
+    sweep = {"tips": ("I",), "n": 6, "d": 0.3e-6, "trials": 2, "estimators": ("known_radius",),
+             "seed": 5}
+    inline = guide_bench(**sweep, workers=1)
+    assert inline == guide_bench(**sweep, scheduler=dask_scheduler)
+    assert (inline[0]["trials"], inline[0]["failures"], inline[0]["lost"]) == (2, 0, 0)
