@@ -44,7 +44,7 @@ def test_quiet_and_pipes_show_no_progress(piped):
 def test_a_bench_counts_its_trials_on_a_terminal():
     status, out, err = run_with_terminal_stderr(
         "bench", "guide", "--tip", "I", "--trials", "2", "--estimator", "known_radius",
-        "--json")
+        "--workers", "1", "--json")  # in this process: each run's line too
     assert status == 0
     assert "trials" in err and "/2" in err and "known_radius seed" in err
     assert json.loads(out.splitlines()[-1])["trials"] == 2
