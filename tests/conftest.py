@@ -44,3 +44,14 @@ def _world(rig_config, sim_config, spheres=(("s1", (0.0, 0.0), 2.5e-6),), seed=0
 def make_world():
     """Factory: a world with spheres ``(id, (x, y), radius)`` resting on the substrate."""
     return _world
+
+
+@pytest.fixture(scope="session")
+def recorded_pick_place(tmp_path_factory) -> Path:
+    """A recording of ``protocols/pick_place.yaml`` on the simulated rig (≈ 9 s, made once)."""
+    from dualtip.supervisor.cli.main import main
+
+    path = tmp_path_factory.mktemp("recorded") / "pick_place.h5"
+    protocol = Path(__file__).resolve().parent.parent / "protocols" / "pick_place.yaml"
+    assert main(["run", str(protocol), "--record", str(path), "--quiet"]) == 0
+    return path

@@ -129,7 +129,7 @@ def recording(tmp_path_factory):
 
 @pytest.mark.parametrize("name", sorted(FIGURES), ids=sorted(FIGURES))
 def test_each_figure_renders_a_png(recording, tmp_path, name):
-    out = render(recording, name, tmp_path / f"{name}.png")
+    (out,) = render(recording, name, tmp_path / f"{name}.png")
     assert out == tmp_path / f"{name}.png"
     data = out.read_bytes()
     assert data.startswith(b"\x89PNG") and len(data) > 10_000
@@ -170,5 +170,5 @@ def test_alignment_figures_need_an_alignment_state(tmp_path):
     for name in ("x-feedback", "y-guide"):
         with pytest.raises(ValueError, match="no alignment state"):
             render(path, name, tmp_path / "x.png")
-    with pytest.raises(ValueError, match="no guide"):
+    with pytest.raises(ValueError, match="no alignment state"):
         render(path, "sphere-fit", tmp_path / "x.png")

@@ -22,10 +22,8 @@ def run_json(capsys, *args: str) -> tuple[int, dict]:
 
 
 @pytest.fixture(scope="module")
-def recorded(tmp_path_factory):
-    path = tmp_path_factory.mktemp("rec") / "run.h5"
-    assert main(["run", PROTOCOL, "--record", str(path)]) == 0
-    return path
+def recorded(recorded_pick_place):
+    return recorded_pick_place
 
 
 def test_replay_with_the_same_couplings_reproduces_the_haptic_forces(recorded, tmp_path,

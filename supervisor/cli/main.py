@@ -244,6 +244,12 @@ def _plot_options(parser: argparse.ArgumentParser) -> None:
                         help="which figure to draw")
     parser.add_argument("-o", "--output", type=Path, help="PNG to write (default: next to "
                         "the recording, named after the figure)")
+    parser.add_argument("--task", metavar="TASKS", help="the tasks to draw: a number (2), a "
+                        "state prefix (task2) or a sphere id (s2), several joined by commas, "
+                        "or 'all' (default: the first task with the figure's phase; the "
+                        "pyramid draws every task)")
+    parser.add_argument("--data", action="store_true", help="also write the figure's data "
+                        "as CSV beside the PNG (same name, .csv; SI units)")
 
 
 @command("plot", "draw a standard figure from a recording", _plot_options)
@@ -254,10 +260,11 @@ def plot_command(args: argparse.Namespace) -> int:
         raise InputError(args.recording, None, "", "no such recording")
     out = args.output or args.recording.with_name(f"{args.recording.stem}-{args.figure}.png")
     try:
-        path = render(args.recording, args.figure, out)
+        paths = render(args.recording, args.figure, out, tasks=args.task, data=args.data)
     except (ValueError, OSError) as exc:
         raise InputError(args.recording, None, args.figure, str(exc)) from None
-    print(path)
+    for path in paths:
+        print(path)
     return EXIT_OK
 
 
