@@ -148,7 +148,7 @@ def pyramid(rec: Recording, tasks: Sequence[str] = ()) -> Drawing:
     starts = _map_positions(rec)
     fig, axes = new_figure(1, 2, size=(14.0, 6.5))
     ax_top, ax_side = axes[0]
-    inset = ax_top.inset_axes([0.63, 0.6, 0.36, 0.33])
+    inset = ax_top.inset_axes([0.07, 0.05, 0.34, 0.3])
     columns = ("sphere", "kind", "outcome", "start_x_m", "start_y_m", "target_x_m",
                "target_y_m", "target_z_m", "final_x_m", "final_y_m", "final_z_m", "radius_m",
                "error_m")
@@ -209,7 +209,8 @@ def pyramid(rec: Recording, tasks: Sequence[str] = ()) -> Drawing:
     for ax in (ax_top, ax_side):
         ax.autoscale_view()
     ax_side.set_ylim(bottom=-1.0)
-    ax_top.legend(fontsize="small", loc="lower left")
+    fig.legend(*ax_top.get_legend_handles_labels(), fontsize="small", ncols=4,
+               loc="outside lower center", title="sphere (kind): outcome, error (run summary)")
     ax_side.legend(fontsize="small", loc="upper right")
     fig.suptitle("Pyramid: where each sphere started, was asked to go and ended "
                  "(final positions: the run's evaluation)")
@@ -227,7 +228,7 @@ def _errors_inset(inset, summary_tasks) -> None:
     inset.axvline(0, color="0.7", lw=0.6)
     inset.set_aspect("equal", adjustable="datalim")
     tolerance = "\ndotted: tolerance" if tolerances else ""
-    inset.set_title(f"zoom: final − target, x–y (nm){tolerance}", fontsize="small")
+    inset.set_title(f"zoom: final − target_m, x–y (nm){tolerance}", fontsize="small")
     inset.tick_params(labelsize="x-small")
 
 
