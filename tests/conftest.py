@@ -72,3 +72,14 @@ def cli_run():
         return status, copy.deepcopy(summary), stderr
 
     return run
+
+
+@pytest.fixture(scope="session")
+def recorded_pick_place(tmp_path_factory) -> Path:
+    """A recording of ``protocols/pick_place.yaml`` on the simulated rig (≈ 9 s, made once)."""
+    from dualtip.supervisor.cli.main import main
+
+    path = tmp_path_factory.mktemp("recorded") / "pick_place.h5"
+    protocol = Path(__file__).resolve().parent.parent / "protocols" / "pick_place.yaml"
+    assert main(["run", str(protocol), "--record", str(path), "--quiet"]) == 0
+    return path
