@@ -98,6 +98,32 @@ def _run_options(parser: argparse.ArgumentParser) -> None:
                         metavar="KIND@TIME",
                         help="inject a fault in the simulated rig at TIME, e.g. "
                              "photodiode_dropout@1.5s (repeatable; docs/faults.md)")
+    view_options(parser)
+
+
+def view_options(parser: argparse.ArgumentParser) -> None:
+    """``--view`` and its options (docs/view.md)."""
+    parser.add_argument("--view", action="store_true",
+                        help="serve a live 3-D view of the run on 127.0.0.1 (needs the "
+                             "extra 'view'; docs/view.md)")
+    parser.add_argument("--port", type=positive(int), default=8080,
+                        help="the view's port (default 8080)")
+    parser.add_argument("--speed", type=non_negative, default=1.0,
+                        help="with --view, simulated seconds per wall second (default 1; "
+                             "0: as fast as it can)")
+    parser.add_argument("--show-truth", action="store_true", dest="show_truth",
+                        help="with --view on the simulated rig, draw the true spheres too")
+
+
+def non_negative(text: str) -> float:
+    """An argparse type: a finite number ≥ 0 (else a usage error, exit 2)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not 0.0 <= value < float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a finite number ≥ 0, got {text!r}")
+    return value
 
 
 def plugin_options(parser: argparse.ArgumentParser) -> None:
@@ -150,13 +176,28 @@ def run_protocol(args: argparse.Namespace, drive: Callable[..., str | None]) -> 
     from dualtip.supervisor.run import prepare, summarise
     from dualtip.supervisor.tick.ending import EXIT_STATUS
 
+    view = getattr(args, "view", False)
+    if view:
+        from dualtip.supervisor.view.session import require_viser
+
+        require_viser()
     run = prepare(run_options(args))
-    recorder = _recorder(run, args)
+    session = _view_session(run, args) if view else None
+    try:
+        recorder = _recorder(run, args)
+    except BaseException:
+        if session is not None:
+            session.close()
+        raise
     observe = run.registry.observe
     observe("dualtip_run_started", protocol=run.loaded.protocol, config=run.loaded.rig)
     reason = None
     try:
         reason = drive(run)
+    except BaseException:
+        if session is not None:
+            session.close()
+        raise
     finally:
         if run.setup.close is not None:
             run.setup.close()
@@ -169,6 +210,11 @@ def run_protocol(args: argparse.Namespace, drive: Callable[..., str | None]) -> 
                 summary["recording"] = recorder.failure
         observe("dualtip_run_finished", summary=summary)
     _print_summary(summary, as_json=args.json)
+    if session is not None:
+        try:
+            session.linger()
+        finally:
+            session.close()
     if run.loop.ending in EXIT_STATUS:
         return EXIT_STATUS[run.loop.ending]
     return EXIT_OK if summary["ok"] else EXIT_FAILED
@@ -177,6 +223,20 @@ def run_protocol(args: argparse.Namespace, drive: Callable[..., str | None]) -> 
 @command("run", "run a protocol (on the simulated rig by default)", _run_options)
 def run_command(args: argparse.Namespace) -> int:
     return run_protocol(args, lambda run: run.loop.run() and None)
+
+
+def _view_session(run, args: argparse.Namespace):
+    """The run's live view (``--view``), serving already."""
+    from dualtip.supervisor.view.session import ViewOptions, ViewSession
+
+    session = ViewSession(run, ViewOptions(port=args.port, speed=args.speed,
+                                           truth=args.show_truth))
+    try:
+        session.open()
+    except OSError as exc:
+        session.close()
+        raise InputError("--port", None, "", f"cannot serve the view ({exc})") from None
+    return session
 
 
 def _recorder(run, args: argparse.Namespace):

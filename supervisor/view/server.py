@@ -1,0 +1,147 @@
+"""The live view's page: viser serving the scene and panel of ``dualtip.supervisor.view.scene``.
+
+viser (the optional extra ``view``) serves a three.js client from its wheel over a websocket;
+it is imported only here, and only once ``--view`` was asked for. ``ViserView.show`` sends
+what changed since the last frame: a node whose fields are unchanged sends nothing, a new
+or changed one is added again under its name (viser replaces a node of the same name), one
+that is gone is removed. ``Painter`` is the view's own thread: it samples the run, builds the
+scene and shows it at ``rate`` Hz; the loop never waits on it.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from dualtip.supervisor.view.scene import Node, Panel, camera, nodes, panel
+from dualtip.supervisor.view.snapshot import Snapshot
+
+__all__ = ["Painter", "ViserView"]
+
+FAULT_STYLE = ("background:#d00000;color:#fff;font-size:1.4em;font-weight:bold;"
+               "padding:0.6em;border-radius:4px")
+
+
+class ViserView:
+    """Draws nodes and a panel on a ``viser.ViserServer``."""
+
+    def __init__(self, server: Any):
+        self.server = server
+        self._shown: dict[str, Node] = {}
+        self._handles: dict[str, Any] = {}
+        self._aimed: tuple | None = None
+        gui = server.gui
+        self._alarm = gui.add_html("", visible=False)
+        self._status = gui.add_markdown("starting")
+        self._safety = gui.add_markdown("")
+        self._forces = gui.add_markdown("")
+        self._tasks = gui.add_markdown("")
+        server.scene.set_up_direction("+z")
+
+    def show(self, snap: Snapshot) -> None:
+        """Draw ``snap``: send what changed since the last call."""
+        self._aim(snap)
+        self._nodes(nodes(snap))
+        self._panel(panel(snap))
+
+    def _aim(self, snap: Snapshot) -> None:
+        """Start every new page's camera (and "Reset View") on ``snap``'s substrate
+        (``scene.camera``); a page's current camera is left where its user put it."""
+        aim = camera(snap)
+        if aim == self._aimed:
+            return
+        self._aimed = aim
+        initial = self.server.initial_camera
+        initial.position, initial.look_at = aim
+        initial.up = (0.0, 0.0, 1.0)
+
+    def _nodes(self, scene: list[Node]) -> None:
+        wanted = {node.name: node for node in scene}
+        for name in [n for n in self._shown if n not in wanted]:
+            handle = self._handles.pop(name)
+            del self._shown[name]
+            handle.remove()
+        for name, node in wanted.items():
+            if self._shown.get(name) != node:
+                self._handles[name] = self._add(node)
+                self._shown[name] = node
+
+    def _panel(self, text: Panel) -> None:
+        for handle, content in ((self._status, text.status), (self._safety, text.safety),
+                                (self._forces, text.forces), (self._tasks, text.tasks)):
+            if handle.content != content:
+                handle.content = content
+        alarm = (f'<div id="dualtip-fault" style="{FAULT_STYLE}">'
+                 f"{text.safety.split('  ')[0].strip('*')}</div>") if text.alarm else ""
+        if self._alarm.content != alarm:
+            self._alarm.content = alarm
+            self._alarm.visible = text.alarm
+
+    def _add(self, node: Node) -> Any:
+        scene, kind = self.server.scene, node.kind
+        if kind == "sphere":
+            return scene.add_icosphere(node.name, radius=node.radius, color=node.colour,
+                                       scale=node.scale, opacity=_opacity(node),
+                                       wireframe=node.wireframe, position=node.position)
+        if kind == "box":
+            return scene.add_box(node.name, color=node.colour, dimensions=node.scale,
+                                 opacity=_opacity(node), position=node.position)
+        if kind == "label":
+            return scene.add_label(node.name, node.text, position=node.position,
+                                   anchor="bottom-center")
+        points = np.asarray(node.points, dtype=np.float32)
+        if kind == "points":
+            return scene.add_point_cloud(node.name, points, node.colour,
+                                         point_size=node.radius, point_shape="circle")
+        if kind == "lines":
+            return scene.add_line_segments(node.name, points.reshape(-1, 2, 3), node.colour,
+                                           thickness=2.0, thickness_units="screen")
+        if kind == "arrow":
+            return scene.add_arrows(node.name, points.reshape(-1, 2, 3), node.colour,
+                                    shaft_radius=0.06, head_radius=0.15, head_length=0.3)
+        raise ValueError(f"unknown node kind {kind!r}")
+
+
+def _opacity(node: Node) -> float | None:
+    return None if node.opacity >= 1.0 else node.opacity
+
+
+class Painter(threading.Thread):
+    """The view's thread: every ``1/rate`` s, ``sample()`` a snapshot and ``show`` it. A
+    frame that fails (a snapshot taken while the loop changed what it read) is skipped and
+    counted in ``failed``, its error kept in ``error``; the thread never touches the loop.
+    ``frames`` counts the frames shown."""
+
+    def __init__(self, sample: Callable[[], Snapshot], show: Callable[[Snapshot], None],
+                 rate: float = 30.0):
+        super().__init__(name="dualtip-view", daemon=True)
+        self._sample, self._show, self._period = sample, show, 1.0 / rate
+        self._stop = threading.Event()
+        self.frames = self.failed = 0
+        self.error: BaseException | None = None
+
+    def frame(self) -> None:
+        """One frame: sample, show."""
+        try:
+            self._show(self._sample())
+        except Exception as exc:  # a torn snapshot, a client gone: the next frame retries
+            self.failed += 1
+            self.error = exc
+            return
+        self.frames += 1
+
+    def run(self) -> None:
+        next_frame = time.monotonic()
+        while not self._stop.is_set():
+            self.frame()
+            next_frame += self._period
+            self._stop.wait(max(next_frame - time.monotonic(), 0.0))
+
+    def stop(self) -> None:
+        """End the thread after its current frame (and show one last frame)."""
+        self._stop.set()
+        if self.is_alive():
+            self.join()
