@@ -219,13 +219,15 @@ def _force(snap: Snapshot) -> list[Node]:
 class Panel:
     """The text beside the scene: ``status`` (phase, time, prompt), ``safety`` (faults,
     pause, clamps; ``alarm`` True when a fault is on), ``forces`` (haptic per axis in N,
-    the tips' in nN), ``tasks`` (each with its outcome, the current one marked)."""
+    the tips' in nN), ``tasks`` (each with its outcome, the current one marked), ``spheres``
+    (each sphere's estimate: centre ± σ in µm, radius, source; the labels of the scene)."""
 
     status: str
     safety: str
     alarm: bool
     forces: str
     tasks: str
+    spheres: str
 
 
 def panel(snap: Snapshot) -> Panel:
@@ -234,7 +236,9 @@ def panel(snap: Snapshot) -> Panel:
     if snap.group == "pickplace":
         phase += f" — Table III sub-state {snap.leaf}"
     status = f"**Phase:** {phase}  \n**Time:** {snap.t:.3f} s  \n**Prompt:** {snap.prompt or '—'}"
-    if snap.finished:
+    if snap.ending is not None:
+        status += f"  \n**The run stopped:** {snap.ending}"
+    elif snap.finished:
         status += "  \n**The run is over.**"
     lines = []
     if snap.fault is not None:
@@ -252,8 +256,16 @@ def panel(snap: Snapshot) -> Panel:
     for i, task in enumerate(snap.tasks):
         mark = "▶ " if i == snap.task and not snap.finished else ""
         rows.append(f"{i + 1}. {mark}{task.kind} {task.sphere}: {task.outcome or '…'}")
+    spheres = "\n".join(
+        f"- **{s.id}**{' (carried)' if s.carried else ''}: ({_um_text(s.centre)}) ± "
+        f"({_um_text(s.sigma)}) µm, r {s.radius * UM:.3f} µm, {s.source}"
+        for s in snap.spheres)
     return Panel(status, safety, snap.fault is not None, forces,
-                 "\n".join(rows) or "no task")
+                 "\n".join(rows) or "no task", spheres or "no sphere")
+
+
+def _um_text(v) -> str:
+    return ", ".join(f"{c * UM:.3f}" for c in v)
 
 
 def _nN(force: float) -> str:

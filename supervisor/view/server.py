@@ -1,11 +1,12 @@
 """The live view's page: viser serving the scene and panel of ``dualtip.supervisor.view.scene``.
 
 viser (the optional extra ``view``) serves a three.js client from its wheel over a websocket;
-it is imported only here, and only once ``--view`` was asked for. ``ViserView.show`` sends
-what changed since the last frame: a node whose fields are unchanged sends nothing, a new
-or changed one is added again under its name (viser replaces a node of the same name), one
-that is gone is removed. ``Painter`` is the view's own thread: it samples the run, builds the
-scene and shows it at ``rate`` Hz; the loop never waits on it.
+it is imported (by ``session``) only once ``--view`` was asked for. ``ViserView.show`` sends
+what changed since the last frame: a node whose fields are unchanged sends nothing, one that
+only moved gets its new position, a new or otherwise changed one is added again under its
+name (viser replaces a node of the same name), one that is gone is removed.
+``Painter`` is the view's own thread: it samples the run and shows it at ``rate`` Hz; the
+loop never waits on it.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -39,6 +41,7 @@ class ViserView:
         self._safety = gui.add_markdown("")
         self._forces = gui.add_markdown("")
         self._tasks = gui.add_markdown("")
+        self._spheres = gui.add_markdown("")
         server.scene.set_up_direction("+z")
 
     def show(self, snap: Snapshot) -> None:
@@ -65,13 +68,19 @@ class ViserView:
             del self._shown[name]
             handle.remove()
         for name, node in wanted.items():
-            if self._shown.get(name) != node:
+            old = self._shown.get(name)
+            if old == node:
+                continue
+            if old is not None and replace(old, position=node.position) == node:
+                self._handles[name].position = node.position  # moved: one small message
+            else:
                 self._handles[name] = self._add(node)
-                self._shown[name] = node
+            self._shown[name] = node
 
     def _panel(self, text: Panel) -> None:
         for handle, content in ((self._status, text.status), (self._safety, text.safety),
-                                (self._forces, text.forces), (self._tasks, text.tasks)):
+                                (self._forces, text.forces), (self._tasks, text.tasks),
+                                (self._spheres, text.spheres)):
             if handle.content != content:
                 handle.content = content
         alarm = (f'<div id="dualtip-fault" style="{FAULT_STYLE}">'

@@ -99,6 +99,9 @@ class Snapshot:
     fault: str | None = None
     paused: bool = False
     finished: bool = False
+    ending: str | None = None
+    """Why the run stopped before it finished (the loop's ``ending``: a time limit, a
+    signal …), or None."""
     substrate: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     """x_min, x_max, y_min, y_max of the substrate drawn (m): the spheres' extent + margin."""
     target: Vec | None = None
@@ -139,7 +142,7 @@ class Sampler:
             tip_force=(sig.force_I, sig.force_II),
             clamps=dict(loop.safety.reports), faults=list(sup.faults),
             fault=sup.fault_reason if state == "fault" else None,
-            paused=state == "paused", finished=sup.finished,
+            paused=state == "paused", finished=sup.finished, ending=loop.ending,
         )
         if index >= 0:
             task = tasks[index]
