@@ -104,8 +104,9 @@ def test_alignment_shows_points_fit_grasp_line_and_the_guide(taken):
     assert line.colour == COLOURS["grasp_line"]
     guide = scene["/guide"]
     tip = [c * UM for c in snap.tips["I"]]
-    assert _close(guide.points[0], tip, 1e-6)  # from the driven tip ...
-    assert math.isclose(guide.points[1][1], fit.y0 * UM)  # ... to the grasp line
+    assert _close(guide.position, tip, 1e-6)  # from the driven tip ...
+    assert guide.points[0] == (0.0, 0.0, 0.0)  # ... to the grasp line, within 10 nm
+    assert guide.points[1][1] + guide.position[1] == pytest.approx(fit.y0 * UM, abs=0.006)
     assert scene["/guide_label"].text == "guide"
     assert snap.driven == snap.tips["I"]
 
@@ -123,8 +124,8 @@ def test_tip_II_is_drawn_once_registered(taken):
     scene = _by_name(nodes(snap))
     assert scene["/tips/II"].colour == COLOURS["II"] != scene["/tips/I"].colour
     # Tip I's beam reaches back along −x, Tip II's along +x (they face each other)
-    assert scene["/cantilevers/I"].points[1][0] < scene["/tips/I"].position[0]
-    assert scene["/cantilevers/II"].points[1][0] > scene["/tips/II"].position[0]
+    assert scene["/cantilevers/I"].position == scene["/tips/I"].position
+    assert scene["/cantilevers/I"].points[1][0] < 0 < scene["/cantilevers/II"].points[1][0]
     assert scene["/tips/I"].position[0] < scene["/tips/II"].position[0]
 
 
@@ -166,9 +167,10 @@ def test_the_force_arrow_and_the_values_in_the_panel(taken):
     fx, fy, fz = snap.haptic_force
     assert fz > 0.1  # the assist's lift, N
     arrow = _by_name(nodes(snap))["/force"]
+    assert _close(arrow.position, [c * UM for c in snap.driven], 1e-6)
     tail, head = arrow.points
-    assert _close(tail, [c * UM for c in snap.driven], 1e-6)
-    assert _close(head, [t + ARROW_SCALE * f for t, f in zip(tail, (fx, fy, fz), strict=True)])
+    assert tail == (0.0, 0.0, 0.0)
+    assert _close(head, [ARROW_SCALE * f for f in (fx, fy, fz)], 0.006)
     text = panel(snap)
     assert f"Fz {fz:+.3f}" in text.forces
     assert f"Tip I {snap.tip_force[0] * 1e9:+.1f}" in text.forces
@@ -244,8 +246,8 @@ def test_no_force_no_arrow_and_unknown_tip_forces_are_dashes():
     assert "Tip I —, Tip II —" in panel(snap).forces
     pushed = _snapshot(driven=(0.0, 0.0, 1e-6), haptic_force=(-0.5, 0.0, 0.0),
                        tip_force=(2.5e-9, -1e-9))
-    tail, head = _by_name(nodes(pushed))["/force"].points
-    assert head[0] - tail[0] == pytest.approx(-0.5 * ARROW_SCALE)
+    _, head = _by_name(nodes(pushed))["/force"].points
+    assert head == (-0.5 * ARROW_SCALE, 0.0, 0.0)
     assert "Tip I +2.5, Tip II -1.0" in panel(pushed).forces
 
 

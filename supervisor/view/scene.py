@@ -24,6 +24,10 @@ ARROW_SCALE = 2.0
 """Length of the haptic force's arrow, µm a newton."""
 HALO_SIGMAS = 2.0
 """The uncertainty halo reaches this many σ beyond the sphere's surface, per axis."""
+DIGITS = 2
+"""Shapes that change as the run goes (the guide's spring, the force's arrow) are rounded to
+this many decimals of a µm: a new shape is sent only when it changed by 10 nm (a node that
+only moves gets its new position, a new shape is a new mesh on the page)."""
 CANTILEVER = (4.0, 0.0, 1.5)
 """µm: from a tip's apex to its cantilever's base, for the tip approaching towards −x
 (Tip II); Tip I's is mirrored in x."""
@@ -56,7 +60,7 @@ class Node:
     its dimensions), ``label`` (``text``),
     ``points`` (``points``, ``radius`` their size), ``lines`` (``points`` in pairs),
     ``arrow`` (``points``: its tail and head). ``position`` and ``points`` in µm (scene
-    units), ``opacity`` 0–1."""
+    units; ``points`` relative to ``position``), ``opacity`` 0–1."""
 
     name: str
     kind: str
@@ -144,10 +148,11 @@ def _tips(snap: Snapshot) -> list[Node]:
             continue
         a = _um(apex)
         side = -1.0 if tip == "I" else 1.0  # Tip I approaches towards +x: its beam is behind
-        base = (a[0] + side * CANTILEVER[0], a[1] + CANTILEVER[1], a[2] + CANTILEVER[2])
+        beam = (side * CANTILEVER[0], CANTILEVER[1], CANTILEVER[2])
+        base = (a[0] + beam[0], a[1] + beam[1], a[2] + beam[2])
         colour = COLOURS[tip]
         out += [Node(f"/tips/{tip}", "sphere", a, colour, 0.15),
-                Node(f"/cantilevers/{tip}", "lines", colour=colour, points=(a, base)),
+                Node(f"/cantilevers/{tip}", "lines", a, colour, points=((0.0, 0.0, 0.0), beam)),
                 Node(f"/tip_labels/{tip}", "label", base, colour, text=f"Tip {tip}")]
     return out
 
@@ -177,8 +182,8 @@ def _alignment(snap: Snapshot) -> list[Node]:
     fit = snap.fits.get(tip) if tip else None
     if snap.guide_engaged and fit is not None and _finite(driven):
         d = _um(driven)
-        out += [Node("/guide", "lines", colour=COLOURS["guide"],
-                     points=(d, (d[0], fit.y0 * UM, d[2]))),
+        spring = (0.0, round(fit.y0 * UM - d[1], DIGITS), 0.0)
+        out += [Node("/guide", "lines", d, COLOURS["guide"], points=((0.0, 0.0, 0.0), spring)),
                 Node("/guide_label", "label", d, COLOURS["guide"], text="guide")]
     return out
 
@@ -207,9 +212,9 @@ def _force(snap: Snapshot) -> list[Node]:
     f = snap.haptic_force
     if not _finite(driven) or not _finite(f) or f == (0.0, 0.0, 0.0):
         return []
-    d = _um(driven)
-    head = (d[0] + ARROW_SCALE * f[0], d[1] + ARROW_SCALE * f[1], d[2] + ARROW_SCALE * f[2])
-    return [Node("/force", "arrow", colour=COLOURS["force"], points=(d, head))]
+    head = tuple(round(ARROW_SCALE * c, DIGITS) for c in f)
+    return [Node("/force", "arrow", _um(driven), COLOURS["force"],
+                 points=((0.0, 0.0, 0.0), head))]
 
 
 # -- the panel ---------------------------------------------------------------------------

@@ -43,6 +43,11 @@ class ViserView:
         self._tasks = gui.add_markdown("")
         self._spheres = gui.add_markdown("")
         server.scene.set_up_direction("+z")
+        # Neither image-based lighting nor shadows: on a page rendered in software (headless
+        # Chromium, a machine without a GPU) the environment map's prefiltering drops it from
+        # ≈ 50 frames a second to one, and the shadow pass a moving scene to ≈ 15.
+        server.scene.configure_environment_map(None)
+        server.scene.configure_default_lights(True, cast_shadow=False)
 
     def show(self, snap: Snapshot) -> None:
         """Draw ``snap``: send what changed since the last call."""
@@ -104,13 +109,16 @@ class ViserView:
         points = np.asarray(node.points, dtype=np.float32)
         if kind == "points":
             return scene.add_point_cloud(node.name, points, node.colour,
-                                         point_size=node.radius, point_shape="circle")
+                                         point_size=node.radius, point_shape="circle",
+                                         position=node.position)
         if kind == "lines":
             return scene.add_line_segments(node.name, points.reshape(-1, 2, 3), node.colour,
-                                           thickness=2.0, thickness_units="screen")
+                                           thickness=2.0, thickness_units="screen",
+                                           position=node.position)
         if kind == "arrow":
             return scene.add_arrows(node.name, points.reshape(-1, 2, 3), node.colour,
-                                    shaft_radius=0.06, head_radius=0.15, head_length=0.3)
+                                    shaft_radius=0.06, head_radius=0.15, head_length=0.3,
+                                    position=node.position)
         raise ValueError(f"unknown node kind {kind!r}")
 
 
@@ -128,7 +136,7 @@ class Painter(threading.Thread):
                  rate: float = 30.0):
         super().__init__(name="dualtip-view", daemon=True)
         self._sample, self._show, self._period = sample, show, 1.0 / rate
-        self._stop = threading.Event()
+        self._halt = threading.Event()
         self.frames = self.failed = 0
         self.error: BaseException | None = None
 
@@ -144,13 +152,13 @@ class Painter(threading.Thread):
 
     def run(self) -> None:
         next_frame = time.monotonic()
-        while not self._stop.is_set():
+        while not self._halt.is_set():
             self.frame()
             next_frame += self._period
-            self._stop.wait(max(next_frame - time.monotonic(), 0.0))
+            self._halt.wait(max(next_frame - time.monotonic(), 0.0))
 
     def stop(self) -> None:
         """End the thread after its current frame (and show one last frame)."""
-        self._stop.set()
+        self._halt.set()
         if self.is_alive():
             self.join()

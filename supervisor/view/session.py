@@ -9,6 +9,8 @@ go to ``out`` (stderr by default: ``--json`` keeps the summary on stdout's last 
 
 from __future__ import annotations
 
+import contextlib
+import io
 import sys
 import threading
 from collections.abc import Callable
@@ -95,16 +97,14 @@ class ViewSession:
             self.painter.stop()
             self.painter.frame()
         if self.server is not None:
-            self.server.stop()
+            with contextlib.redirect_stdout(io.StringIO()):  # viser says it stopped on stdout
+                self.server.stop()
         sys.setswitchinterval(self._switch)
 
 
 def _viser_server(*, host: str, port: int):
     """A viser server on ``host:port``; its banner (printed on stdout) is swallowed: the
     session prints the URL on ``out``, and ``--json`` keeps stdout for the summary."""
-    import contextlib
-    import io
-
     import viser
 
     with contextlib.redirect_stdout(io.StringIO()):
