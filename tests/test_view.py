@@ -80,6 +80,7 @@ def test_at_the_start_the_spheres_are_the_map_with_its_sigma(taken):
     assert label.kind == "label" and label.text == sphere.id
     assert label.position[2] > drawn.position[2] + drawn.radius
     assert "/tips/I" in scene and "/tips/II" not in scene
+    assert "Tip II: where it is is unknown until its first contact" in panel(snap).status
     assert scene["/tip_labels/I"].text == "Tip I"
 
 
@@ -433,3 +434,34 @@ def test_view_without_its_extra_says_so_in_one_line(monkeypatch, capsys):
 def test_bad_view_options_are_usage_errors(option, capsys):
     assert main(["run", str(PICK_PLACE), "--view", *option]) == 2
     assert option[0] in capsys.readouterr().err
+
+
+def test_view_serves_on_localhost_and_keeps_stdout_for_the_summary(monkeypatch, capsys):
+    """``run --view`` end to end without a browser: the URL on stderr, the server on
+    127.0.0.1, the JSON summary still stdout's last line, the page kept up (``linger``)
+    after the run and closed after it."""
+    pytest.importorskip("viser")
+    import json
+    import socket
+
+    from dualtip.supervisor.view.session import ViewSession
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    calls = []
+
+    def linger(session, stop=None):
+        with socket.create_connection(("127.0.0.1", port), timeout=5):
+            calls.append(("served", session.painter.is_alive()))
+
+    monkeypatch.setattr(ViewSession, "linger", linger)
+    status = main(["run", str(PICK_PLACE), "--view", "--port", str(port), "--speed", "0",
+                   "--max-time", "0.2", "--json"])
+    out, err = capsys.readouterr()
+    assert status == 1  # the time limit stopped it
+    assert json.loads(out.strip().splitlines()[-1])["reason"] == "time limit reached"
+    assert f"dualtip: view: http://127.0.0.1:{port}/\n" in err
+    assert calls == [("served", True)]
+    with pytest.raises(OSError):  # closed once the page was let go
+        socket.create_connection(("127.0.0.1", port), timeout=1).close()

@@ -22,6 +22,8 @@ UM = 1e6
 """Scene units a metre: the scene is drawn in µm."""
 ARROW_SCALE = 2.0
 """Length of the haptic force's arrow, µm a newton."""
+SOLID = 0.8
+"""Opacity of an estimated sphere: the contact points and the fit behind it show through."""
 HALO_SIGMAS = 2.0
 """The uncertainty halo reaches this many σ beyond the sphere's surface, per axis."""
 DIGITS = 2
@@ -92,7 +94,7 @@ def nodes(snap: Snapshot) -> list[Node]:
         centre, r = _um(s.centre), s.radius * UM
         colour = COLOURS["carried"] if s.carried else (
             COLOURS["task"] if s.id == current else COLOURS["sphere"])
-        out.append(Node(f"/spheres/{s.id}", "sphere", centre, colour, r))
+        out.append(Node(f"/spheres/{s.id}", "sphere", centre, colour, r, opacity=SOLID))
         if _finite(s.sigma):
             halo = tuple(r + HALO_SIGMAS * sigma * UM for sigma in s.sigma)
             out.append(Node(f"/halos/{s.id}", "sphere", centre, COLOURS["halo"], 1.0,
@@ -241,6 +243,10 @@ def panel(snap: Snapshot) -> Panel:
     if snap.group == "pickplace":
         phase += f" — Table III sub-state {snap.leaf}"
     status = f"**Phase:** {phase}  \n**Time:** {snap.t:.3f} s  \n**Prompt:** {snap.prompt or '—'}"
+    unknown = [tip for tip in TIPS if snap.task >= 0 and snap.tips.get(tip) is None]
+    if unknown:
+        status += "  \n" + ", ".join(f"Tip {tip}" for tip in unknown) + \
+            ": where it is is unknown until its first contact registers its frame"
     if snap.ending is not None:
         status += f"  \n**The run stopped:** {snap.ending}"
     elif snap.finished:
