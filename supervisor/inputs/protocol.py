@@ -226,12 +226,20 @@ class Loaded(Model):
     lines: dict
 
 
+def _is_file(path: Path) -> bool:
+    """Whether ``path`` is a file; a name the system refuses (too long, a NUL) is none."""
+    try:
+        return path.is_file()
+    except (OSError, ValueError):
+        return False
+
+
 def _rig(path: Path, data: dict, lines, rig_path: str | Path | None) -> RigConfig:
     """The rig configuration the protocol's ``data`` names (or ``rig_path``), its
     ``rig_overrides`` merged; raises ``InputError`` located where each error was written."""
     written = data.get("rig", Protocol.model_fields["rig"].default)
     rig_file = Path(rig_path) if rig_path else path.parent / str(written)
-    if rig_path is None and not rig_file.is_file():
+    if rig_path is None and not _is_file(rig_file):
         raise InputError(path, locate(("rig",), lines).line, "rig",
                          f"no such file: {rig_file}")
     return load_model(RigConfig, rig_file, data.get("rig_overrides") or None,
