@@ -1,5 +1,5 @@
 """Start-up stays fast: ``--help``, ``--version`` and ``validate`` import neither matplotlib nor
-scipy's numerical modules (figures and fits import them when they draw or fit)."""
+scipy (figures and fits import them when they draw or fit)."""
 
 import json
 import subprocess
@@ -37,11 +37,7 @@ def test_start_up_imports_no_plotting_and_no_fitting(argv):
     status, modules, _ = imported(*argv)
     assert status == 0
     assert heavy(modules) == []
-    # pint (unit parsing) probes for bare scipy on its own; nothing of ours loads more of it
-    pint_alone = subprocess.run([sys.executable, "-c", "import sys, pint; print(' '.join("
-                                 "m for m in sys.modules if m.startswith('scipy')))"],
-                                capture_output=True, text=True, check=True).stdout.split()
-    assert {m for m in modules if m.startswith("scipy")} <= set(pint_alone)
+    assert not [m for m in modules if m == "scipy" or m.startswith("scipy.")]
 
 
 def test_drawing_a_figure_is_what_imports_matplotlib():

@@ -15,6 +15,7 @@ from dualtip.plugins.sim.operator import SimOperator, register
 from dualtip.plugins.sim.rig import Controls, SimRig, VirtualClock
 from dualtip.plugins.sim.streams import ADHESION, MAP_ERROR, MICROSCOPE, OPERATOR, seeded
 from dualtip.plugins.sim.world import Sphere, World
+from dualtip.supervisor.inputs.protocol import is_file
 from dualtip.supervisor.inputs.rig_config import RigConfig, load_model
 from dualtip.supervisor.inputs.yaml_lines import InputError, locate
 from dualtip.supervisor.registry import SetupRequest
@@ -75,7 +76,7 @@ def sim_config(request: SetupRequest) -> SimConfig:
     overrides = request.options.get("sim_overrides") or None
     written_at = request.options.get("sim_overrides_at")
     path = Path(request.sim_path)
-    if written_at is not None and not path.is_file():
+    if written_at is not None and not is_file(path):
         raise InputError(written_at.path, locate(("sim",), written_at.lines).line, "sim",
                          f"no such file: {path}")
     return load_model(SimConfig, path, overrides, overrides_at=written_at)

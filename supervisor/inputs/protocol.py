@@ -27,6 +27,7 @@ __all__ = [
     "SphereSpec",
     "Target",
     "Touching",
+    "is_file",
     "load_protocol",
     "read_protocol",
 ]
@@ -226,7 +227,7 @@ class Loaded(Model):
     lines: dict
 
 
-def _is_file(path: Path) -> bool:
+def is_file(path: Path) -> bool:
     """Whether ``path`` is a file; a name the system refuses (too long, a NUL) is none."""
     try:
         return path.is_file()
@@ -239,7 +240,7 @@ def _rig(path: Path, data: dict, lines, rig_path: str | Path | None) -> RigConfi
     ``rig_overrides`` merged; raises ``InputError`` located where each error was written."""
     written = data.get("rig", Protocol.model_fields["rig"].default)
     rig_file = Path(rig_path) if rig_path else path.parent / str(written)
-    if rig_path is None and not _is_file(rig_file):
+    if rig_path is None and not is_file(rig_file):
         raise InputError(path, locate(("rig",), lines).line, "rig",
                          f"no such file: {rig_file}")
     return load_model(RigConfig, rig_file, data.get("rig_overrides") or None,

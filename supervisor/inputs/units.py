@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import re
+import sys
 from functools import cache, lru_cache
 from typing import Annotated
 
@@ -55,8 +56,17 @@ def _shown(text: str) -> str:
 
 @cache
 def _registry():
-    import pint
-
+    """pint's registry. pint probes for scipy when imported (for wrappers dualtip never
+    uses); it is hidden from that probe so that reading a quantity — ``validate``, ``--help``
+    — loads no scipy, unless scipy is loaded already."""
+    hidden = "scipy" not in sys.modules
+    if hidden:
+        sys.modules["scipy"] = None  # an import of it raises ImportError
+    try:
+        import pint
+    finally:
+        if hidden:
+            del sys.modules["scipy"]
     return pint.UnitRegistry()
 
 
@@ -85,9 +95,9 @@ def _unit_terms(text: str) -> tuple[tuple[str, float], ...] | None:
 def _factor(terms: tuple[tuple[str, float], ...], unit: str) -> float:
     """SI factor of the unit ``terms`` into ``unit``; raises ``LookupError`` for an unknown
     name and ``ArithmeticError`` for a wrong dimension."""
+    ureg = _registry()
     import pint
 
-    ureg = _registry()
     quantity = ureg.Quantity(1.0)
     for name, power in terms:
         try:
