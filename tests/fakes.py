@@ -28,16 +28,19 @@ DRIVE = "task1.spy.drive"
 
 
 class FakeClock:
-    """Time set by ``wait_until``; a tick may 'cost' time through ``spend`` (realtime)."""
+    """Time set by ``wait_until``, which records where it was asked to go (``waits``); a
+    tick may 'cost' time through ``spend`` (realtime)."""
 
     def __init__(self, realtime: bool = False):
         self.realtime = realtime
         self.t = 0.0
+        self.waits: list[float] = []
 
     def now(self) -> float:
         return self.t
 
     def wait_until(self, t: float) -> None:
+        self.waits.append(t)
         self.t = max(self.t, t)
 
 

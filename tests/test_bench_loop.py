@@ -7,6 +7,7 @@ from dualtip.supervisor.bench.loop import NULL_PHASES, NULL_TICKS, PacedClock
 from dualtip.supervisor.cli.main import main
 from dualtip.supervisor.registry import SetupRequest, build_registry
 from dualtip.supervisor.rig import Clock, Console, Haptic, Rig
+from fakes import FakeClock
 
 FIELDS = {"rig", "rate_hz", "seconds", "ticks", "tick_p50_us", "tick_p99_us", "tick_max_us",
           "period_p99_us", "overruns", "max_rate_hz", "phases", "wall_ticks", "tick_cpu_p50_us",
@@ -47,22 +48,8 @@ def test_bench_loop_null_holds_each_phase_for_its_ticks(null_bench):
     assert result["wall_final_state"] == NULL_PHASES[0]
 
 
-class _Virtual:
-    """A virtual clock that records where it was asked to go."""
-
-    def __init__(self):
-        self.t, self.waits = 0.0, []
-
-    def now(self):
-        return self.t
-
-    def wait_until(self, t):
-        self.waits.append(t)
-        self.t = t
-
-
 def test_paced_clock_steps_the_virtual_clock_and_counts_lateness_from_the_first_wait():
-    inner = _Virtual()
+    inner = FakeClock()
     clock = PacedClock(inner, capacity=2)
     inner.t = 5.0
     assert clock.now() == 5.0, "before the first tick: the virtual clock's time"

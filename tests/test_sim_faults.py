@@ -62,11 +62,7 @@ def test_sphere_slip_in_transport_is_detected_as_lost():
     run = prepare(RunOptions(protocol=PROTOCOL))
     loop, sup, clock = run.loop, run.supervisor, run.setup.clock
     loop.start()
-    deadline = 0.0
-    while sup.state != "task1.pickplace.D" and deadline < 60.0:
-        loop.tick()
-        deadline += loop.dt
-        clock.wait_until(deadline)
+    deadline = _tick_until(run, "task1.pickplace.D")
     slip_at = clock.now() + 0.1
     inject(run.setup.rig, "sphere_slip", slip_at)
     while sup.state.startswith("task1.pickplace.") and sup.state != "task1.pickplace.lost":
@@ -96,13 +92,9 @@ def test_a_sphere_lost_in_transport_is_found_again_and_placed(feedback):
     where it was); the sphere is picked again and placed. It used to explore until the
     phase timed out."""
     run = prepare(RunOptions(protocol=PROTOCOL, feedback=feedback, max_time=150.0))
-    loop, sup, clock = run.loop, run.supervisor, run.setup.clock
+    loop, clock = run.loop, run.setup.clock
     loop.start()
-    deadline = 0.0
-    while sup.state != "task1.pickplace.D" and deadline < 60.0:
-        loop.tick()
-        deadline += loop.dt
-        clock.wait_until(deadline)
+    _tick_until(run, "task1.pickplace.D")
     slip_at = clock.now() + 0.1
     inject(run.setup.rig, "sphere_slip", slip_at)
     loop.run()

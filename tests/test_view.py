@@ -21,6 +21,7 @@ from dualtip.supervisor.view.scene import (
 )
 from dualtip.supervisor.view.server import Painter, ViserView
 from dualtip.supervisor.view.snapshot import Sampler, Snapshot, SphereView, TaskView
+from fakes import FakeClock
 
 ROOT = Path(__file__).resolve().parents[1]
 PICK_PLACE = ROOT / "protocols" / "pick_place.yaml"
@@ -259,20 +260,6 @@ def test_a_stopped_run_says_why():
 # -- pacing on an injected clock -------------------------------------------------------------
 
 
-class VirtualClock:
-    realtime = False
-
-    def __init__(self):
-        self.t, self.waits = 0.0, []
-
-    def now(self):
-        return self.t
-
-    def wait_until(self, t):
-        self.waits.append(t)
-        self.t = t
-
-
 class Wall:
     """A wall clock that moves only when told, and records the sleeps asked of it."""
 
@@ -288,7 +275,7 @@ class Wall:
 
 
 def _paced(speed):
-    inner, wall = VirtualClock(), Wall()
+    inner, wall = FakeClock(), Wall()
     return inner, wall, PacedClock(inner, speed, wall=wall, sleep=wall.sleep)
 
 
@@ -323,13 +310,10 @@ def test_sleeps_come_in_bursts_of_at_least_min_sleep():
 
 
 def test_speed_zero_and_real_time_clocks_are_not_paced():
-    inner = VirtualClock()
+    inner = FakeClock()
     assert paced(inner, 0.0) is inner
 
-    class Hardware(VirtualClock):
-        realtime = True
-
-    hardware = Hardware()
+    hardware = FakeClock(realtime=True)
     assert paced(hardware, 1.0) is hardware
     assert isinstance(paced(inner, 1.0), PacedClock)
     with pytest.raises(ValueError, match="speed must be > 0"):
