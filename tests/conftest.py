@@ -12,6 +12,7 @@ import pytest
 from dualtip.plugins.sim.config import SimConfig
 from dualtip.plugins.sim.world import Sphere, World
 from dualtip.supervisor.inputs.rig_config import RigConfig, load_model
+from pickplace_fixtures import NOMINAL
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -25,8 +26,7 @@ def rig_config() -> RigConfig:
 def sim_config() -> SimConfig:
     """The nominal simulator for tests of its physics: sim.yaml with the truth at the map
     and the constants at rig.yaml's (``map_error`` and ``calibration_spread`` 0)."""
-    return load_model(SimConfig, ROOT / "config" / "sim.yaml",
-                      {"map_error": {"position": 0.0, "radius": 0.0}, "calibration_spread": 0.0})
+    return load_model(SimConfig, ROOT / "config" / "sim.yaml", NOMINAL)
 
 
 @pytest.fixture

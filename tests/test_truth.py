@@ -16,6 +16,7 @@ from dualtip.plugins.sim.setup import make_setup
 from dualtip.plugins.sim.world import Sphere
 from dualtip.supervisor.inputs.protocol import Scene, SphereSpec
 from dualtip.supervisor.registry import SetupRequest
+from pickplace_fixtures import ON_MAP
 
 ROOT = Path(__file__).resolve().parents[1]
 SIM = ROOT / "config" / "sim.yaml"
@@ -58,8 +59,7 @@ def truth(evaluator, scene: Scene) -> dict[str, tuple[tuple[float, float, float]
 
 def test_without_map_error_the_truth_is_the_map(rig_config):
     scene = layer_and_top()
-    _, evaluator = build(rig_config, scene, 3,
-                         {"map_error": {"position": 0.0, "radius": 0.0}})
+    _, evaluator = build(rig_config, scene, 3, ON_MAP)
     for spec in scene.spheres:
         centre, radius = evaluator.sphere(spec.id)
         assert centre == (*spec.position[:2], spec.position[2] if len(spec.position) == 3

@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 
 from dualtip.supervisor.estimation import measurements
-from dualtip.supervisor.estimation.targets import TargetError, references, resolve
 from dualtip.supervisor.machine.groups import LeafSpec
 from dualtip.supervisor.rig import Reading
 from dualtip.supervisor.tick.context import RunContext
@@ -39,11 +38,7 @@ def pushed(spec: LeafSpec, run: RunContext):
     height = task.notes.get("tip_height_I", run.config.alignment.h0)
     below = radius - height
     start_x = scene.centre(sphere)[0]
-    if references(task.task.target):
-        try:
-            task.target = resolve(task.task, scene.resting())
-        except TargetError as error:
-            task.notes["target_kept"] = f"{error}: pushing to the target resolved at the start"
+    measurements.resolve_again(run, "pushing to")
     goal = task.target[0] + run.config.push.overshoot
     origin = task.frames["I"][0]
     touching = task.free_amplitude["I"] - run.config.alignment.detect_drop

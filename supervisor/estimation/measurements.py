@@ -34,7 +34,7 @@ from dualtip.supervisor.tick.context import RunContext
 
 __all__ = ["GAP_SIGMA", "LINE_SIGMA", "RELEASE_SIGMA", "SLID", "SUPPORT_MARGIN", "Contact",
            "aligned", "beyond_sigma", "gap", "gripped", "horizontal", "lost", "placed",
-           "pushed", "tip_I_origin"]
+           "pushed", "resolve_again", "tip_I_origin"]
 
 GAP_SIGMA = 10e-9
 """m: σ of a gap read from an averaged amplitude near contact (the identified curve's error,
@@ -160,22 +160,24 @@ def gripped(run: RunContext, stage, motorized, piezotube: float, t: float) -> No
         x = 0.5 * (tip_I + tip_II) + 0.5 * (rho_I - horizontal(radius, _height(run, "II")))
     sx, _, _ = scene.sigma(sphere, t)
     scene.move(sphere, t, "alignment", x=(x, sx))
-    _refine_target(run)
+    resolve_again(run, "placing at")
     scene.pick(sphere, stage)
 
 
-def _refine_target(run: RunContext) -> None:
-    """A target relative to other spheres is resolved again at the grip, from the sphere's
-    own radius its alignment has just measured (a sphere 0.2 µm larger than the map says
-    would otherwise be set down 0.2 µm into the sphere it is to touch). Should the
-    measured sphere leave no such point, the target resolved at the start is kept, noted."""
+def resolve_again(run: RunContext, doing: str) -> None:
+    """Resolve the task's target again from the scene estimate, if it is relative to other
+    spheres: once its own alignment has measured the sphere (its radius; for a push, the
+    line it rolls along), where it is to go moves with it (a sphere 0.2 µm larger than the
+    map says would otherwise be set down 0.2 µm into the sphere it is to touch). Should the
+    measured sphere leave no such point, the target resolved at the start is kept, and
+    ``notes["target_kept"]`` says why (``doing``: "placing at", "pushing to")."""
     task = run.task
     if not references(task.task.target):
         return
     try:
         task.target = resolve(task.task, run.scene.resting())
     except TargetError as error:
-        task.notes["target_kept"] = f"{error}: placing at the target resolved at the start"
+        task.notes["target_kept"] = f"{error}: {doing} the target resolved at the start"
 
 
 def placed(run: RunContext, stage, t: float) -> None:
