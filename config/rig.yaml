@@ -27,6 +27,8 @@ piezotube_model:     # Tip II's tube, as last calibrated; each run identifies it
   hysteresis: 0.10    # weight of the play: ±50 nm lag after a long excursion
   hysteresis_span: 1 um
   gain: 1.0           # tube metres per commanded metre
+  creep: 2 nm/s       # the tube's creep speed after a move, direction unknown: the
+                      # drifting fit's prior on Tip II (2/√3 nm/s per axis)
   compensate: true
 
 calibration:         # coarse `calibrate`: the tube swept over the substrate, the nanostage as ruler
@@ -61,6 +63,11 @@ guide:
   estimator: drifting       # benchmarks/README 2026-12-16: the best on both tips (bench guide);
                            # known_radius (the map's radius, off by up to 0.2 µm) biased Tip I's y0
   on_line: 30 nm            # contact counts only this close to the grasp line
+  height_sigma:             # σ of each tip's height as measured before exploring (the
+    I: 5 nm                 # drifting fit's prior): Tip I the motorized readback averaged
+    II: 20 nm               # once settled, Tip II the tube's commanded rise. Characterise a
+                            # rig by repeated approach-retract cycles against the nanostage;
+                            # these defaults are the simulated rig's (benchmarks/README).
 
 alignment:
   h0: 550 nm

@@ -9,10 +9,9 @@ import math
 
 from dualtip.supervisor.estimation.measurements import Contact, aligned
 from dualtip.supervisor.estimation.sphere_fit import (
-    HEIGHT_SIGMA,
-    PIEZOTUBE_CREEP,
     ContactPointCollector,
     FitRefused,
+    drifting_priors,
 )
 from dualtip.supervisor.machine.groups import LeafSpec
 from dualtip.supervisor.rig import Reading
@@ -60,21 +59,23 @@ def guide(spec: LeafSpec, run: RunContext):
     estimate's radius of the task's sphere (the map's, until an alignment refines it) and the
     tip's measured height (``h0`` if not measured); every estimator also gets the points'
     times, the radius's σ, the sample's drift rate (rig ``scene_estimate.drift``), the tip
-    height's σ (`sphere_fit.HEIGHT_SIGMA`) and, for the piezotube, its creep
-    (`sphere_fit.PIEZOTUBE_CREEP`), which ``drifting`` uses.
+    height's σ (rig ``guide.height_sigma``) and, for the piezotube, its creep (rig
+    ``piezotube_model.creep``), which ``drifting`` uses (`sphere_fit.drifting_priors`).
     """
     task, tip = run.task, spec.tip
     collector = _collector(spec, run)
     name = estimator_name(run)
     fit = run.registry.get("estimators", name)
+    height_sigma, creep = drifting_priors(run.config, tip,
+                                          piezotube=spec.actuator == "piezotube")
     known = {
         "nominal_radius": run.scene.radius(task.task.sphere),
         "tip_height": task.notes.get(f"tip_height_{tip}", run.config.alignment.h0),
         "curve": task.amplitude_curves.get(tip),
         "radius_sigma": run.scene.radius_sigma(task.task.sphere),
         "drift_rate": run.config.scene_estimate.drift,
-        "creep": PIEZOTUBE_CREEP if spec.actuator == "piezotube" else 0.0,
-        "height_sigma": HEIGHT_SIGMA[tip],
+        "creep": creep,
+        "height_sigma": height_sigma,
     }
 
     measured = spec.actuator == "nanostage"

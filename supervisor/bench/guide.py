@@ -19,10 +19,11 @@ evaluator, ``Run.evaluator``):
   the rms of the per-trial bounds; ``crlb_ratio`` = ``rms_nm / crlb_nm``.
 - ``crlb_model``: the bound for the model ``drifting`` fits
   (`dualtip.supervisor.estimation.drift_fit.crlb_y0_drifting`): the same points, times and
-  truth, with the radius (the scene's σ), the tip height (`sphere_fit.HEIGHT_SIGMA`), the
+  truth, with the radius (the scene's σ), the tip height (rig ``guide.height_sigma``), the
   sample's random walk (rig ``scene_estimate.drift``), the identified curve's own error
-  (`AmplitudeCurve.gap_factor`) and, for Tip II, the tube's creep
-  (`sphere_fit.PIEZOTUBE_CREEP`) as nuisances with those priors: never below ``crlb``;
+  (`AmplitudeCurve.gap_factor`) and, for Tip II, the tube's creep (rig
+  ``piezotube_model.creep``) as nuisances with those priors (`sphere_fit.drifting_priors`,
+  the estimator's own): never below ``crlb``;
   ``crlb_model_ratio`` = ``rms_nm / crlb_model_nm``.
 - ``time_to_localise_s``: simulated time from entering the tip's ``explore`` to the
   accepted fit (median over the trials that localised); ``failures``: trials with no guide
@@ -52,9 +53,8 @@ from dualtip.supervisor.cli.progress import Progress, progress_for
 from dualtip.supervisor.estimation.drift_fit import DriftModel, crlb_y0_drifting
 from dualtip.supervisor.estimation.sphere_fit import (
     ESTIMATORS,
-    HEIGHT_SIGMA,
-    PIEZOTUBE_CREEP,
     crlb_y0,
+    drifting_priors,
 )
 from dualtip.supervisor.run import RunOptions, prepare
 
@@ -119,12 +119,13 @@ class _Watch:
         """`crlb_y0_drifting` for the trial's points with ``drifting``'s priors (m)."""
         supervisor = self.run.supervisor.run
         times = task.collectors[tip].times
+        height_sigma, creep = drifting_priors(supervisor.config, tip, piezotube=tip == "II")
         model = DriftModel(
             rate=supervisor.config.scene_estimate.drift,
             radius_sigma=supervisor.scene.radius_sigma(task.task.sphere),
-            height_sigma=HEIGHT_SIGMA[tip],
+            height_sigma=height_sigma,
             sigma=self.run.evaluator.amplitude_noise,
-            creep=PIEZOTUBE_CREEP if tip == "II" else 0.0)
+            creep=creep)
         curve = task.amplitude_curves.get(tip)
         factor = None if curve is None else curve.gap_factor(task.contact_points[tip][1])
         return crlb_y0_drifting(sample_xy, times, centre[:2], radius, tz, slope,

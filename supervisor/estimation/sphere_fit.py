@@ -55,6 +55,7 @@ __all__ = [
     "crlb_y0",
     "crlb_y0_unknown_radius",
     "drifting",
+    "drifting_priors",
     "gaps",
     "geometric",
     "known_radius",
@@ -335,19 +336,21 @@ def known_radius(
     return _accepted(solution, "known_radius", len(xyz), min_radius, max_radius, max_y0_std)
 
 
-PIEZOTUBE_CREEP = 1.15e-9
-"""σ per axis (m/s) of the piezotube's creep velocity, which its command frame does not see:
-the tube's 2 nm/s creep in a direction unknown (2/√3 per axis). The tube's last
-calibration's figure, kept here until rig.yaml's ``piezotube_model`` carries it."""
+def drifting_priors(config, tip: str, *, piezotube: bool) -> tuple[float, float]:
+    """``(height_sigma, creep)`` for ``drifting`` from the rig configuration ``config``
+    (``RigConfig``): the tip's height σ (m, ``guide.height_sigma``) and, for a tip moved by
+    the open-loop piezotube, the σ per axis (m/s) of its creep velocity, which its command
+    frame does not see: ``piezotube_model.creep`` in a direction unknown (``/√3`` per
+    axis)."""
+    creep = config.piezotube_model.creep / math.sqrt(3.0) if piezotube else 0.0
+    return getattr(config.guide.height_sigma, tip), creep
+
+
 DRIFTING_POINTS = 24
 """At most this many points (the latest) enter a ``drifting`` fit: its walk has three
 unknowns a point, so its cost grows with the cube of the points, and an exploration that
 goes on after refusals (hundreds of points) would stall the tick; the oldest points, walked
 furthest from the centre now, carry the least about it."""
-HEIGHT_SIGMA = {"I": 5e-9, "II": 20e-9}
-"""σ (m) of a tip height as measured before the exploration, by tip: Tip I's
-motorized readback averaged once settled (σ ≈ 4.7 nm), Tip II's command rise, off by the
-tube's gain and play (≈ 20 nm rms measured on the simulator)."""
 
 
 def drifting(
@@ -361,7 +364,7 @@ def drifting(
     radius_sigma: float = 0.2e-6,
     drift_rate: float = 1e-9,
     creep: float = 0.0,
-    height_sigma: float = HEIGHT_SIGMA["I"],
+    height_sigma: float = 5e-9,
     min_radius: float = MIN_RADIUS,
     max_radius: float = MAX_RADIUS,
     max_y0_std: float = MAX_Y0_STD,
@@ -372,8 +375,9 @@ def drifting(
     the last point's time, fitted jointly with the sample's random walk in x, y, z from the
     points' ``times`` (``drift_rate``, m/√s), the radius (prior ``nominal_radius`` ±
     ``radius_sigma``: the scene's), the tip height (prior ``tip_height`` ±
-    ``height_sigma``) and, with ``creep`` (m/s per axis) > 0, a constant velocity of the tip
-    against its recorded positions (the piezotube's creep). Each gap is weighted by the
+    ``height_sigma``, m) and, with ``creep`` (m/s per axis) > 0, a constant velocity of the
+    tip against its recorded positions (the piezotube's creep); `drifting_priors` gives
+    both from the rig's characterisation. Each gap is weighted by the
     ``curve``'s slope at its amplitude over the amplitude noise ``noise_floor``; the curve's
     own error (its regression's covariance, `AmplitudeCurve.gap_factor`, where it has one)
     is a nuisance too, correlated between points of similar amplitude.

@@ -125,6 +125,14 @@ class Haptic(Model):
     alpha_d: Dimensionless = Field(gt=0, description="actuator metres per handle metre")
 
 
+class TipHeightSigma(Model):
+    """σ (m) of each tip's height as measured before its exploration (the ``drifting``
+    estimator's prior on it), from the rig's characterisation (rig.yaml says how)."""
+
+    I: Length = Field(gt=0)  # noqa: E741 - the method's name for Tip I
+    II: Length = Field(gt=0)
+
+
 class Guide(Model):
     """Exploration and virtual-guide parameters (Eq. 5–7)."""
 
@@ -134,6 +142,9 @@ class Guide(Model):
     estimator: str = Field(description="name of the guide estimator")
     on_line: Length = Field(30e-9, gt=0,
                             description="|y − y0| within which the tip is on the grasp line, m")
+    height_sigma: TipHeightSigma = Field(
+        default_factory=lambda: TipHeightSigma(I=5e-9, II=20e-9),
+        description="σ of each tip's measured height, m (the drifting fit's prior)")
 
 
 class Couplings(Model):
@@ -258,6 +269,8 @@ class PiezotubeModel(Model):
         "hysteresis·span/2")
     hysteresis_span: Length = Field(1e-6, gt=0, description="full width of the play, m")
     gain: Dimensionless = Field(1.0, gt=0, description="tube metres per commanded metre")
+    creep: LengthRate = Field(0.0, ge=0, description="speed of the tube's creep, direction "
+                              "unknown, m/s (the drifting fit's prior on Tip II)")
     compensate: bool = Field(True, description="pre-compensate the piezotube's set-points")
 
 
