@@ -54,3 +54,27 @@ def test_bench_guide_runs_a_list_of_estimators_on_the_same_seeds(capsys):
     assert [row["name"] for row in rows] == ["drifting", "algebraic"]
     # the same trial: the same points, so the same bounds
     assert rows[0]["crlb_nm"] == rows[1]["crlb_nm"]
+
+
+def test_bench_guide_rig_override_sets_the_drifting_priors(capsys):
+    """A looser prior on Tip II's height (``--rig``) loosens the bound of the model
+    ``drifting`` fits on the same trial (a little: the centre's y hardly depends on the
+    height), and the output says what was overridden."""
+    rows = {}
+    for override in ([], ["--rig", "guide.height_sigma.II=200 nm"]):
+        status = main(["bench", "guide", "--tip", "II", "--trials", "1", "--estimator",
+                       "drifting", *override, "--json", "-q"])
+        assert status == 0
+        result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+        rows[bool(override)] = result
+    assert rows[True]["rig_overrides"] == {"guide": {"height_sigma": {"II": "200 nm"}}}
+    default, loose = (rows[k]["estimators"][0] for k in (False, True))
+    assert default["crlb_nm"] == loose["crlb_nm"]
+    assert loose["crlb_model_nm"] > default["crlb_model_nm"]
+
+
+def test_bench_guide_refuses_an_unknown_rig_key(capsys):
+    assert main(["bench", "guide", "--trials", "1", "--rig", "guide.nonesuch=1"]) == 2
+    err = capsys.readouterr().err
+    assert "rig_overrides.guide.nonesuch: unknown key" in err
+    assert "Traceback" not in err

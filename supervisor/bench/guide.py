@@ -134,12 +134,15 @@ class _Watch:
 
 
 def _protocol(path: Path, seed: int, rng: np.random.Generator, n: int, d: float,
-              estimator: str, sim_overrides: dict, compensate: bool) -> None:
-    """A one-sphere protocol: radius uniform in 2–3 µm, centre uniform in ±2 µm."""
+              estimator: str, sim_overrides: dict, compensate: bool,
+              rig_overrides: dict) -> None:
+    """A one-sphere protocol: radius uniform in 2–3 µm, centre uniform in ±2 µm; the rig's
+    ``rig_overrides`` under the bench's own ``n``, ``d``, estimator and compensation."""
     radius = float(rng.uniform(2e-6, 3e-6))
     x, y = (float(v) for v in rng.uniform(-2e-6, 2e-6, 2))
-    overrides: dict = {"guide": {"points": n, "spacing": d, "estimator": estimator},
-                       "piezotube_model": {"compensate": compensate}}
+    overrides = _merged(rig_overrides, {
+        "guide": {"points": n, "spacing": d, "estimator": estimator},
+        "piezotube_model": {"compensate": compensate}})
     document = {
         "name": f"guide bench trial {seed}",
         "rig": str(ROOT / "config" / "rig.yaml"),
@@ -153,22 +156,35 @@ def _protocol(path: Path, seed: int, rng: np.random.Generator, n: int, d: float,
     path.write_text(yaml.safe_dump(document))
 
 
+def _merged(base: dict, top: dict) -> dict:
+    """``base`` with ``top``'s values over it, nested blocks merged key by key."""
+    merged = dict(base)
+    for key, value in top.items():
+        below = merged.get(key)
+        merged[key] = (_merged(below, value) if isinstance(below, dict)
+                       and isinstance(value, dict) else value)
+    return merged
+
+
 def run_trial(seed: int, tips: tuple[str, ...], n: int, d: float, estimator: str,
               workdir: Path | None = None, max_time: float = 120.0,
               sim_overrides: dict | None = None, compensate: bool = True,
-              progress: Progress | None = None) -> list[Trial]:
+              progress: Progress | None = None,
+              rig_overrides: dict | None = None) -> list[Trial]:
     """Run one seeded trial; one `Trial` per requested tip. ``sim_overrides`` is a
-    protocol's ``sim_overrides`` block (e.g. ``{"sample_drift": 0}``); ``compensate`` switches
-    the supervisor's piezotube hysteresis compensation (rig ``piezotube_model``). The
+    protocol's ``sim_overrides`` block (e.g. ``{"sample_drift": 0}``), ``rig_overrides`` its
+    ``rig_overrides`` (e.g. ``{"guide": {"height_sigma": {"II": 40e-9}}}``); ``compensate``
+    switches the supervisor's piezotube hysteresis compensation (rig ``piezotube_model``). The
     trial's protocol is written to ``workdir`` (None: a temporary directory of its own);
     ``progress`` shows the trial's run while it ticks (in this process only)."""
     if workdir is None:
         with tempfile.TemporaryDirectory(prefix="dualtip-bench-guide-") as tmp:
             return run_trial(seed, tips, n, d, estimator, Path(tmp), max_time, sim_overrides,
-                             compensate, progress)
+                             compensate, progress, rig_overrides)
     rng = np.random.default_rng([seed, 7])
     path = workdir / f"trial{seed}.yaml"
-    _protocol(path, seed, rng, n, d, estimator, sim_overrides or {}, compensate)
+    _protocol(path, seed, rng, n, d, estimator, sim_overrides or {}, compensate,
+              rig_overrides or {})
     watch = _Watch(tips)
     run = prepare(RunOptions(protocol=path, max_time=max_time), observers=(watch,))
     watch.run = run
@@ -237,17 +253,19 @@ def summarise_trials(trials: list[Trial]) -> dict:
 def guide_bench(*, tips: tuple[str, ...], n: int, d: float, trials: int,
                 estimators: tuple[str, ...], seed: int,
                 sim_overrides: dict | None = None, compensate: bool = True,
-                workers: int | None = 1, scheduler: str | None = None,
+                rig_overrides: dict | None = None, workers: int | None = 1,
+                scheduler: str | None = None,
                 progress: Progress | None = None, advance=None) -> list[dict]:
     """Every (tip, estimator) summary for ``trials`` seeded trials at ``n`` points, ``d`` m,
-    on the simulator's defaults changed by ``sim_overrides`` (see `run_trial`); the trials
+    on the simulator's and the rig's defaults changed by ``sim_overrides`` and
+    ``rig_overrides`` (see `run_trial`); the trials
     run on ``workers`` processes or the Dask ``scheduler`` (`sweep.run_trials`). A trial
     lost on the way counts as a failure of each of its tips and in ``lost``. ``progress``
     shows each trial's run when they run in this process; ``advance(detail)`` is called as
     each trial's result arrives."""
     inline = scheduler is None and workers == 1
     jobs = [(seed * 100_000 + k, tips, n, d, name, None, 120.0, sim_overrides, compensate,
-             progress if inline else None)
+             progress if inline else None, rig_overrides)
             for name in estimators for k in range(trials)]
 
     def done(index: int, _) -> None:
@@ -288,6 +306,9 @@ def _configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--sim", action="append", default=[], metavar="KEY=VALUE",
                         help="override a simulator value, e.g. sample_drift=0 or "
                         "piezotube.hysteresis=0 (repeatable)")
+    parser.add_argument("--rig", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a rig.yaml value, e.g. guide.height_sigma.II='40 nm' "
+                        "(repeatable; --n, --d, --estimator and --no-compensation win)")
     parser.add_argument("--grid", action="store_true",
                         help="also run the n × d grid the method explored, n ∈ "
                              f"{{{', '.join(map(str, GRID_N))}}} × d ∈ "
@@ -298,21 +319,35 @@ def _configure(parser: argparse.ArgumentParser) -> None:
     add_options(parser)
 
 
-def _sim_overrides(items: list[str]) -> dict:
-    """``["a.b=1 nm", ...]`` as a nested ``sim_overrides`` block (values parsed as YAML)."""
+def _overrides(items: list[str], flag: str = "--sim") -> dict:
+    """``["a.b=1 nm", ...]`` as a nested overrides block (values parsed as YAML); a bad item
+    is an error of ``flag``."""
     from dualtip.supervisor.inputs.yaml_lines import InputError
 
     overrides: dict = {}
     for item in items:
         key, sep, value = item.partition("=")
         if not sep or not key:
-            raise InputError("--sim", 0, item, "expected KEY=VALUE")
+            raise InputError(flag, 0, item, "expected KEY=VALUE")
         *parents, leaf = key.split(".")
         node = overrides
         for parent in parents:
             node = node.setdefault(parent, {})
         node[leaf] = yaml.safe_load(value)
     return overrides
+
+
+def _check_overrides(seed: int, n: int, d: float, estimator: str, sim: dict,
+                     compensate: bool, rig: dict) -> None:
+    """Validate the first trial's protocol, so that a bad ``--sim`` or ``--rig`` key is one
+    error (``InputErrors``) before any trial runs, not a lost trial each."""
+    from dualtip.supervisor.run import load_checked
+
+    with tempfile.TemporaryDirectory(prefix="dualtip-bench-guide-") as tmp:
+        path = Path(tmp) / f"trial{seed * 100_000}.yaml"
+        _protocol(path, seed * 100_000, np.random.default_rng([seed * 100_000, 7]), n, d,
+                  estimator, sim, compensate, rig)
+        load_checked(RunOptions(protocol=path))
 
 
 def _print_table(rows: list[dict], grid: bool = False) -> None:
@@ -349,8 +384,10 @@ def guide_command(args: argparse.Namespace) -> int:
                              f"unknown estimator {name!r}; available: {', '.join(ESTIMATORS)}")
     started = time.perf_counter()
     trials = args.trials or 8
-    sim = _sim_overrides(args.sim)
-    common = {"estimators": names, "seed": args.seed, "sim_overrides": sim,
+    sim = _overrides(args.sim)
+    rig = _overrides(args.rig, "--rig")
+    _check_overrides(args.seed, args.n, d, names[0], sim, not args.no_compensation, rig)
+    common = {"estimators": names, "seed": args.seed, "sim_overrides": sim, "rig_overrides": rig,
               "compensate": not args.no_compensation, "workers": args.workers,
               "scheduler": args.scheduler}
     cell_trials = args.trials or 5
@@ -364,7 +401,7 @@ def guide_command(args: argparse.Namespace) -> int:
                 for row in guide_bench(tips=tips, n=n, d=spacing, trials=cell_trials, **common):
                     grid.append({"n": n, "d_m": spacing} | row)
     output = {"estimators": rows, "n": args.n, "d_m": d, "trials": trials, "seed": args.seed,
-              "compensation": common["compensate"], "sim_overrides": sim}
+              "compensation": common["compensate"], "sim_overrides": sim, "rig_overrides": rig}
     if args.grid:
         output["grid"] = grid
     output["wall_time_s"] = time.perf_counter() - started
