@@ -17,7 +17,8 @@ def dualtip_detectors():
 
     return {
         "surface": surface.surface, "guide": guide.guide, "full_contact": guide.full_contact,
-        "lift": pickplace.lift, "pulloff": pickplace.pulloff, "detached": pickplace.detached,
+        "lift": pickplace.lift, "pulloff": pickplace.pulloff,
+        "lift_limit": pickplace.lift_limit, "detached": pickplace.detached,
         "transport": pickplace.transport, "placing": pickplace.placing,
         "back": pickplace.back, "descend": pickplace.descend, "placed": pickplace.placed,
         "lost": pickplace.lost, "pushed": push.pushed,

@@ -15,6 +15,7 @@ from dualtip.supervisor.events.jump import JumpDetector
 from dualtip.supervisor.machine.groups import LeafSpec
 from dualtip.supervisor.rig import Reading
 from dualtip.supervisor.tick.context import RunContext
+from dualtip.supervisor.tick.faults import RigFault
 from dualtip.supervisor.tick.signals import NAN, Signals
 
 __all__ = ["Level"]
@@ -94,6 +95,61 @@ def pulloff(spec: LeafSpec, run: RunContext):
         return "pulloff"
 
     return check
+
+
+def lift_limit(spec: LeafSpec, run: RunContext):
+    """AB: the lift cannot go on, and no pull-off came; fail the task at once.
+
+    The nanostage lowers the substrate to lift (SPEC §1); its readback within
+    ``LIMIT_REACH`` of the lower end of its z travel, or more than ``STALL_LAG`` short of
+    its set-point in the lift direction for ``STALL_TIME`` (it no longer follows), leaves
+    the sphere adhering with no more lift to give. Nothing the supervisor can do from here
+    brings the pull-off nearer: the stage travel a pull-off takes is the pull over the
+    chain's stiffness (cantilevers and contacts), which a harder squeeze does not change
+    (docs/method.md §8). Raises ``RigFault`` with the reason (the loop faults and holds:
+    the force ramped off the hand, the stage held), instead of idling to the phase
+    timeout; the task's outcome is ``not lifted``. The travel end counts once the stage has
+    been off it in this visit: after a reset there the operator may lower the sphere back.
+    """
+    low = -0.5 * run.config.stages.nanostage.travel[2]
+    setpoint = run.setpoints["nanostage"]
+    task = run.task
+    behind, armed = [0.0], [False]
+    """s the readback has lagged its set-point by more than STALL_LAG; whether it has been
+    off the travel end in this visit (a reset at the end lets the sphere be lowered back)."""
+
+    def check(reading: Reading, sig: Signals) -> str | None:
+        z = reading.nanostage[2]
+        behind[0] = behind[0] + run.dt if z - setpoint[2] > STALL_LAG else 0.0
+        at_end = z <= low + LIMIT_REACH
+        armed[0] = armed[0] or not at_end
+        if not (at_end and armed[0]) and behind[0] < STALL_TIME:
+            return None
+        task.outcome = "not lifted"
+        below = task.pickup[2] - z if task.pickup else NAN
+        if at_end:
+            where, why = "at the end of its travel", "beyond the lift the travel allows"
+        else:
+            where = f"not following its set-point {setpoint[2] * 1e6:.3f} µm"
+            why = "and the stage gives no more lift"
+        raise RigFault(
+            f"no pull-off within the nanostage's travel: the stage at {z * 1e6:.3f} µm "
+            f"({where}, {below * 1e6:.3f} µm below the pick-up), F_ao − F0 = "
+            f"{(sig.force - sig.grip_offset) * 1e9:.0f} nN: adhesion to the substrate holds "
+            f"sphere {task.task.sphere} {why}; reset, then lower it back, or abort")
+
+    return check
+
+
+LIMIT_REACH = 5e-9
+"""m: a readback this close to the end of the nanostage's travel is at it (its noise
+≈ 0.1 nm; the safety clamps the set-point there)."""
+STALL_LAG = 0.5e-6
+"""m: the closed-loop nanostage settles in ≈ 5 ms, so it trails a 50 nm/tick set-point by
+≈ 0.25 µm at most; twice that behind, it is not following."""
+STALL_TIME = 0.1
+"""s the readback must stay ``STALL_LAG`` behind before the lift is given up (20 settling
+times)."""
 
 
 def detached(spec: LeafSpec, run: RunContext):

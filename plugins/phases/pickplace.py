@@ -46,7 +46,7 @@ PICKPLACE = GroupSpec(
     leaves=(
         _carry("A", "lift sphere {sphere} off the substrate", "lift", *LOST,
                couplings=(("z", "null"),)),
-        _carry("AB", "pulling against adhesion", "pulloff", *LOST),
+        _carry("AB", "pulling against adhesion", "pulloff", *LOST, "lift_limit"),
         _carry("BC", "pull-off", "detached", *LOST),
         _carry("CD", "detached: carry the sphere towards {target}", "transport", *LOST),
         _carry("D", "transport to {target}", "placing", *LOST),
