@@ -39,12 +39,13 @@ def section(radius: float = RADIUS, height: float = H0) -> float:
 
 
 def aligned_world(*, work: float = 0.07, seed: int = 0, offset_y: tuple[float, float] = (0, 0),
-                  sim_overrides: dict | None = None, height: float = H0) -> World:
-    """A sphere at the sample origin and both tips beside it, as after alignII."""
+                  sim_overrides: dict | None = None, height: float = H0,
+                  radius: float = RADIUS) -> World:
+    """A sphere of ``radius`` at the sample origin and both tips beside it, as after alignII."""
     rig, sim = configs(sim_overrides)
-    world = World(rig, sim, [Sphere("s1", [0.0, 0.0, RADIUS], RADIUS, work,
+    world = World(rig, sim, [Sphere("s1", [0.0, 0.0, radius], radius, work,
                                     model=sim.adhesion.model)], seed=seed)
-    reach = section(RADIUS, height) + GAP
+    reach = section(radius, height) + GAP
     world.motorized.position[:] = [-reach, offset_y[0], height]
     world.motorized.setpoint[:] = world.motorized.position
     world.manual.position = [reach, offset_y[1], height]

@@ -15,17 +15,20 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 import numpy as np
+import pytest
 from dualtip.plugins.phases.pickplace import PICKPLACE
 from dualtip.supervisor.registry import build_registry
 from dualtip.supervisor.rig import Reading
 from dualtip.supervisor.tick.context import RunContext, TaskContext
 from dualtip.supervisor.tick.faults import RigFault
 from dualtip.supervisor.tick.signals import Signals
-from pickplace_fixtures import configs
+from pickplace_fixtures import aligned_world, configs
 
 DT = 1e-3
 GRIP = 1.2e-6
 """N: the summed grip the simulated operator squeezes to (F0 ≈ −1.2 µN)."""
+RUNAWAY = 35e-9
+"""m a tick: the stage's speed while Eq. 10's push carries the hand (seed 10: 30–40 nm)."""
 
 
 def ab_leaf() -> tuple[RunContext, list]:
@@ -48,6 +51,58 @@ def first_event(checks, reading: Reading, sig: Signals) -> str | None:
         if event is not None:
             return event
     return None
+
+
+def squeeze_to(world, grip: float) -> None:
+    """Drive Tip II along −x until the summed force reaches ``−grip`` (the operator's grasp)."""
+    x = 0.0
+    while world.force["I"] + world.force["II"] > -grip:
+        x -= 0.25e-9
+        world.piezotube.command(x, 0.0, 0.0)
+        world.step(DT)
+    for _ in range(20):
+        world.step(DT)
+
+
+@pytest.mark.parametrize(("radius", "work"), [
+    pytest.param(2.5e-6, 0.07, id="published-R2.5-W"),
+    pytest.param(3.0e-6, 0.035, id="large-R3.0-W-50%"),
+])
+def test_the_pull_off_is_found_however_small_its_jump(radius, work):
+    """The sim's pull-off is detected within 10 ms and ``z_PO`` latched within 40 nm of
+    the height where it happened, whether the force jumps by most of the pull (the published
+    sphere) or only by ≈ 80 nN (a large weak one: the force stops following the lift)."""
+    world = aligned_world(work=work, seed=2, radius=radius)
+    squeeze_to(world, GRIP)
+    run, checks = ab_leaf()
+    task = run.task
+    task.grip_offset = world.force["I"] + world.force["II"]
+    task.pickup = tuple(world.nanostage.position)
+    sig, rng = Signals(grip_offset=task.grip_offset), np.random.default_rng(4)
+    z, event, truth, jump = task.pickup[2], None, None, 0.0
+    for _ in range(3000):
+        z -= RUNAWAY
+        world.nanostage.command(0.0, 0.0, z)
+        before = world.force["I"] + world.force["II"]
+        world.step(DT)
+        reading = Reading(t=world.t, nanostage=list(world.nanostage.position))
+        if truth is None and world.grip.pulled_off:
+            truth = (world.t, task.pickup[2] - reading.nanostage[2])
+            jump = world.force["I"] + world.force["II"] - before
+        sig.t = world.t
+        sig.force_I = world.force["I"] + rng.normal(0.0, 1e-9)
+        sig.force_II = world.force["II"] + rng.normal(0.0, 1e-9)
+        sig.force = sig.force_I + sig.force_II
+        event = first_event(checks, reading, sig)
+        if event is not None:
+            break
+    assert truth is not None, "the simulated sphere never pulled off"
+    if radius > 2.5e-6:
+        assert jump < run.config.pick_place.pull_off_jump  # the case the jump alone misses
+    assert event == "pulloff"
+    assert 0.0 <= world.t - truth[0] <= 10e-3
+    assert abs(task.pull_off_height - truth[1]) < 40e-9
+    assert task.notes["F_res"] < 0.0  # the slid grip's residual, carried
 
 
 def attached_lift(run, checks, readback):

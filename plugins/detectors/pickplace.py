@@ -50,13 +50,25 @@ def lift(spec: LeafSpec, run: RunContext):
 
 
 def pulloff(spec: LeafSpec, run: RunContext):
-    """AB → BC: ``F_ao`` jumps up; ``z_PO`` is latched (task and signals).
+    """AB → BC: ``F_ao`` jumps up, or stops following the lift; ``z_PO`` is latched (task
+    and signals).
 
     ``z_PO`` is the sphere's height where the pull peaked: the nanostage readback (relative
     to the pick-up position) at the least ``F_ao`` of the samples the jump detector looked
     at. The detection itself comes a few samples after the break, and the handle, freed
     by the break (and thrown up by Eq. 10's push in assist), carries the stage tens of nm
     on meanwhile: the height at detection would latch ``z_PO`` that much late.
+
+    The jump is the pull released less the grip the slide tightens (SPEC §4 (ii)): on a
+    large sphere of low adhesion the slid contacts sit where its section widens fast and
+    the jump shrinks to ≈ 10 % of the pull (bench pyramid seeds 10, 20, 32, 41: 80–130 nN in
+    one sample, the window's earlier sample still falling 30–40 nN), under ``pull_off_jump``.
+    What no pull-off hides is that the force stops following the stage: a sphere still
+    adhering pulls harder with every nm of lift (the compliant chain, ≈ 1.2 N/m in the
+    published trace), a detached one does not. So the pull-off is also detected once the
+    sphere has been lifted ``pull_off_stall`` above the deepest pull (the least ``F_ao``
+    so far, renewed only by a sample ``STALL_MARGIN`` below it: noise never renews it) with
+    no deeper one; ``z_PO`` is that deepest pull's height. The jump, faster, goes first.
 
     A task with a ``transport_height`` ``H`` (m above the pick-up height) gets its transport
     spring here, from the residual force measured at that sample (the jump has happened:
@@ -71,6 +83,9 @@ def pulloff(spec: LeafSpec, run: RunContext):
     jump = JumpDetector(config.pull_off_jump, window)
     span = max(1, window) + jump.confirm + 1
     forces, heights, index = [math.inf] * span, [NAN] * span, [0]
+    stall = config.pull_off_stall
+    deepest = [math.inf, NAN]
+    """The deepest pull so far: F_ao (N) and the sphere's height there (m)."""
     task = run.task
     height = getattr(task.task, "transport_height", None)
     alpha_f = task.couplings.alpha_f_assist
@@ -78,12 +93,19 @@ def pulloff(spec: LeafSpec, run: RunContext):
 
     def check(reading: Reading, sig: Signals) -> str | None:
         i = index[0]
-        forces[i] = sig.force
-        heights[i] = task.pickup[2] - reading.nanostage[2] if task.pickup else sig.tip_z
+        force = sig.force
+        z = task.pickup[2] - reading.nanostage[2] if task.pickup else sig.tip_z
+        forces[i], heights[i] = force, z
         index[0] = (i + 1) % span
-        if not jump(sig.force):
+        if jump(force):
+            z_po = heights[forces.index(min(forces))]
+        elif force < deepest[0] - STALL_MARGIN:
+            deepest[0], deepest[1] = force, z
             return None
-        z_po = heights[forces.index(min(forces))]
+        elif z - deepest[1] >= stall:
+            z_po = deepest[1]
+        else:
+            return None
         task.pull_off_height = sig.pull_off_height = z_po
         residual = sig.force - sig.grip_offset
         task.notes["F_res"] = residual
@@ -95,6 +117,11 @@ def pulloff(spec: LeafSpec, run: RunContext):
         return "pulloff"
 
     return check
+
+
+STALL_MARGIN = 10e-9
+"""N: a sample renews the deepest pull only this far below it, 7 × the summed force's noise
+(≈ 1.4 nN rms); an adhering sphere's pull deepens by it every ≈ 8 nm of lift."""
 
 
 def lift_limit(spec: LeafSpec, run: RunContext):

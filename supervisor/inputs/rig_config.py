@@ -181,6 +181,9 @@ class PickPlace(Model):
     pull_off_jump: Force = Field(gt=0, description="rise of F_ao within the window: pull-off, N")
     pull_off_window: Time = Field(gt=0, le=1.0,
                                   description="span of the pull-off jump (≤ 1 s), s")
+    pull_off_stall: Length = Field(
+        100e-9, gt=0, description="lift past the deepest pull with F_ao no lower: the "
+        "force no longer follows the stage, the pull-off (a jump the slid grip hid), m")
     lost_force: Force = Field(gt=0, description="both |F_I|, |F_II| below this: lost, N")
     detach_margin: Length = Field(gt=0, description="z beyond z_PO: detached / descending, m")
     transport_start: Length = Field(gt=0, description="horizontal travel: transport begun, m")
