@@ -7,6 +7,8 @@ Table III; ``A`` has no feedback yet (``F0`` just acquired: on the substrate the
 assistive law has a negative stiffness, so it only starts once the lift is under way),
 ``F`` stops following the handle and holds the nanostage where the force came back to
 ``F0`` (the automatic vertical stop, automation ``vertical_stop``) and has no feedback.
+``AB`` fails the task at once (``lift_limit``) when the nanostage reaches the end of its
+travel, or stops following, before any pull-off: it never waits there for the timeout.
 A sphere that slips out of the grip in any sub-state — lifted, carried, placed or waiting
 for release — raises ``lost`` (its detector runs before ``placed``: both forces at zero
 would otherwise read as "back at F0"); from there the operator's ``again`` goes back to
