@@ -1,10 +1,14 @@
 """Online detection of the pull-off: a sudden rise of the summed tip force (Table III B–C).
 
 While the sphere is pulled against adhesion the summed force ``F_ao`` falls smoothly; at
-pull-off the sphere leaves the substrate and ``F_ao`` jumps up by most of 2πRW (hundreds
-of nN) within one sample. ``JumpDetector`` compares each sample with the one ``window``
-samples earlier and fires after ``confirm`` consecutive rises above ``jump`` (N): noise
-(≈ 1.4 nN rms on the sum) and the slow fall of the pull cannot reach it.
+pull-off the sphere leaves the substrate and ``F_ao`` jumps up within one sample by the
+pull less what the slid grip takes back (SPEC §4 (ii)): about half of 2πRW on the
+published 2.5 µm sphere, as little as ≈ 10 % (80 nN) on a 3 µm one of low adhesion, where
+the pick-and-place detector also reads the pull-off from the force ceasing to follow the
+lift (``dualtip.plugins.detectors.pickplace.pulloff``). ``JumpDetector`` compares each
+sample with the one ``window`` samples earlier and fires after ``confirm`` consecutive
+rises above ``jump`` (N): noise (≈ 1.4 nN rms on the sum) and the slow fall of the pull
+cannot reach it.
 """
 
 from __future__ import annotations
