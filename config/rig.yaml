@@ -77,7 +77,7 @@ pick_place:                # Table III events (F_ao = F_I + F_II against F0)
   pull_off_jump: 100 nN    # AB → BC: F_ao rises this much within the window
   pull_off_window: 2 ms
   pull_off_stall: 100 nm   # AB → BC also when the lift goes this far past the deepest pull and
-                           # F_ao falls no further (SPEC §4's pull grows 1.1 µN in 0.9 µm: ≈ 120 nN)
+                           # F_ao falls no further (method §4's pull grows 1.1 µN in 0.9 µm: ≈ 120 nN)
   lost_force: 20 nN        # both |F_I|, |F_II| below: the sphere is lost
   detach_margin: 20 nm     # BC → CD above z_PO by this; E → EF below it by this
   transport_start: 0.5 um  # CD → D: horizontal travel since the pull-off
