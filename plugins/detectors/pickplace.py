@@ -15,6 +15,7 @@ from dualtip.supervisor.events.jump import JumpDetector
 from dualtip.supervisor.machine.groups import LeafSpec
 from dualtip.supervisor.rig import Reading
 from dualtip.supervisor.tick.context import RunContext
+from dualtip.supervisor.tick.faults import RigFault
 from dualtip.supervisor.tick.signals import NAN, Signals
 
 __all__ = ["Level"]
@@ -49,13 +50,25 @@ def lift(spec: LeafSpec, run: RunContext):
 
 
 def pulloff(spec: LeafSpec, run: RunContext):
-    """AB → BC: ``F_ao`` jumps up; ``z_PO`` is latched (task and signals).
+    """AB → BC: ``F_ao`` jumps up, or stops following the lift; ``z_PO`` is latched (task
+    and signals).
 
     ``z_PO`` is the sphere's height where the pull peaked: the nanostage readback (relative
     to the pick-up position) at the least ``F_ao`` of the samples the jump detector looked
     at. The detection itself comes a few samples after the break, and the handle, freed
     by the break (and thrown up by Eq. 10's push in assist), carries the stage tens of nm
     on meanwhile: the height at detection would latch ``z_PO`` that much late.
+
+    The jump is the pull released less the grip the slide tightens (SPEC §4 (ii)): on a
+    large sphere of low adhesion the slid contacts sit where its section widens fast and
+    the jump shrinks to ≈ 10 % of the pull (bench pyramid seeds 10, 20, 32, 41: 80–130 nN in
+    one sample, the window's earlier sample still falling 30–40 nN), under ``pull_off_jump``.
+    What no pull-off hides is that the force stops following the stage: a sphere still
+    adhering pulls harder with every nm of lift (the compliant chain, ≈ 1.2 N/m in the
+    published trace), a detached one does not. So the pull-off is also detected once the
+    sphere has been lifted ``pull_off_stall`` above the deepest pull (the least ``F_ao``
+    so far, renewed only by a sample ``STALL_MARGIN`` below it: noise never renews it) with
+    no deeper one; ``z_PO`` is that deepest pull's height. The jump, faster, goes first.
 
     A task with a ``transport_height`` ``H`` (m above the pick-up height) gets its transport
     spring here, from the residual force measured at that sample (the jump has happened:
@@ -70,6 +83,9 @@ def pulloff(spec: LeafSpec, run: RunContext):
     jump = JumpDetector(config.pull_off_jump, window)
     span = max(1, window) + jump.confirm + 1
     forces, heights, index = [math.inf] * span, [NAN] * span, [0]
+    stall = config.pull_off_stall
+    deepest = [math.inf, NAN]
+    """The deepest pull so far: F_ao (N) and the sphere's height there (m)."""
     task = run.task
     height = getattr(task.task, "transport_height", None)
     alpha_f = task.couplings.alpha_f_assist
@@ -77,12 +93,19 @@ def pulloff(spec: LeafSpec, run: RunContext):
 
     def check(reading: Reading, sig: Signals) -> str | None:
         i = index[0]
-        forces[i] = sig.force
-        heights[i] = task.pickup[2] - reading.nanostage[2] if task.pickup else sig.tip_z
+        force = sig.force
+        z = task.pickup[2] - reading.nanostage[2] if task.pickup else sig.tip_z
+        forces[i], heights[i] = force, z
         index[0] = (i + 1) % span
-        if not jump(sig.force):
+        if jump(force):
+            z_po = heights[forces.index(min(forces))]
+        elif force < deepest[0] - STALL_MARGIN:
+            deepest[0], deepest[1] = force, z
             return None
-        z_po = heights[forces.index(min(forces))]
+        elif z - deepest[1] >= stall:
+            z_po = deepest[1]
+        else:
+            return None
         task.pull_off_height = sig.pull_off_height = z_po
         residual = sig.force - sig.grip_offset
         task.notes["F_res"] = residual
@@ -94,6 +117,66 @@ def pulloff(spec: LeafSpec, run: RunContext):
         return "pulloff"
 
     return check
+
+
+STALL_MARGIN = 10e-9
+"""N: a sample renews the deepest pull only this far below it, 7 × the summed force's noise
+(≈ 1.4 nN rms); an adhering sphere's pull deepens by it every ≈ 8 nm of lift."""
+
+
+def lift_limit(spec: LeafSpec, run: RunContext):
+    """AB: the lift cannot go on, and no pull-off came; fail the task at once.
+
+    The nanostage lowers the substrate to lift (SPEC §1); its readback within
+    ``LIMIT_REACH`` of the lower end of its z travel, or more than ``STALL_LAG`` short of
+    its set-point in the lift direction for ``STALL_TIME`` (it no longer follows), leaves
+    the sphere adhering with no more lift to give. Nothing the supervisor can do from here
+    brings the pull-off nearer: the stage travel a pull-off takes is the pull over the
+    chain's stiffness (cantilevers and contacts), which a harder squeeze does not change
+    (docs/method.md §8). Raises ``RigFault`` with the reason (the loop faults and holds:
+    the force ramped off the hand, the stage held), instead of idling to the phase
+    timeout; the task's outcome is ``not lifted``. The travel end counts once the stage has
+    been off it in this visit: after a reset there the operator may lower the sphere back.
+    """
+    low = -0.5 * run.config.stages.nanostage.travel[2]
+    setpoint = run.setpoints["nanostage"]
+    task = run.task
+    behind, armed = [0.0], [False]
+    """s the readback has lagged its set-point by more than STALL_LAG; whether it has been
+    off the travel end in this visit (a reset at the end lets the sphere be lowered back)."""
+
+    def check(reading: Reading, sig: Signals) -> str | None:
+        z = reading.nanostage[2]
+        behind[0] = behind[0] + run.dt if z - setpoint[2] > STALL_LAG else 0.0
+        at_end = z <= low + LIMIT_REACH
+        armed[0] = armed[0] or not at_end
+        if not (at_end and armed[0]) and behind[0] < STALL_TIME:
+            return None
+        task.outcome = "not lifted"
+        below = task.pickup[2] - z if task.pickup else NAN
+        if at_end:
+            where, why = "at the end of its travel", "beyond the lift the travel allows"
+        else:
+            where = f"not following its set-point {setpoint[2] * 1e6:.3f} µm"
+            why = "and the stage gives no more lift"
+        raise RigFault(
+            f"no pull-off within the nanostage's travel: the stage at {z * 1e6:.3f} µm "
+            f"({where}, {below * 1e6:.3f} µm below the pick-up), F_ao − F0 = "
+            f"{(sig.force - sig.grip_offset) * 1e9:.0f} nN: adhesion to the substrate holds "
+            f"sphere {task.task.sphere} {why}; reset, then lower it back, or abort")
+
+    return check
+
+
+LIMIT_REACH = 5e-9
+"""m: a readback this close to the end of the nanostage's travel is at it (its noise
+≈ 0.1 nm; the safety clamps the set-point there)."""
+STALL_LAG = 0.5e-6
+"""m: the closed-loop nanostage settles in ≈ 5 ms, so it trails a 50 nm/tick set-point by
+≈ 0.25 µm at most; twice that behind, it is not following."""
+STALL_TIME = 0.1
+"""s the readback must stay ``STALL_LAG`` behind before the lift is given up (20 settling
+times)."""
 
 
 def detached(spec: LeafSpec, run: RunContext):
