@@ -97,28 +97,33 @@ class Grip:
 
     # -- stepping ---------------------------------------------------------------------------
 
-    def step(self, world, dt: float) -> None:
+    def step(self, world, dt: float, nearest=None) -> bool:
+        """One step: freed tips part, then the grip forms (``nearest``: both tips'
+        ``World.nearest_surfaces`` where things are, when the caller has them) or holds.
+        True when it may have moved a sphere (it held one, or formed)."""
         self.t = world.t
-        self._part(world)
+        if self.parting or self.freed or self.snapped:
+            self._part(world)
         if self.sphere is None:
-            self._form(world)
-        else:
-            self._hold(world)
+            return self._form(world, nearest or world.nearest_surfaces())
+        self._hold(world)
+        return True
 
-    def _form(self, world) -> None:
-        """Both tips pressing one free sphere: the grip forms where the sphere rests.
+    def _form(self, world, nearest) -> bool:
+        """Both tips pressing one free sphere (``nearest``: the tips' gaps and spheres): the
+        grip forms where the sphere rests; True when it formed.
 
         Not on a sphere just placed while the tips part from it; a sphere the tips let go
         of unplaced (lost) may be gripped again while one of them still presses on it
         (e.g. formed by both alignment presses, dropped as Tip II backs off).
         """
-        (gap_I, sphere), (gap_II, other) = (world.nearest_surface(tip) for tip in TIPS)
+        (gap_I, sphere), (gap_II, other) = nearest
         if sphere is None or sphere is not other or sphere.held:
-            return
+            return False
         if sphere in self.parting.values() and not sphere.lost:
-            return
+            return False
         if gap_I > TOUCH_GAP or gap_II > TOUCH_GAP:
-            return
+            return False
         self.parting = {tip: s for tip, s in self.parting.items() if s is not sphere}
         self.freed.clear()
         self.sphere = sphere
@@ -134,6 +139,7 @@ class Grip:
         _, cy, cz = world.sphere_lab(sphere)
         self.offset = (cy - 0.5 * (iy + jy), cz - 0.5 * (iz + jz))
         self._hold(world)
+        return True
 
     def _hold(self, world) -> None:
         """Place the held sphere between the tips and set both tips' forces."""

@@ -28,10 +28,14 @@ class SimHandle:
         return p[0], p[1], p[2]
 
     def apply_force(self, fx: float, fy: float, fz: float) -> None:
-        limit = self._limit
-        self.force[0] = min(max(fx, -limit), limit)
-        self.force[1] = min(max(fy, -limit), limit)
-        self.force[2] = min(max(fz, -limit), limit)
+        limit, force = self._limit, self.force
+        low = -limit  # min(max(f, low), limit) without the calls (NaN passes as there)
+        fx = low if low > fx else fx
+        fy = low if low > fy else fy
+        fz = low if low > fz else fz
+        force[0] = limit if limit < fx else fx
+        force[1] = limit if limit < fy else fy
+        force[2] = limit if limit < fz else fz
 
     def rendered_force(self) -> tuple[float, float, float]:
         """The force the device renders (its own saturation applied), N
@@ -45,11 +49,13 @@ class SimHandle:
         The state stays plain floats even when the hand's force is NumPy scalars, so the
         supervisor's per-tick arithmetic on ``position()`` is float arithmetic.
         """
-        for axis in range(3):
-            a = (float(hand[axis]) + self.force[axis] - self._damping * self.v[axis]) / self._mass
-            v = self.v[axis] + a * dt
-            p = self.p[axis] + v * dt
-            bound = self._workspace[axis]
+        force, damping, mass, workspace = self.force, self._damping, self._mass, self._workspace
+        position, velocity = self.p, self.v
+        for axis in (0, 1, 2):
+            a = (float(hand[axis]) + force[axis] - damping * velocity[axis]) / mass
+            v = velocity[axis] + a * dt
+            p = position[axis] + v * dt
+            bound = workspace[axis]
             if p > bound or p < -bound:
                 p, v = min(max(p, -bound), bound), 0.0
-            self.p[axis], self.v[axis] = p, v
+            position[axis], velocity[axis] = p, v

@@ -21,20 +21,22 @@ class SimRig:
         self._world = world
         self._reading = Reading()
         constants = world.constants
-        self._beta = dict(constants.beta)
-        self._gain = dict(constants.sensitivity)
+        self._beta = (constants.beta["I"], constants.beta["II"])
+        self._gain = (constants.sensitivity["I"], constants.sensitivity["II"])
         self._noise_a = world.sim.tapping.noise
         self._noise_f = world.sim.force_noise
         self.sim_dropout: set[str] = set()
 
     def read(self) -> Reading:
         w, r = self._world, self._reading
-        noise = w.noise.take(4)
+        noise, i = w.noise.span(4)
+        amplitude, force, noise_a, noise_f = w.amplitude, w.force, self._noise_a, self._noise_f
+        (beta_I, beta_II), (gain_I, gain_II) = self._beta, self._gain
         r.t = w.t
-        r.amplitude_I = (w.amplitude["I"] + self._noise_a * noise[0]) / self._beta["I"]
-        r.amplitude_II = (w.amplitude["II"] + self._noise_a * noise[1]) / self._beta["II"]
-        r.deflection_I = (w.force["I"] + self._noise_f * noise[2]) / self._gain["I"]
-        r.deflection_II = (w.force["II"] + self._noise_f * noise[3]) / self._gain["II"]
+        r.amplitude_I = (amplitude["I"] + noise_a * noise[i]) / beta_I
+        r.amplitude_II = (amplitude["II"] + noise_a * noise[i + 1]) / beta_II
+        r.deflection_I = (force["I"] + noise_f * noise[i + 2]) / gain_I
+        r.deflection_II = (force["II"] + noise_f * noise[i + 3]) / gain_II
         if self.sim_dropout:
             for name in self.sim_dropout:
                 setattr(r, name, float("nan"))

@@ -25,7 +25,8 @@ class ClosedLoopStage:
     set-point (m); ``readback_noise`` is the rms noise of the position readback (m).
     """
 
-    __slots__ = ("_noise", "_normals", "_tau", "position", "resolution", "setpoint")
+    __slots__ = ("_alpha", "_dt", "_noise", "_normals", "_tau", "position", "resolution",
+                 "setpoint")
 
     def __init__(self, start, *, resolution: float, settle_time: float, readback_noise: float,
                  noise: BlockNormals):
@@ -33,29 +34,33 @@ class ClosedLoopStage:
         self.setpoint = list(self.position)
         self.resolution = resolution
         self._tau = settle_time / 4.0
+        self._dt = math.nan
+        self._alpha = math.nan
+        """The settling's share per step, ``1 − exp(−dt/τ)``, for the last ``_dt`` (s)."""
         self._noise = readback_noise
         self._normals = noise
 
     def command(self, x: float, y: float, z: float) -> None:
-        step = self.resolution
-        self.setpoint[0] = _quantise(x, step)
-        self.setpoint[1] = _quantise(y, step)
-        self.setpoint[2] = _quantise(z, step)
+        step, setpoint = self.resolution, self.setpoint
+        setpoint[0] = round(x / step) * step  # _quantise, inline: once a tick
+        setpoint[1] = round(y / step) * step
+        setpoint[2] = round(z / step) * step
 
     def step(self, dt: float) -> None:
-        alpha = 1.0 - math.exp(-dt / self._tau)
-        position, setpoint = self.position, self.setpoint
-        for axis in range(3):
-            position[axis] += alpha * (setpoint[axis] - position[axis])
+        if dt != self._dt:
+            self._dt, self._alpha = dt, 1.0 - math.exp(-dt / self._tau)
+        alpha, position, setpoint = self._alpha, self.position, self.setpoint
+        position[0] += alpha * (setpoint[0] - position[0])
+        position[1] += alpha * (setpoint[1] - position[1])
+        position[2] += alpha * (setpoint[2] - position[2])
 
     def readback(self, out: list[float]) -> None:
-        position = self.position
-        if self._noise:
-            sigma = self._noise
-            z = self._normals.take(3)
-            out[0] = position[0] + sigma * z[0]
-            out[1] = position[1] + sigma * z[1]
-            out[2] = position[2] + sigma * z[2]
+        position, sigma = self.position, self._noise
+        if sigma:
+            z, i = self._normals.span(3)
+            out[0] = position[0] + sigma * z[i]
+            out[1] = position[1] + sigma * z[i + 1]
+            out[2] = position[2] + sigma * z[i + 2]
         else:
             out[0], out[1], out[2] = position[0] + 0.0, position[1] + 0.0, position[2] + 0.0
 
@@ -93,12 +98,18 @@ class Piezotube:
 
     def step(self, dt: float) -> None:
         half, width, gain = self._half, self._width, self._gain
-        for axis in range(3):
-            command = self.command_xyz[axis]
-            play = min(max(self._play[axis], command - half), command + half)
-            self._play[axis] = play
-            self.creep[axis] += self._drift[axis] * dt
-            self.position[axis] = gain * (command + width * (play - command)) + self.creep[axis]
+        commands, plays, creep, drift = self.command_xyz, self._play, self.creep, self._drift
+        position = self.position
+        for axis in (0, 1, 2):
+            command = commands[axis]
+            play, low, high = plays[axis], command - half, command + half
+            if low > play:  # min(max(play, low), high), without the calls
+                play = low
+            if high < play:
+                play = high
+            plays[axis] = play
+            creep[axis] += drift[axis] * dt
+            position[axis] = gain * (command + width * (play - command)) + creep[axis]
 
 
 class ManualStage:

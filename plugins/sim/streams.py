@@ -52,10 +52,17 @@ class BlockNormals:
 
     def take(self, n: int) -> list[float]:
         """The next ``n`` standard normal values (a new list)."""
+        block, start = self.span(n)
+        return block[start:start + n]
+
+    def span(self, n: int) -> tuple[list[float], int]:
+        """The next ``n`` standard normal values as ``block[start:start + n]`` of the
+        returned ``(block, start)``, without copying them (the hot path indexes ``block``).
+        ``block`` is never changed afterwards: a new block is a new list."""
         start = self._next
         end = start + n
         if end > len(self._block):
             self._block = self._block[start:] + self._rng.standard_normal(self.BLOCK).tolist()
             start, end = 0, n
         self._next = end
-        return self._block[start:end]
+        return self._block, start

@@ -28,7 +28,7 @@ __all__ = ["AmplitudeCurve"]
 class AmplitudeCurve:
     """``A(g)`` (m) of the module's docstring; ``tapping`` is ``SimConfig.tapping``."""
 
-    __slots__ = ("_bend", "_free", "_knee", "_onset", "_residual")
+    __slots__ = ("_bend", "_beyond", "_free", "_knee", "_onset", "_residual")
 
     def __init__(self, tapping):
         self._free = tapping.free_amplitude
@@ -37,8 +37,14 @@ class AmplitudeCurve:
         self._onset = tapping.onset
         rise = (tapping.touch_amplitude - tapping.residual) / tapping.bend
         self._knee = -tapping.bend * math.log(math.expm1(rise))
+        self._beyond = self._knee + (self._free - self._residual) + 2.0 * self._onset
+        """m: a gap from which ``A`` is ``A0`` exactly, found without the logarithms: there
+        ``u ≥ A_r + g − g_k ≥ A0 + 2w`` (the softplus lies above its asymptote), so the
+        formula's soft minimum returns ``A0``; the margin ``w`` dwarfs any rounding."""
 
     def __call__(self, gap: float) -> float:
+        if gap >= self._beyond:
+            return self._free
         x = (gap - self._knee) / self._bend
         u = self._residual + self._bend * (x + math.log1p(math.exp(-x)) if x > 0.0
                                            else math.log1p(math.exp(x)))

@@ -97,6 +97,8 @@ class World:
             rng=self.rng,
         )
         self.drift = [0.0, 0.0, 0.0]
+        self._walk = (math.nan, 0.0)
+        """(dt s, the sample drift's random-walk step for it, m): ``sample_drift·√dt``."""
         self.amplitude = {"I": sim.tapping.free_amplitude, "II": sim.tapping.free_amplitude}
         self.force = {"I": 0.0, "II": 0.0}
         self.pressing: dict[str, Sphere] = {}
@@ -142,6 +144,27 @@ class World:
                 return sphere
         raise KeyError(sphere_id)
 
+    def nearest_surfaces(self) -> tuple[tuple[float, Sphere | None],
+                                        tuple[float, Sphere | None]]:
+        """``nearest_surface`` of Tip I and of Tip II, in one pass over the spheres (the same
+        arithmetic as two calls)."""
+        n, d = self.nanostage.position, self.drift
+        ox, oy, oz = n[0] + d[0], n[1] + d[1], n[2] + d[2]
+        p, m, q = self.motorized.position, self.manual.position, self.piezotube.position
+        x1, y1, z1 = p[0] - ox, p[1] - oy, p[2] - oz
+        x2, y2, z2 = m[0] + q[0] - ox, m[1] + q[1] - oy, m[2] + q[2] - oz
+        gap1, near1, gap2, near2, sqrt = z1, None, z2, None, math.sqrt
+        for sphere in self.spheres:
+            c, radius = sphere.centre, sphere.radius
+            cx, cy, cz = c[0], c[1], c[2]
+            g = sqrt((x1 - cx) ** 2 + (y1 - cy) ** 2 + (z1 - cz) ** 2) - radius
+            if g < gap1:
+                gap1, near1 = g, sphere
+            g = sqrt((x2 - cx) ** 2 + (y2 - cy) ** 2 + (z2 - cz) ** 2) - radius
+            if g < gap2:
+                gap2, near2 = g, sphere
+        return (gap1, near1), (gap2, near2)
+
     def nearest_surface(self, name: str) -> tuple[float, Sphere | None]:
         """Gap from a tip to the nearest surface (m) and the sphere it belongs to, if any."""
         n, d = self.nanostage.position, self.drift
@@ -181,40 +204,59 @@ class World:
     # -- dynamics -----------------------------------------------------------------------
 
     def step(self, dt: float) -> None:
-        """Advance the world by ``dt`` seconds."""
+        """Advance the world by ``dt`` seconds.
+
+        Each tip's nearest surface is found once a step: the grip's forming test and the
+        tapping share it, unless the grip (holding, forming) or the first tip's push may have
+        moved a sphere in between (then it is found again where things are now).
+        """
         self.t += dt
         self.nanostage.step(dt)
         self.motorized.step(dt)
         self.piezotube.step(dt)
-        walk = self.sim.sample_drift * math.sqrt(dt)
+        walk_dt, walk = self._walk
+        if dt != walk_dt:
+            walk = self.sim.sample_drift * math.sqrt(dt)
+            self._walk = (dt, walk)
         if walk:
-            z, drift = self.noise.take(3), self.drift
-            drift[0] += walk * z[0]
-            drift[1] += walk * z[1]
-            drift[2] += walk * z[2]
-        if self.grip is not None:
-            self.grip.step(self, dt)
-        for name in TIPS:
-            self._tap(name, dt)
+            z, i = self.noise.span(3)
+            drift = self.drift
+            drift[0] += walk * z[i]
+            drift[1] += walk * z[i + 1]
+            drift[2] += walk * z[i + 2]
+        grip, near = self.grip, None
+        if grip is not None:
+            if grip.sphere is None:
+                near = self.nearest_surfaces()
+                if grip.step(self, dt, near):
+                    near = None
+            else:
+                grip.step(self, dt)
+        if self._tap("I", near[0] if near is not None else self.nearest_surface("I")):
+            near = None
+        self._tap("II", near[1] if near is not None else self.nearest_surface("II"))
         for fault in self.faults:
             fault.apply(self)
 
-    def _tap(self, name: str, dt: float) -> None:
-        """Tapping amplitude of one tip, and the push it gives a sphere it presses on.
+    def _tap(self, name: str, nearest: tuple[float, Sphere | None]) -> bool:
+        """Tapping amplitude of one tip, and the push it gives a sphere it presses on;
+        ``nearest`` is the tip's ``nearest_surface``. True when it pushed a sphere.
 
         A contact with a free sphere begins when the tip first presses on it (gap < 0) and
         ends once the tip is ``TOUCH_GAP`` off; each new contact nudges the sphere away by
         ``tapping.tap_nudge``.
         """
-        gap, sphere = self.nearest_surface(name)
+        gap, sphere = nearest
         self.amplitude[name] = self.curve(gap)
         if sphere is None or gap > TOUCH_GAP:
             self.pressing.pop(name, None)
-        if self.grip is not None and self.grip.holds(name):
-            return
+        grip = self.grip
+        if grip is not None and (grip.sphere is not None or name in grip.parting
+                                 or name in grip.snapped):  # grip.holds(name), inline
+            return False
         if sphere is None:
             self.force[name] = self.constants.stiffness[name] * max(0.0, -gap)
-            return
+            return False
         self.force[name] = 0.0
         if gap < 0.0 and not sphere.held:
             nudge = 0.0
@@ -222,6 +264,8 @@ class World:
                 self.pressing[name] = sphere
                 nudge = self.sim.tapping.tap_nudge
             self._push(sphere, name, -gap, nudge)
+            return True
+        return False
 
     def _push(self, sphere: Sphere, name: str, press: float, nudge: float) -> None:
         """Roll a free sphere a tip presses on along the horizontal contact normal.

@@ -149,10 +149,11 @@ class SimOperator:
             self._behaviour.start(self)
         if self._started:
             self._behaviour.step(self, dt)
-        p, v = self.handle.p, self.handle.v
-        k, b = self.habits.stiffness, self.habits.damping
-        hand = [k * (self.intent[i] - p[i]) - b * v[i] for i in range(3)]
-        self.handle.step(dt, hand)
+        handle, habits, intent = self.handle, self.habits, self.intent
+        p, v = handle.p, handle.v
+        k, b = habits.stiffness, habits.damping
+        handle.step(dt, (k * (intent[0] - p[0]) - b * v[0], k * (intent[1] - p[1]) - b * v[1],
+                         k * (intent[2] - p[2]) - b * v[2]))
 
     def move_towards(self, target, dt: float, speed: float | None = None) -> bool:
         """Slide the intent towards ``target`` at the hand's speed; True once there."""
