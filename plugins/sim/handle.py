@@ -52,8 +52,8 @@ class SimHandle:
         force, damping, mass, workspace = self.force, self._damping, self._mass, self._workspace
         position, velocity = self.p, self.v
         for axis in (0, 1, 2):
-            a = (float(hand[axis]) + force[axis] - damping * velocity[axis]) / mass
-            v = velocity[axis] + a * dt
+            v = velocity[axis]
+            v += (float(hand[axis]) + force[axis] - damping * v) / mass * dt
             p = position[axis] + v * dt
             bound = workspace[axis]
             if p > bound or p < -bound:

@@ -26,10 +26,16 @@ class SimRig:
         self._noise_a = world.sim.tapping.noise
         self._noise_f = world.sim.force_noise
         self.sim_dropout: set[str] = set()
+        sigmas = (world.nanostage.readback_noise, world.motorized.readback_noise)
+        self._readback_sigmas = sigmas if all(sigmas) else None
+        """Both stages' readback noise (m) when both have some: ``read`` then takes the
+        tick's ten normals at once, in the order the photodiodes and the stages' own
+        ``readback`` take them."""
 
     def read(self) -> Reading:
         w, r = self._world, self._reading
-        noise, i = w.noise.span(4)
+        sigmas = self._readback_sigmas
+        noise, i = w.noise.span(4 if sigmas is None else 10)
         amplitude, force, noise_a, noise_f = w.amplitude, w.force, self._noise_a, self._noise_f
         (beta_I, beta_II), (gain_I, gain_II) = self._beta, self._gain
         r.t = w.t
@@ -40,8 +46,18 @@ class SimRig:
         if self.sim_dropout:
             for name in self.sim_dropout:
                 setattr(r, name, float("nan"))
-        w.nanostage.readback(r.nanostage)
-        w.motorized.readback(r.motorized)
+        if sigmas is None:
+            w.nanostage.readback(r.nanostage)
+            w.motorized.readback(r.motorized)
+            return r
+        sigma, p, out = sigmas[0], w.nanostage.position, r.nanostage
+        out[0] = p[0] + sigma * noise[i + 4]  # ClosedLoopStage.readback, inline
+        out[1] = p[1] + sigma * noise[i + 5]
+        out[2] = p[2] + sigma * noise[i + 6]
+        sigma, p, out = sigmas[1], w.motorized.position, r.motorized
+        out[0] = p[0] + sigma * noise[i + 7]
+        out[1] = p[1] + sigma * noise[i + 8]
+        out[2] = p[2] + sigma * noise[i + 9]
         return r
 
     def move(self, actuator: str, x: float, y: float, z: float) -> None:

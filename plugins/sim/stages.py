@@ -54,6 +54,11 @@ class ClosedLoopStage:
         position[1] += alpha * (setpoint[1] - position[1])
         position[2] += alpha * (setpoint[2] - position[2])
 
+    @property
+    def readback_noise(self) -> float:
+        """The rms noise of the position readback, m."""
+        return self._noise
+
     def readback(self, out: list[float]) -> None:
         position, sigma = self.position, self._noise
         if sigma:
@@ -98,18 +103,23 @@ class Piezotube:
 
     def step(self, dt: float) -> None:
         half, width, gain = self._half, self._width, self._gain
-        commands, plays, creep, drift = self.command_xyz, self._play, self.creep, self._drift
+        (x, y, z), plays, creep, drift = self.command_xyz, self._play, self.creep, self._drift
         position = self.position
-        for axis in (0, 1, 2):
-            command = commands[axis]
-            play, low, high = plays[axis], command - half, command + half
-            if low > play:  # min(max(play, low), high), without the calls
-                play = low
-            if high < play:
-                play = high
-            plays[axis] = play
-            creep[axis] += drift[axis] * dt
-            position[axis] = gain * (command + width * (play - command)) + creep[axis]
+        # per axis: play = min(max(play, command − half), command + half), without the calls
+        px, py, pz = plays
+        px = x - half if x - half > px else px
+        py = y - half if y - half > py else py
+        pz = z - half if z - half > pz else pz
+        px = x + half if x + half < px else px
+        py = y + half if y + half < py else py
+        pz = z + half if z + half < pz else pz
+        plays[0], plays[1], plays[2] = px, py, pz
+        creep[0] += drift[0] * dt
+        creep[1] += drift[1] * dt
+        creep[2] += drift[2] * dt
+        position[0] = gain * (x + width * (px - x)) + creep[0]
+        position[1] = gain * (y + width * (py - y)) + creep[1]
+        position[2] = gain * (z + width * (pz - z)) + creep[2]
 
 
 class ManualStage:
