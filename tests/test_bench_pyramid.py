@@ -28,7 +28,7 @@ ROOT = Path(__file__).resolve().parent.parent
 SEEDS = (0, 1, 3, 4, 6)
 """Seeds whose pyramids can be planned."""
 FIELDS = {"success_rate", "trials", "failures", "per_sphere_sim_time_median_s",
-          "sim_time_median_s", "wall_time_median_s", "rtf", "rtf_median",
+          "sim_time_median_s", "wall_time_median_s", "rtf", "rtf_median", "rtf_cpu",
           "placement_error_median_nm", "placement_error_p95_nm",
           "placement_error_median_nm_per_sphere", "feedback"}
 
@@ -130,10 +130,10 @@ def test_one_bench_trial_prints_every_field(capsys):
     assert 0 <= result["placement_error_median_nm"] <= result["placement_error_p95_nm"]
 
 
-def _trial(seed, ok, sim, wall, errors, times=None):
+def _trial(seed, ok, sim, wall, errors, times=None, cpu=None):
     return {"seed": seed, "ok": ok, "planned": True, "reason": None if ok else "s4 lost",
             "sim_time_s": sim, "wall_time_s": wall, "errors_nm": errors,
-            "task_times_s": times or {}}
+            "task_times_s": times or {}} | ({} if cpu is None else {"cpu_time_s": cpu})
 
 
 def test_the_figures_of_known_trials():
@@ -155,3 +155,11 @@ def test_the_figures_of_known_trials():
                                                              "s3": None, "s4": None}
     assert result["per_sphere_sim_time_median_s"] == {"s1": 15.0, "s2": 20.0, "s3": None,
                                                       "s4": None}
+
+
+def test_rtf_by_cpu_is_total_simulated_over_total_cpu_time_of_every_run_trial():
+    trials = [_trial(1, True, 30.0, 3.0, {}, cpu=1.0), _trial(2, True, 50.0, 9.0, {}, cpu=1.5),
+              {"seed": 3, "ok": False, "planned": False, "reason": "unplannable: s4"}]
+    assert summarise_trials(trials, "assist")["rtf_cpu"] == 80.0 / 2.5
+    trials[1].pop("cpu_time_s")
+    assert summarise_trials(trials, "assist")["rtf_cpu"] is None, "a run trial without CPU time"

@@ -36,8 +36,10 @@ the simulator's truth judges it (a relative target resolved from where the other
 truly are). Reported: ``success_rate``,
 ``failures`` (seed, reason), per-sphere median simulated time of its task (first event of
 the task to the first event after it), median simulated and wall time per trial, ``rtf``
-(total simulated / total wall time; ``rtf_median`` per trial), placement errors (x–y, nm:
-median over all spheres of all run trials, p95, per sphere).
+(total simulated / total wall time; ``rtf_median`` per trial), ``rtf_cpu`` (total simulated
+/ total process CPU time of the runs' loops: what the simulator and the supervisor cost,
+whatever else the machine runs), placement errors (x–y, nm: median over all spheres of all
+run trials, p95, per sphere).
 """
 
 from __future__ import annotations
@@ -46,6 +48,7 @@ import argparse
 import json
 import math
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -248,7 +251,9 @@ def run_trial(seed: int, feedback: str, workdir: Path | None = None,
     except InputError as error:
         return {"seed": seed, "ok": False, "planned": False, "reason": f"invalid: {error}"}
     with (progress or Progress(False)).watch(run, f"seed {seed}"):
+        cpu = time.process_time()
         run.loop.run()
+        cpu = time.process_time() - cpu
     summary = summarise(run)
     errors = {t["sphere"]: t["error_nm"] for t in summary["tasks"]
               if t.get("error_nm") is not None}
@@ -266,7 +271,7 @@ def run_trial(seed: int, feedback: str, workdir: Path | None = None,
     return {"seed": seed, "ok": summary["ok"] and not reason, "planned": True,
             "reason": "; ".join(reason) or None, "ending": end,
             "sim_time_s": summary["sim_time_s"], "wall_time_s": summary["wall_time_s"],
-            "task_times_s": _task_times(run.events, summary["sim_time_s"]),
+            "cpu_time_s": cpu, "task_times_s": _task_times(run.events, summary["sim_time_s"]),
             "errors_nm": errors}
 
 
@@ -295,6 +300,8 @@ def summarise_trials(trials: list[dict], feedback: str) -> dict:
     errors = np.array([e for t in run for e in t["errors_nm"].values()])
     sim_total = sum(t["sim_time_s"] for t in run)
     wall_total = sum(t["wall_time_s"] for t in run)
+    cpu = [t["cpu_time_s"] for t in run if t.get("cpu_time_s") is not None]
+    cpu_total = sum(cpu) if len(cpu) == len(run) else 0.0
     return {
         "feedback": feedback,
         "trials": len(trials),
@@ -310,6 +317,7 @@ def summarise_trials(trials: list[dict], feedback: str) -> dict:
         "rtf": sim_total / wall_total if wall_total > 0 else None,
         "rtf_median": _median([t["sim_time_s"] / t["wall_time_s"] for t in run
                                if t["wall_time_s"] > 0]),
+        "rtf_cpu": sim_total / cpu_total if cpu_total > 0 else None,
         "placement_error_median_nm": _median(errors),
         "placement_error_p95_nm": float(np.percentile(errors, 95)) if len(errors) else None,
         "placement_error_median_nm_per_sphere": {
@@ -429,7 +437,8 @@ def _print_table(result: dict) -> None:
           f"±{result['map_error_m']['radius'] * 1e6:.2g} µm), calibration spread "
           f"{result['calibration_spread']:.2g}")
     print(f"{result['feedback']}: success {result['success_rate']:.2f} over "
-          f"{result['trials']} trials, rtf {result['rtf'] or 0:.1f}, simulated "
+          f"{result['trials']} trials, rtf {result['rtf'] or 0:.1f} (by CPU "
+          f"{result['rtf_cpu'] or 0:.1f}), simulated "
           f"{result['sim_time_median_s'] or 0:.1f} s, wall {result['wall_time_median_s'] or 0:.2f}"
           f" s per trial (median)")
     print(f"{'sphere':>6} {'t_sim s':>8} {'error nm':>9}")
