@@ -145,7 +145,7 @@ class Grip:
         """Place the held sphere between the tips and set both tips' forces."""
         sphere, grip = self.sphere, self.sim.grip
         radius = sphere.radius
-        (ix, iy, iz), (jx, jy, jz) = world.tip("I"), world.tip("II")
+        (ix, iy, iz), (jx, jy, jz) = world.tips()
         ox, oy, oz = world.sample_offset()
         placed = self.attached and self.pulled_off
         if placed:

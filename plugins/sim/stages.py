@@ -80,8 +80,8 @@ class Piezotube:
     exact). Creep moves the tube at ``drift`` (m/s) in a random direction fixed per run.
     """
 
-    __slots__ = ("_drift", "_gain", "_half", "_play", "_width", "command_xyz", "creep",
-                 "frozen", "position")
+    __slots__ = ("_drift", "_gain", "_half", "_lag", "_play", "_width", "command_xyz",
+                 "creep", "frozen", "position")
 
     def __init__(self, *, width: float, span: float, drift: float, rng: np.random.Generator,
                  gain: float = 1.0):
@@ -89,6 +89,9 @@ class Piezotube:
         self._play = [0.0, 0.0, 0.0]
         self.position = [0.0, 0.0, 0.0]
         self.creep = [0.0, 0.0, 0.0]
+        self._lag: tuple | None = None
+        """(command, the tube's position without creep) of the last step, per axis: an
+        unchanged command leaves the play where it is, so only the creep moves the tube."""
         self._half = span / 2.0
         self._width = width
         self._gain = gain
@@ -102,9 +105,22 @@ class Piezotube:
             self.command_xyz[0], self.command_xyz[1], self.command_xyz[2] = x, y, z
 
     def step(self, dt: float) -> None:
-        half, width, gain = self._half, self._width, self._gain
-        (x, y, z), plays, creep, drift = self.command_xyz, self._play, self.creep, self._drift
+        (x, y, z), creep, drift = self.command_xyz, self.creep, self._drift
+        creep[0] += drift[0] * dt
+        creep[1] += drift[1] * dt
+        creep[2] += drift[2] * dt
+        lag = self._lag
+        if lag is None or lag[0] != x or lag[1] != y or lag[2] != z:
+            lag = self._lag = self._follow(x, y, z)
         position = self.position
+        position[0] = lag[3] + creep[0]
+        position[1] = lag[4] + creep[1]
+        position[2] = lag[5] + creep[2]
+
+    def _follow(self, x: float, y: float, z: float) -> tuple:
+        """Move the play to a new command: the command and the tube's position without
+        creep, per axis (``gain·(command + width·(play − command))``, m)."""
+        half, width, gain, plays = self._half, self._width, self._gain, self._play
         # per axis: play = min(max(play, command − half), command + half), without the calls
         px, py, pz = plays
         px = x - half if x - half > px else px
@@ -114,12 +130,8 @@ class Piezotube:
         py = y + half if y + half < py else py
         pz = z + half if z + half < pz else pz
         plays[0], plays[1], plays[2] = px, py, pz
-        creep[0] += drift[0] * dt
-        creep[1] += drift[1] * dt
-        creep[2] += drift[2] * dt
-        position[0] = gain * (x + width * (px - x)) + creep[0]
-        position[1] = gain * (y + width * (py - y)) + creep[1]
-        position[2] = gain * (z + width * (pz - z)) + creep[2]
+        return (x, y, z, gain * (x + width * (px - x)), gain * (y + width * (py - y)),
+                gain * (z + width * (pz - z)))
 
 
 class ManualStage:

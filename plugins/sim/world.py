@@ -127,6 +127,11 @@ class World:
         m, q = self.manual.position, self.piezotube.position
         return m[0] + q[0], m[1] + q[1], m[2] + q[2]
 
+    def tips(self) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+        """Lab positions of both tip apices (``tip("I")``, ``tip("II")``), m."""
+        p, m, q = self.motorized.position, self.manual.position, self.piezotube.position
+        return (p[0], p[1], p[2]), (m[0] + q[0], m[1] + q[1], m[2] + q[2])
+
     def tip_in_sample(self, name: str) -> tuple[float, float, float]:
         """Tip apex in the sample frame, m."""
         tx, ty, tz = self.tip(name)
@@ -206,9 +211,10 @@ class World:
     def step(self, dt: float) -> None:
         """Advance the world by ``dt`` seconds.
 
-        Each tip's nearest surface is found once a step: the grip's forming test and the
-        tapping share it, unless the grip (holding, forming) or the first tip's push may have
-        moved a sphere in between (then it is found again where things are now).
+        Each tip's nearest surface is found once a step, both tips in one pass: the grip's
+        forming test and the tapping share it, unless the grip (holding, forming) or Tip I's
+        push may have moved a sphere in between (then it is found again where things are
+        now).
         """
         self.t += dt
         self.nanostage.step(dt)
@@ -232,6 +238,8 @@ class World:
                     near = None
             else:
                 grip.step(self, dt)
+            if near is None and grip.holds("I"):  # Tip I's tap will push nothing
+                near = self.nearest_surfaces()
         if self._tap("I", near[0] if near is not None else self.nearest_surface("I")):
             near = None
         self._tap("II", near[1] if near is not None else self.nearest_surface("II"))
