@@ -3,9 +3,16 @@ evaluated; plain numbers are SI; every value finite; reading is linear in the te
 
 import math
 import time
+from pathlib import Path
 
 import pytest
+from dualtip.plugins.sim.config import SimConfig
+from dualtip.supervisor.inputs import units
+from dualtip.supervisor.inputs.rig_config import load_model
 from dualtip.supervisor.inputs.units import parse_quantity
+from dualtip.supervisor.run import RunOptions, load_checked
+
+ROOT = Path(__file__).resolve().parents[1]
 
 HUGE = "1" + "0" * 400
 
@@ -64,3 +71,26 @@ def test_a_megabyte_of_text_is_read_in_linear_time(text):
     with pytest.raises(ValueError):
         parse_quantity(text, "m")
     assert time.perf_counter() - started < 0.5
+
+
+@pytest.mark.parametrize("unit", sorted(units.PINT_FACTORS))
+def test_the_known_factors_are_pints_bit_for_bit(unit):
+    for text, factor in units.PINT_FACTORS[unit].items():
+        assert units.pint_factor(units._unit_terms(text), unit).hex() == factor.hex(), text
+
+
+def test_the_shipped_configuration_and_protocols_read_without_a_unit_registry(monkeypatch):
+    def no_registry():
+        raise AssertionError("pint's registry was built")
+
+    monkeypatch.setattr(units, "_registry", no_registry)
+    units._factor.cache_clear()
+    try:
+        for protocol in ("pyramid.yaml", "pick_place.yaml"):
+            load_checked(RunOptions(protocol=ROOT / "protocols" / protocol))
+        load_model(SimConfig, ROOT / "config" / "sim.yaml")
+        assert parse_quantity("2.5 µm", "m") == pytest.approx(2.5e-6)
+        with pytest.raises(AssertionError, match="registry"):
+            parse_quantity("3 furlong", "m")  # beyond the table: pint converts it
+    finally:
+        units._factor.cache_clear()

@@ -9,6 +9,10 @@ linear in the text. **A number without a unit is in SI**: a YAML number (``2.5``
 text holding only a number (``12e-6``, which YAML 1.1 reads as a string), so
 ``radius: 2.5`` is 2.5 m. pint only converts each unit name to its SI factor; the result
 must be a finite number. The rest of the code sees plain floats in SI (m, N, s, V).
+
+pint's registry costs ≈ 0.4 s of CPU to build, once a process; the units the shipped
+configuration and protocols write are taken from ``PINT_FACTORS`` (pint's own factors for
+them, checked against pint by tests/test_units.py), so a run of those builds no registry.
 """
 
 from __future__ import annotations
@@ -54,6 +58,31 @@ def _shown(text: str) -> str:
     return f"{text[:_SHOWN]!r}… ({len(text)} characters)"
 
 
+PINT_FACTORS: dict[str, dict[str, float]] = {
+    "m": {"m": 1.0, "mm": 0.001, "um": 1e-06, "nm": 1e-09, "pm": 1e-12},
+    "m/s": {"m/s": 1.0, "mm/s": 0.001, "um/s": 1e-06, "nm/s": 1e-09},
+    "m/s^0.5": {"m/s^0.5": 1.0, "um/s^0.5": 1e-06, "nm/s^0.5": 1e-09},
+    "N": {"N": 1.0, "mN": 0.001, "uN": 1e-06, "nN": 1e-09, "pN": 1e-12},
+    "s": {"s": 1.0, "ms": 0.001, "us": 1e-06},
+    "Hz": {"Hz": 1.0, "kHz": 1000.0},
+    "N/m": {"N/m": 1.0},
+    "N*s/m": {"N*s/m": 1.0},
+    "J/m^2": {"J/m^2": 1.0},
+    "kg": {"kg": 1.0, "g": 0.001},
+    "m/V": {"m/V": 1.0, "um/V": 1e-06, "nm/V": 1e-09},
+    "V": {"V": 1.0, "mV": 0.001},
+    "rad": {"rad": 1.0, "deg": 0.017453292519943295},
+}
+"""SI unit → the unit texts written in it → pint's SI factor of that text (bit for bit)."""
+
+
+@cache
+def _known() -> dict[tuple[tuple[tuple[str, float], ...], str], float]:
+    """``PINT_FACTORS`` by the ``_factor`` arguments each of its texts reads as."""
+    return {(_unit_terms(text), unit): factor
+            for unit, row in PINT_FACTORS.items() for text, factor in row.items()}
+
+
 @cache
 def _registry():
     """pint's registry. pint probes for scipy when imported (for wrappers dualtip never
@@ -95,6 +124,12 @@ def _unit_terms(text: str) -> tuple[tuple[str, float], ...] | None:
 def _factor(terms: tuple[tuple[str, float], ...], unit: str) -> float:
     """SI factor of the unit ``terms`` into ``unit``; raises ``LookupError`` for an unknown
     name and ``ArithmeticError`` for a wrong dimension."""
+    known = _known().get((terms, unit))
+    return known if known is not None else pint_factor(terms, unit)
+
+
+def pint_factor(terms: tuple[tuple[str, float], ...], unit: str) -> float:
+    """``_factor`` as pint gives it (the registry built on first use)."""
     ureg = _registry()
     import pint
 
