@@ -31,6 +31,11 @@ from dualtip.supervisor.inputs.rig_config import RigConfig
 __all__ = ["PULL_OFF", "Sphere", "World"]
 
 TIPS = ("I", "II")
+FAR = 1e-12
+"""m: a sphere whose centre lies further than ``gap + radius + FAR`` from a tip along x
+cannot be nearer than ``gap`` (its distance is at least that offset): ``nearest_surface``
+skips its distance. ``FAR`` dwarfs the rounding of the comparison (≈ 1e-21 m at these
+sizes), so the skipped sphere's gap, computed, would not have been below ``gap`` either."""
 
 
 PULL_OFF = {"dmt": 2.0, "jkr": 1.5}
@@ -162,12 +167,16 @@ class World:
         for sphere in self.spheres:
             c, radius = sphere.centre, sphere.radius
             cx, cy, cz = c[0], c[1], c[2]
-            g = sqrt((x1 - cx) ** 2 + (y1 - cy) ** 2 + (z1 - cz) ** 2) - radius
-            if g < gap1:
-                gap1, near1 = g, sphere
-            g = sqrt((x2 - cx) ** 2 + (y2 - cy) ** 2 + (z2 - cz) ** 2) - radius
-            if g < gap2:
-                gap2, near2 = g, sphere
+            dx = x1 - cx
+            if not abs(dx) - radius > gap1 + FAR:
+                g = sqrt(dx ** 2 + (y1 - cy) ** 2 + (z1 - cz) ** 2) - radius
+                if g < gap1:
+                    gap1, near1 = g, sphere
+            dx = x2 - cx
+            if not abs(dx) - radius > gap2 + FAR:
+                g = sqrt(dx ** 2 + (y2 - cy) ** 2 + (z2 - cz) ** 2) - radius
+                if g < gap2:
+                    gap2, near2 = g, sphere
         return (gap1, near1), (gap2, near2)
 
     def nearest_surface(self, name: str) -> tuple[float, Sphere | None]:
@@ -182,8 +191,11 @@ class World:
         x, y, z = tx - (n[0] + d[0]), ty - (n[1] + d[1]), tz - (n[2] + d[2])
         gap, nearest, sqrt = z, None, math.sqrt
         for sphere in self.spheres:
-            c = sphere.centre
-            g = sqrt((x - c[0]) ** 2 + (y - c[1]) ** 2 + (z - c[2]) ** 2) - sphere.radius
+            c, radius = sphere.centre, sphere.radius
+            dx = x - c[0]
+            if abs(dx) - radius > gap + FAR:  # too far along x to be nearer (``FAR``)
+                continue
+            g = sqrt(dx ** 2 + (y - c[1]) ** 2 + (z - c[2]) ** 2) - radius
             if g < gap:
                 gap, nearest = g, sphere
         return gap, nearest
