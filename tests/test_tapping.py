@@ -87,3 +87,12 @@ def test_pairwise_gaps_of_a_stroke_give_distinct_amplitudes(curve):
     than 10 × the 2 nm noise."""
     amplitudes = [curve(g) for g in np.arange(0.0, 0.35e-6, 50 * NM)]
     assert all(b - a > 20 * NM for a, b in itertools.pairwise(amplitudes))
+
+
+def test_the_free_shortcut_gives_exactly_what_the_formula_gives(sim_config):
+    fast, formula = AmplitudeCurve(sim_config.tapping), AmplitudeCurve(sim_config.tapping)
+    formula._beyond = np.inf  # always through the logarithms
+    near = fast._beyond * (1.0 + np.linspace(-1e-3, 1e-3, 2001))
+    for gap in itertools.chain(np.linspace(0.3e-6, 1.2e-6, 4001), near):
+        assert fast(float(gap)) == formula(float(gap)), gap
+    assert 0.49e-6 < fast._beyond < 0.6e-6, "the shortcut starts past the fade into A0"

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import itertools
+import math
 
+import numpy as np
 import pytest
 
 R = 2.5e-6
@@ -92,3 +94,32 @@ def test_piezotube_has_no_readback_and_lags_its_command(rig_config, sim_config, 
     lag = 1e-6 - world.piezotube.position[0]
     half = sim_config.piezotube.hysteresis * sim_config.piezotube.hysteresis_span / 2
     assert lag == pytest.approx(half, rel=0.05)
+
+
+def _every_distance(world, name):
+    """``nearest_surface`` as it was: every sphere's distance computed."""
+    x, y, z = world.tip_in_sample(name)
+    gap, nearest = z, None
+    for sphere in world.spheres:
+        c = sphere.centre
+        g = math.sqrt((x - c[0]) ** 2 + (y - c[1]) ** 2 + (z - c[2]) ** 2) - sphere.radius
+        if g < gap:
+            gap, nearest = g, sphere
+    return gap, nearest
+
+
+def test_the_nearest_surfaces_are_those_of_every_distance_bit_for_bit(rig_config, quiet_sim,
+                                                                       make_world):
+    rng = np.random.default_rng(17)
+    layout = [(f"s{k}", tuple(rng.uniform(-8e-6, 8e-6, 2).tolist()),
+               float(rng.uniform(2e-6, 3e-6))) for k in range(4)]
+    world = make_world(rig_config, quiet_sim, layout)
+    found = set()
+    for _ in range(3000):
+        for stage in (world.motorized, world.manual):
+            stage.position = (rng.uniform(-12e-6, 12e-6, 3) * (1, 1, 0.5) + (0, 0, 6e-6)).tolist()
+        expected = (_every_distance(world, "I"), _every_distance(world, "II"))
+        assert world.nearest_surfaces() == expected
+        assert (world.nearest_surface("I"), world.nearest_surface("II")) == expected
+        found.update(s.id if s else None for _, s in expected)
+    assert found == {None, "s0", "s1", "s2", "s3"}, "every sphere nearest somewhere"

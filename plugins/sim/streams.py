@@ -50,11 +50,6 @@ class BlockNormals:
         self._block: list[float] = []
         self._next = 0
 
-    def take(self, n: int) -> list[float]:
-        """The next ``n`` standard normal values (a new list)."""
-        block, start = self.span(n)
-        return block[start:start + n]
-
     def span(self, n: int) -> tuple[list[float], int]:
         """The next ``n`` standard normal values as ``block[start:start + n]`` of the
         returned ``(block, start)``, without copying them (the hot path indexes ``block``).
