@@ -77,8 +77,11 @@ def release_path(run: RunContext, tip: str, t: float,
     the placed sphere's centre (its contact at height ``h`` above the sphere's bottom:
     ``height``, ``contact_height``; the alignment's ``tip_height`` if None) and ``dx`` from it
     along x, as at grasp (``notes["tip_offset_<tip>"]``: the squeeze pressed it past the
-    sphere's section), else ``ρ = √(R² − (R − h)²)``. If the default path passes closer to a
-    neighbour than the opposite one, the tip parts the other way. It goes
+    sphere's section), else ``ρ = √(R² − (R − h)²)``. If the opposite path runs further
+    clear of every neighbour than the default one, the tip parts that way (how far each
+    runs clear, not how close each comes at its far end: in a pocket the default side may
+    pass a neighbour's flank 3 nm closer at 3 µm and still be clear for the 2 µm the tip
+    needs, while the other is blocked after 0.3 µm — bench pyramid seed 2). It goes
     ``release_distance``, or less where a neighbour comes within its margin of the path
     (``PART_MARGIN`` plus ``PART_SIGMAS`` times its x–y σ), but at least ``ρ`` plus
     ``PART_MARGIN``: by then the tip has left the sphere's section at its height.
@@ -108,12 +111,12 @@ def release_path(run: RunContext, tip: str, t: float,
     others = [(centre, other, PART_MARGIN + PART_SIGMAS * scene.horizontal_sigma(name, t))
               for name, (centre, other) in scene.resting(exclude=sphere).items()]
     distance = run.config.pick_place.release_distance
-    ahead = clearance(x, y, y + default * distance, z, others)
-    behind = clearance(x, y, y - default * distance, z, others)
-    direction = -default if behind > ahead else default
+    runs = {side: _free_run(lambda along, side=side: clearance(
+        x, y + side * along, y + side * along, z, others), distance)
+        for side in (default, -default)}
+    direction = -default if runs[-default] > runs[default] else default
+    free = runs[direction]
     least = rho + PART_MARGIN
-    free = _free_run(lambda along: clearance(x, y + direction * along, y + direction * along,
-                                             z, others), distance)
     if free >= least or not others:
         return 1, direction, max(least, min(distance, free))
     back, bend = -APPROACH[tip], rho - offset
