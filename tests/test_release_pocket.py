@@ -1,4 +1,5 @@
-"""Which way a tip parts from a sphere set down in a pocket (``release.release_path``).
+"""Which way, and from where, a tip parts from a sphere set down in a pocket
+(``release.release_path``, ``release.start_setpoint``).
 
 ``bench pyramid`` seed 2: sphere 4 set down in the pocket of spheres 1–3 (the scene estimate
 at the release, 165.4 s, below). Tip II's default side (+y) passes sphere 1's flank 3 nm
@@ -15,14 +16,17 @@ import math
 from pathlib import Path
 
 import pytest
-from dualtip.plugins.automations.release import PART_MARGIN, PART_SIGMAS, release_path
+from dualtip.plugins.automations.release import PART_MARGIN, PART_SIGMAS, Part, release_path
 from dualtip.supervisor.estimation.layout import clearance
 from dualtip.supervisor.estimation.scene import SceneEstimate
 from dualtip.supervisor.inputs.protocol import PickPlace, Scene
 from dualtip.supervisor.inputs.rig_config import RigConfig, load_model
+from dualtip.supervisor.machine.groups import LeafSpec
 from dualtip.supervisor.machine.hierarchy import new_task_contexts
 from dualtip.supervisor.registry import build_registry
-from dualtip.supervisor.tick.context import RunContext
+from dualtip.supervisor.rig import Reading
+from dualtip.supervisor.tick.context import Command, RunContext
+from dualtip.supervisor.tick.signals import Signals
 
 ROOT = Path(__file__).resolve().parents[1]
 RIG = load_model(RigConfig, ROOT / "config" / "rig.yaml")
@@ -82,3 +86,32 @@ def test_a_tip_free_both_ways_parts_the_default_way_its_full_distance():
     alone = {"s4": ((0.0, 0.0, 2982e-9), 2982e-9, 40e-9)}
     run = placed_in(alone)
     assert release_path(run, "II", T, TIP_HEIGHT) == (1, 1.0, RIG.pick_place.release_distance)
+
+
+JOGGED = 1.2e-6
+"""m: how far along +x the operator jogged Tip I's motorized stage by hand (bench pyramid
+seed 31, before sphere 4's alignment), unknown to the supervisor's set-point."""
+
+
+def test_tip_I_parts_from_where_its_stage_was_jogged_not_from_its_last_set_point():
+    """Seed 31: parting from the stale set-point, the motorized stage first ran 1.2 µm back
+    along −x, and Tip I swept through sphere 3 (pushed 1 µm off; sphere 4 fell)."""
+    run = placed_in(POCKET)
+    run.task.notes["tip_offset_I"] = TIP_OFFSET
+    run.task.notes["tip_height_I"] = TIP_HEIGHT
+    last = [-4.772e-6, 5.886e-6, 2.049e-6]
+    stage = [last[0] + JOGGED, last[1], last[2]]
+    run.setpoints = {"motorized": list(last), "nanostage": [0.0] * 3, "piezotube": [0.0] * 3}
+    reading = Reading(t=T, motorized=list(stage))
+    spec = LeafSpec("apartI", "apart", actuator="motorized", photodiode="sum", tip="I",
+                    automation="part")
+    part = Part(spec, run, reading)
+    cmd = Command(actuator="motorized")
+    sent = []
+    for _ in range(20):
+        part(reading, Signals(t=T, force_I=-600e-9), cmd, 1e-3)
+        sent.append(list(cmd.setpoint))
+    for setpoint in sent:
+        assert setpoint[0] == pytest.approx(stage[0], abs=1e-9)  # no run back along x
+        assert setpoint[2] == pytest.approx(stage[2], abs=1e-9)
+    assert abs(sent[-1][1] - stage[1]) > 0.0  # it parts along y from there

@@ -14,7 +14,7 @@ from dualtip.supervisor.tick.motion import AxisMove
 from dualtip.supervisor.tick.signals import APPROACH, Signals
 
 __all__ = ["LOWER_MARGIN", "PART_MARGIN", "PART_SIGMAS", "Part", "contact_height", "lowering",
-           "release_path"]
+           "release_path", "start_setpoint"]
 
 PART_MARGIN = 50e-9
 """m: the least clearance a parting tip keeps to a neighbouring sphere, beyond its
@@ -126,6 +126,27 @@ def release_path(run: RunContext, tip: str, t: float,
     return 0, back, bend + max(min(out, free_x), PART_STEP)
 
 
+def start_setpoint(run: RunContext, actuator: str, reading: Reading) -> list[float]:
+    """The set-point (m) a parting move of ``actuator`` starts from.
+
+    The motorized stage is jogged by hand as well (the jog box: the operator brings Tip I
+    closer before an alignment), which moves it without a command of the supervisor's, so
+    its last set-point may be stale; a move from it would first send the tip back there
+    (bench pyramid seed 31: 1.2 µm along −x at the stage's speed, Tip I sweeping through
+    sphere 3 at 4.4 µm above the glass). A closed-loop stage whose readback lies further
+    than its resolution from its set-point on any axis starts from its readback; otherwise,
+    and for the open-loop piezotube (no readback), from its set-point.
+    """
+    setpoint = list(run.setpoints[actuator])
+    readback = getattr(reading, actuator, None) if actuator != "piezotube" else None
+    if readback is None:
+        return setpoint
+    resolution = getattr(run.config.stages, actuator).resolution
+    if any(abs(a - b) > resolution for a, b in zip(readback, setpoint, strict=True)):
+        return list(readback)
+    return setpoint
+
+
 def _free_run(clear, distance: float) -> float:
     """How far (m, at most ``distance``) a path goes before ``clear(along)`` (m) turns
     negative, checked every ``PART_STEP`` (at most ``MAX_STEPS`` checks), less one step."""
@@ -157,7 +178,7 @@ class Part:
     def __init__(self, spec: LeafSpec, run: RunContext, reading: Reading):
         self.run = run
         config = run.config.pick_place
-        setpoint = list(run.setpoints[spec.actuator])
+        setpoint = start_setpoint(run, spec.actuator, reading)
         axis, direction, distance = release_path(run, spec.tip, reading.t,
                                                  contact_height(run, spec.tip, reading))
         target = setpoint[axis] + direction * distance
