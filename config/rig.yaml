@@ -90,6 +90,8 @@ push:                      # push task: Tip I rolls the sphere along +x
   back_off: 1.5 um         # Tip I backs off along −x past the equator (R − contact radius + margin)
   overshoot: 0 nm          # push past the target by this; the goal is the touching geometry, and
                            # a sphere pushed on in a notch slides out of it
+  touch_drop: 3 nm         # the amplitude this far below its rolling level (4.7 σ of a 10-sample
+                           # window's mean): the sphere met another, the push stops (the touch)
 
 timeouts:                  # a phase group lasting longer fails the task (a fault: reset retries it)
   phase: 300 s             # any group not named below (a whole sphere by hand: < 5 min)

@@ -10,15 +10,26 @@ from dualtip.supervisor.rig import Reading
 from dualtip.supervisor.tick.context import RunContext
 from dualtip.supervisor.tick.signals import Signals
 
-__all__ = ["LATCH", "pushed"]
+__all__ = ["LATCH", "LEVEL_GAIN", "LEVEL_WINDOWS", "ROLLING", "TOUCH_WINDOWS", "pushed"]
 
 LATCH = 10
 """Samples averaged per centre estimate (2 nm amplitude noise → < 1 nm)."""
+ROLLING = 100e-9
+"""m: the sphere is rolling ahead of the tip once its followed centre has advanced this far
+from the first estimate; only then is the amplitude's rolling level learnt."""
+LEVEL_WINDOWS = 5
+"""Windows of ``LATCH`` samples that make the rolling level before a touch can be felt."""
+LEVEL_GAIN = 0.1
+"""Share of each window's mean amplitude taken into the rolling level (it follows slow
+changes of the press over ≈ 10 windows, 0.1 s)."""
+TOUCH_WINDOWS = 3
+"""Windows ``push.touch_drop`` below the rolling level that make a touch."""
 
 
 def pushed(spec: LeafSpec, run: RunContext):
-    """Fires ``pushed`` when the sphere's centre, followed from the amplitude, reaches the
-    task's target in x plus ``push.overshoot``.
+    """Fires ``pushed`` when the sphere, followed from the amplitude, touches what it was
+    pushed to, or at the latest when its centre reaches the task's target in x plus
+    ``push.overshoot``.
 
     Everything comes from the scene estimate. A target relative to other spheres is resolved
     again here: where the sphere's line, just measured by Tip I's alignment, meets them. The
@@ -28,9 +39,19 @@ def pushed(spec: LeafSpec, run: RunContext):
     so the centre lies ``√((R + g)² − (R − h)²)`` ahead of the tip along x (``R`` the
     estimated radius, ``h`` the tip's measured height above the substrate; the tip is on
     the grasp line). Tip I is at ``−nanostage`` plus its frame's origin, measured at its
-    alignment. The mean of ``LATCH`` successive estimates is compared with the goal; then
-    the scene estimate puts the sphere there (``measurements.pushed``). Noted:
-    ``push_distance`` (m, the displacement from the estimate at the start).
+    alignment. The mean of ``LATCH`` successive estimates is one window.
+
+    **The touch is measured.** While the sphere rolls ahead of the tip the amplitude holds
+    a steady level (the press that overcomes rolling resistance); when the sphere meets one
+    it cannot roll through, the tip presses into it and the amplitude falls (``_felt``).
+    Then the sphere is where its centre was followed to, on its line (``measurements.pushed``
+    with ``touched``): the target, resolved from estimates good to 40–90 nm (each radius
+    fitted at one height, the neighbours' positions), may lie past the true touch, and a
+    sphere pushed on past it slides along the sphere it met (bench pyramid seeds 18 and 29:
+    66 and 30 nm past, 219 and 287 nm sideways). Without a touch the push stops at the
+    target, and the scene estimate slides the sphere along the estimated spheres it meets.
+    Noted: ``push_distance`` (m, the displacement from the estimate at the start),
+    ``push_touched`` (bool).
     """
     task, scene = run.task, run.scene
     sphere = task.task.sphere
@@ -39,12 +60,14 @@ def pushed(spec: LeafSpec, run: RunContext):
     below = radius - height
     start_x = scene.centre(sphere)[0]
     measurements.resolve_again(run, "pushing to")
-    goal = task.target[0] + run.config.push.overshoot
+    config = run.config.push
+    goal = task.target[0] + config.overshoot
     origin = task.frames["I"][0]
     touching = task.free_amplitude["I"] - run.config.alignment.detect_drop
     sigma = measurements.beyond_sigma(radius, scene.radius_sigma(sphere), height, 0.0)
-    window = [0.0, 0]
-    """Sum of the centre estimates in the current window, their count."""
+    window = [0.0, 0.0, 0]
+    """Sums of the centre estimates and amplitudes in the current window, their count."""
+    follow = {"first": math.nan, "level": math.nan, "levels": 0, "low": 0}
 
     def check(reading: Reading, sig: Signals) -> str | None:
         amplitude = sig.amplitude
@@ -53,15 +76,40 @@ def pushed(spec: LeafSpec, run: RunContext):
         reach = radius + measurements.gap(task, "I", amplitude)
         ahead = math.sqrt(max(reach * reach - below * below, 0.0))
         window[0] += origin - reading.nanostage[0] + ahead
-        window[1] += 1
-        if window[1] < LATCH:
+        window[1] += amplitude
+        window[2] += 1
+        if window[2] < LATCH:
             return None
-        centre = window[0] / window[1]
-        window[0], window[1] = 0.0, 0
-        if centre < goal:
+        centre, mean = window[0] / window[2], window[1] / window[2]
+        window[0], window[1], window[2] = 0.0, 0.0, 0
+        if follow["first"] != follow["first"]:
+            follow["first"] = centre
+        touched = _felt(follow, centre, mean, config.touch_drop)
+        if not touched and centre < goal:
             return None
         task.notes["push_distance"] = float(centre - start_x)
-        measurements.pushed(run, start_x, centre, sig.t, sigma)
+        task.notes["push_touched"] = touched
+        measurements.pushed(run, start_x, centre, sig.t, sigma, touched=touched)
         return "pushed"
 
     return check
+
+
+def _felt(follow: dict, centre: float, mean: float, drop: float) -> bool:
+    """One window (its followed ``centre``, m, and ``mean`` amplitude, m) into the rolling
+    level of ``follow``; True once ``TOUCH_WINDOWS`` windows fell ``drop`` (m) below it with
+    none back within half of ``drop`` of it in between. A window between the two neither
+    counts nor moves the level: the amplitude falls over a few windows as the sphere meets
+    another (bench pyramid seed 29: 80.3 → 79.2, 78.6, 78.3, 77.3, 76.1 nm), and a level
+    following that fall would never see it."""
+    if centre - follow["first"] < ROLLING:
+        return False
+    level = follow["level"]
+    if follow["levels"] >= LEVEL_WINDOWS and mean < level - 0.5 * drop:
+        if mean < level - drop:
+            follow["low"] += 1
+        return follow["low"] >= TOUCH_WINDOWS
+    follow["low"] = 0
+    follow["level"] = mean if level != level else level + LEVEL_GAIN * (mean - level)
+    follow["levels"] += 1
+    return False

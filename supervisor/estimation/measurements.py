@@ -213,15 +213,20 @@ def lost(run: RunContext, stage, t: float) -> None:
     scene.put(sphere, stage, t, "alignment", extra_sigma=scene.radius(sphere))
 
 
-def pushed(run: RunContext, start_x: float, x: float, t: float, x_sigma: float) -> None:
+def pushed(run: RunContext, start_x: float, x: float, t: float, x_sigma: float,
+           touched: bool = False) -> None:
     """A push took the task's sphere from its estimated centre (x ``start_x``, on the y its
     alignment measured) until its centre, followed from the amplitude, read ``x ± x_sigma``
-    (m): it slid along the estimated spheres it met (``layout.slide``); where it slid
-    sideways their σ adds to its own."""
+    (m). ``touched``: the tip felt it meet a sphere there, so it is there, on its line;
+    otherwise it slid along the estimated spheres it met (``layout.slide``), and where it
+    slid sideways their σ adds to its own."""
     scene = run.scene
     sphere = run.task.task.sphere
     _, y, z = scene.centre(sphere)
     _, sy, sz = scene.sigma(sphere, t)
+    if touched:
+        scene.move(sphere, t, "push", x=(x, x_sigma), y=(y, sy), z=(z, sz))
+        return
     others = scene.resting(exclude=sphere)
     radius = scene.radius(sphere)
     px, py = slide(start_x, y, z, radius, x, others.values())

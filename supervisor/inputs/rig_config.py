@@ -281,6 +281,8 @@ class Push(Model):
 
     back_off: Length = Field(1.5e-6, gt=0, description="Tip I backs off this far after a push, m")
     overshoot: Length = Field(0.0, ge=0, description="push this far past the target, m")
+    touch_drop: Length = Field(3e-9, gt=0, description="a window's mean amplitude this far "
+                               "below its rolling level is the pushed sphere touching another, m")
 
 
 class SceneEstimate(Model):
