@@ -9,7 +9,10 @@ free); then for the bench failures of issue 14 (7): the piezotube parked at the 
 travel during coarse positioning; then, merged together, issue 14 (3)'s compliant grip (the
 published trace's travel and residual, the tips' snap onto the glass after release, the
 release in a pocket, the stop that comes to rest) and issue 17 (4)'s default estimator
-drifting."""
+drifting; then the pocket and push failures of bench pyramid: a tip parts along the side
+that runs clear longer, the motorized stage parts from its readback after a jog by hand,
+a push stops where the touch is felt (the feel run 15 ms shorter, the pyramid 0.19 s; every
+placement within 1 nm of before)."""
 
 from __future__ import annotations
 
