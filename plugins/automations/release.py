@@ -14,7 +14,7 @@ from dualtip.supervisor.tick.motion import AxisMove
 from dualtip.supervisor.tick.signals import APPROACH, Signals
 
 __all__ = ["LOWER_MARGIN", "PART_MARGIN", "PART_SIGMAS", "Part", "contact_height", "lowering",
-           "release_path"]
+           "release_path", "start_setpoint"]
 
 PART_MARGIN = 50e-9
 """m: the least clearance a parting tip keeps to a neighbouring sphere, beyond its
@@ -77,8 +77,11 @@ def release_path(run: RunContext, tip: str, t: float,
     the placed sphere's centre (its contact at height ``h`` above the sphere's bottom:
     ``height``, ``contact_height``; the alignment's ``tip_height`` if None) and ``dx`` from it
     along x, as at grasp (``notes["tip_offset_<tip>"]``: the squeeze pressed it past the
-    sphere's section), else ``ρ = √(R² − (R − h)²)``. If the default path passes closer to a
-    neighbour than the opposite one, the tip parts the other way. It goes
+    sphere's section), else ``ρ = √(R² − (R − h)²)``. If the opposite path runs further
+    clear of every neighbour than the default one, the tip parts that way (how far each
+    runs clear, not how close each comes at its far end: in a pocket the default side may
+    pass a neighbour's flank 3 nm closer at 3 µm and still be clear for the 2 µm the tip
+    needs, while the other is blocked after 0.3 µm — bench pyramid seed 2). It goes
     ``release_distance``, or less where a neighbour comes within its margin of the path
     (``PART_MARGIN`` plus ``PART_SIGMAS`` times its x–y σ), but at least ``ρ`` plus
     ``PART_MARGIN``: by then the tip has left the sphere's section at its height.
@@ -108,12 +111,12 @@ def release_path(run: RunContext, tip: str, t: float,
     others = [(centre, other, PART_MARGIN + PART_SIGMAS * scene.horizontal_sigma(name, t))
               for name, (centre, other) in scene.resting(exclude=sphere).items()]
     distance = run.config.pick_place.release_distance
-    ahead = clearance(x, y, y + default * distance, z, others)
-    behind = clearance(x, y, y - default * distance, z, others)
-    direction = -default if behind > ahead else default
+    runs = {side: _free_run(lambda along, side=side: clearance(
+        x, y + side * along, y + side * along, z, others), distance)
+        for side in (default, -default)}
+    direction = -default if runs[-default] > runs[default] else default
+    free = runs[direction]
     least = rho + PART_MARGIN
-    free = _free_run(lambda along: clearance(x, y + direction * along, y + direction * along,
-                                             z, others), distance)
     if free >= least or not others:
         return 1, direction, max(least, min(distance, free))
     back, bend = -APPROACH[tip], rho - offset
@@ -121,6 +124,27 @@ def release_path(run: RunContext, tip: str, t: float,
     out = radius - rho + PART_MARGIN
     free_x = _free_run(lambda along: clearance(apex + back * along, y, y, z, others), out)
     return 0, back, bend + max(min(out, free_x), PART_STEP)
+
+
+def start_setpoint(run: RunContext, actuator: str, reading: Reading) -> list[float]:
+    """The set-point (m) a parting move of ``actuator`` starts from.
+
+    The motorized stage is jogged by hand as well (the jog box: the operator brings Tip I
+    closer before an alignment), which moves it without a command of the supervisor's, so
+    its last set-point may be stale; a move from it would first send the tip back there
+    (bench pyramid seed 31: 1.2 µm along −x at the stage's speed, Tip I sweeping through
+    sphere 3 at 4.4 µm above the glass). A closed-loop stage whose readback lies further
+    than its resolution from its set-point on any axis starts from its readback; otherwise,
+    and for the open-loop piezotube (no readback), from its set-point.
+    """
+    setpoint = list(run.setpoints[actuator])
+    readback = getattr(reading, actuator, None) if actuator != "piezotube" else None
+    if readback is None:
+        return setpoint
+    resolution = getattr(run.config.stages, actuator).resolution
+    if any(abs(a - b) > resolution for a, b in zip(readback, setpoint, strict=True)):
+        return list(readback)
+    return setpoint
 
 
 def _free_run(clear, distance: float) -> float:
@@ -154,7 +178,7 @@ class Part:
     def __init__(self, spec: LeafSpec, run: RunContext, reading: Reading):
         self.run = run
         config = run.config.pick_place
-        setpoint = list(run.setpoints[spec.actuator])
+        setpoint = start_setpoint(run, spec.actuator, reading)
         axis, direction, distance = release_path(run, spec.tip, reading.t,
                                                  contact_height(run, spec.tip, reading))
         target = setpoint[axis] + direction * distance
