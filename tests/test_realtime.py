@@ -87,3 +87,7 @@ def test_bench_loop_reports_what_it_got(monkeypatch, capsys, permitted):
     assert result["realtime"]["core"] == 3
     assert result["realtime"]["policy"] == ("SCHED_FIFO" if permitted else "SCHED_OTHER")
     assert bool(result["realtime"]["warnings"]) is not permitted
+    clock = result["clock"]
+    assert clock["policy"] == result["realtime"]["policy"], "paced for what was granted"
+    assert clock["spin_us"] == (80.0 if permitted else 300.0)
+    assert clock["waits"] == 10 and clock["sleeps_each_period"]

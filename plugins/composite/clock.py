@@ -30,6 +30,17 @@ class PacedClock:
             self._offset = self._wall.now() - self._inner.now()
         return self._offset
 
+    def pace(self, period: float) -> None:
+        """Let the wall clock pace for ``period`` s (``dualtip.supervisor.tick.pacing``)."""
+        pace = getattr(self._wall, "pace", None)
+        if pace is not None:
+            pace(period)
+
+    def report(self) -> dict | None:
+        """The wall clock's pacing and what it did (``WallClock.report``), if it says."""
+        report = getattr(self._wall, "report", None)
+        return None if report is None else report()
+
     def now(self) -> float:
         return self._wall.now() - self._origin()
 

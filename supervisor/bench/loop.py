@@ -44,6 +44,7 @@ import contextlib
 import gc
 import json
 import math
+import resource
 import sys
 import tempfile
 import time
@@ -57,13 +58,18 @@ from dualtip.supervisor.run import Run, RunOptions, prepare
 from dualtip.supervisor.tick.collector import IdleCollector
 from dualtip.supervisor.tick.loop import WallClock
 
-__all__ = ["NULL_PHASES", "NULL_TICKS", "PacedClock", "compute_time", "loop_bench",
+__all__ = ["LATE", "NULL_PHASES", "NULL_TICKS", "PacedClock", "compute_time", "loop_bench",
            "wall_clock"]
 
 ROOT = Path(__file__).resolve().parents[2]
 PROTOCOL = ROOT / "protocols" / "pick_place.yaml"
 NULL_TICKS = 5000
 """Ticks timed in each phase on the null rig."""
+LATE = 50e-6
+"""s: a tick started later than this against its ideal start is blamed on a cause
+(``PacedClock.attribute``; issue 17's period target)."""
+PREEMPTED = 50e-6
+"""s of a period's wall time beyond its CPU time taken for preemption."""
 GRIP_FORCE = -100e-9
 """N on each tip while the null rig holds a grasped sphere (beyond ``lost_force``)."""
 PULL_OFF_BELOW = 0.2e-6
@@ -82,17 +88,43 @@ class PacedClock:
     (s) in ``late``; ``now()`` is wall time in the virtual clock's time line. The two time
     lines are tied on the first ``wait_until`` (the loop's first tick), so whatever the loop
     does before it (the collector's pass, set-up on a loaded machine) is not counted as
-    lateness nor eats the run's ``seconds``.
+    lateness nor eats the run's ``seconds``. ``pace`` is the wall clock's
+    (``dualtip.supervisor.tick.pacing``).
+
+    For each period it also records what the loop did before waiting (``Period``): the wall
+    and CPU time of the tick and the collector's pass (``busy``, ``busy_cpu``), the
+    simulator's step (``step``), whether a collection ran and whether the supervisor changed
+    phase in that tick — what ``attribute`` blames each overrun and each late tick on.
     """
 
     realtime = True
 
-    def __init__(self, inner, capacity: int):
+    def __init__(self, inner, capacity: int, supervisor=None, collections=None):
         self._inner = inner
         self._wall = WallClock()
         self._origin: float | None = None
+        self._supervisor = supervisor
+        self._collections = collections
+        self._phase = None
+        self._gc_seen = 0
+        self._left = 0.0
+        self._left_cpu = 0.0
+        self._switches = 0
         self.late = np.zeros(capacity)
+        self.busy = np.zeros(capacity)
+        self.busy_cpu = np.zeros(capacity)
+        self.step = np.zeros(capacity)
+        self.collected = np.zeros(capacity, dtype=bool)
+        self.entered = np.zeros(capacity, dtype=bool)
+        self.switched = np.zeros(capacity, dtype=bool)
+        self.phases: list[str] = []
         self.count = 0
+
+    def pace(self, period: float) -> None:
+        self._wall.pace(period)
+
+    def report(self) -> dict:
+        return self._wall.report()
 
     def now(self) -> float:
         if self._origin is None:
@@ -100,16 +132,92 @@ class PacedClock:
         return self._wall.now() - self._origin
 
     def wait_until(self, t: float) -> None:
+        wall, i = self._wall, self.count
+        began, began_cpu = wall.now(), time.thread_time()
         self._inner.wait_until(t)
-        wall = self._wall
+        stepped = wall.now()
         if self._origin is None:
-            self._origin = wall.now() - t
+            self._origin = stepped - t
         target = t + self._origin
         wall.wait_until(target)
-        late = wall.now() - target
-        if self.count < len(self.late):
-            self.late[self.count] = late
-            self.count += 1
+        left = wall.now()
+        if i < len(self.late):
+            self.late[i] = left - target
+            self.busy[i] = began - self._left
+            self.busy_cpu[i] = began_cpu - self._left_cpu
+            self.step[i] = stepped - began
+            self._note(i)
+            self.count = i + 1
+        self._left, self._left_cpu = wall.now(), time.thread_time()
+
+    def _preempted(self) -> bool:
+        """Whether the thread was switched out involuntarily since the last call."""
+        switches = resource.getrusage(resource.RUSAGE_THREAD).ru_nivcsw
+        switched, self._switches = switches != self._switches, switches
+        return switched
+
+    def _note(self, i: int) -> None:
+        sup, collections = self._supervisor, self._collections
+        self.switched[i] = self._preempted()
+        if collections is not None:
+            seen = collections.collections
+            self.collected[i] = seen != self._gc_seen
+            self._gc_seen = seen
+        if sup is not None:
+            phase = sup.phase
+            self.entered[i] = phase is not self._phase
+            self._phase = phase
+            self.phases.append(phase.name)
+
+    def attribute(self, period: float, late: float = LATE) -> dict:
+        """Blame each overrun and each tick started more than ``late`` s late (the period
+        error's tail) on one cause.
+
+        Period ``i`` is tick ``i`` and the collector's pass (``busy``), then the simulator's
+        step (``step``), then the wait, which returns ``late[i]`` after tick ``i + 1``'s
+        ideal start. An overrun is counted as ``Loop.run`` counts it: tick ``i`` ending after
+        the next deadline (``late[i - 1] + busy[i]`` over the period); it is blamed on
+        periods ``i - 1`` and ``i``, a late start ``late[i]`` on period ``i``. The cause,
+        first that applies: a garbage collection, a phase entered in the tick (an event's
+        transition and the new leaf's plan), preemption (the thread switched out
+        involuntarily in the period, or its tick's wall time ``PREEMPTED`` s above its CPU
+        time), the simulator's step over half the period, the tick's own compute over
+        half the period (e.g. a guide fit), the loop still behind (the tick before started
+        more than ``late`` late: it catches up); else the wake-up (the sleep or the spin
+        returned late, the thread not switched out: on a VM, the hypervisor). Returns the
+        counts of each cause and the phases they happened in (the first period excluded:
+        it starts the time line)."""
+        n = self.count
+        late_s, busy, cpu, step = (a[:n] for a in (self.late, self.busy, self.busy_cpu,
+                                                    self.step))
+        collected, entered = self.collected[:n], self.entered[:n]
+        preempted = (busy - cpu > PREEMPTED) | self.switched[:n]
+        long_step, long_tick = step > 0.5 * period, busy > 0.5 * period
+        phases = np.array(self.phases[:n]) if self.phases else np.full(n, "")
+
+        behind = np.concatenate([[False], late_s[:-1] > late])
+
+        def causes(*flags: np.ndarray) -> np.ndarray:
+            return np.select(list(flags), ["collection", "phase_entry", "preempted",
+                                           "sim_step", "tick", "behind"], "wake_up")
+
+        own = causes(collected, entered, preempted, long_step, long_tick, behind)
+        pair = causes(collected[1:] | collected[:-1], entered[1:] | entered[:-1],
+                      preempted[1:] | preempted[:-1], long_step[:-1], long_tick[1:],
+                      behind[:-1])
+        overrun = late_s[:-1] + busy[1:] > period
+
+        def tally(blamed: np.ndarray, where: np.ndarray, mask: np.ndarray) -> dict:
+            counts: dict[str, dict] = {}
+            for cause, phase in zip(blamed[mask], where[mask], strict=True):
+                row = counts.setdefault(str(cause), {"count": 0, "phases": {}})
+                row["count"] += 1
+                row["phases"][str(phase)] = row["phases"].get(str(phase), 0) + 1
+            return counts
+
+        return {"overrun_causes": tally(pair, phases[1:], overrun),
+                "late_causes": tally(own[1:], phases[1:], late_s[1:] > late),
+                "late_threshold_us": round(late * 1e6, 3)}
 
 
 def _protocol(directory: Path, rate: float) -> Path:
@@ -311,11 +419,12 @@ def wall_clock(protocol: Path, rig: str, rate: float, seconds: float,
 
         recorder = RunRecorder(run, record, argv=["dualtip", "bench", "loop"])
     capacity = int(seconds * rate) + 16
-    clock = PacedClock(run.setup.clock, capacity)
+    collections = _GcCount()
+    clock = PacedClock(run.setup.clock, capacity, run.supervisor, collections)
     run.setup.clock = clock
     run.loop.max_time = seconds
     run.loop.max_overruns = sys.maxsize  # measure the whole run: count overruns, never fault
-    with _GcCount() as collections, viewing.watch(run):
+    with collections, viewing.watch(run):
         stats = run.loop.run()
     recorded = {}
     if recorder is not None:
@@ -334,7 +443,8 @@ def wall_clock(protocol: Path, rig: str, rate: float, seconds: float,
         "overruns": stats.overruns,
         "wall_final_state": run.supervisor.state,
         "wall_gc_collections": collections.collections,
-    } | recorded
+        "clock": clock.report(),
+    } | clock.attribute(1.0 / rate) | recorded
 
 
 def loop_bench(*, rig: str, rate: float, seconds: float, view_port: int | None = None,
@@ -393,6 +503,12 @@ def _print_table(result: dict) -> None:
     print(f"wall clock at {result['rate_hz']:g} Hz for {result['seconds']:g} s: "
           f"{result['wall_ticks']} ticks, period error p99 {result['period_p99_us']} µs, "
           f"max {result['period_max_us']} µs, {result['overruns']} overruns")
+    clock = result["clock"]
+    print(f"clock: {clock['describe']}; slept in {clock['sleeps']} of {clock['waits']} periods, "
+          f"spun {clock['spin_s']:.3f} s")
+    for kind in ("overrun_causes", "late_causes"):
+        causes = ", ".join(f"{cause} {row['count']}" for cause, row in result[kind].items())
+        print(f"{kind.replace('_', ' ')}: {causes or 'none'}")
     if result["record"]:
         print(f"recorded {result['recorded_ticks']} ticks; the loop waited on the recorder's "
               f"writer {result['recorder_waits']} times")

@@ -243,6 +243,7 @@ def run_protocol(args: argparse.Namespace, drive: Callable[..., str | None]) -> 
     finally:
         if mode is not None:
             mode.__exit__(None, None, None)
+            _print_pacing(run.setup.clock)
         if run.setup.close is not None:
             run.setup.close()
         summary = summarise(run)
@@ -287,6 +288,18 @@ def realtime_grant():
         print(f"dualtip: warning: {warning}", file=sys.stderr)
     print(f"dualtip: {grant.describe()}", file=sys.stderr)
     return mode
+
+
+def _print_pacing(clock) -> None:
+    """After a ``--realtime`` run, say on stderr how its wall clock paced the loop."""
+    report = getattr(clock, "report", None)
+    if report is None:
+        return
+    done = report()
+    if done is None:
+        return
+    print(f"dualtip: clock: {done['describe']}; slept in {done['sleeps']} of {done['waits']} "
+          f"periods, spun {done['spin_s']:.3f} s", file=sys.stderr)
 
 
 @command("run", "run a protocol (on the simulated rig by default)", _run_command_options)

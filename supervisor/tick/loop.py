@@ -11,7 +11,8 @@ its stage's travel faults, and that set-point is not written. Every ending, fini
 stopped, winds down through the same hold (``dualtip.supervisor.tick.ending``).
 
 Time comes from an injected clock: virtual on the simulated rig (as fast as it can), the
-wall clock on hardware (sleep to just before the deadline, then spin; overruns counted).
+wall clock on hardware (``dualtip.supervisor.tick.pacing``: sleep to just before the deadline,
+then spin, as the period and the thread's scheduling allow; overruns counted).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from dualtip.supervisor.tick.ending import TIME_LIMIT, RunEnded, ending_on_signa
 from dualtip.supervisor.tick.faults import PluginFault, RigFault
 from dualtip.supervisor.tick.hold import Hold
 from dualtip.supervisor.tick.interlock import Interlock
+from dualtip.supervisor.tick.pacing import WallClock
 from dualtip.supervisor.tick.safety import Safety
 from dualtip.supervisor.tick.signals import Sensing, Signals
 
@@ -50,30 +52,6 @@ class LoopStats:
     failed), N."""
     ramp_ticks: int = 0
     """Ticks of the ending's ramp (``Loop.wind_down``), not counted in ``ticks``."""
-
-
-class WallClock:
-    """Implements ``dualtip.supervisor.rig.Clock`` on ``time.perf_counter``.
-
-    ``wait_until`` sleeps until ``spin`` seconds before the deadline, then spins, since a
-    sleep overshoots by ≈ 0.1–0.2 ms.
-    """
-
-    realtime = True
-
-    def __init__(self, spin: float = 0.0003):
-        self._start = time.perf_counter()
-        self._spin = spin
-
-    def now(self) -> float:
-        return time.perf_counter() - self._start
-
-    def wait_until(self, t: float) -> None:
-        remaining = t - self.now()
-        if remaining > self._spin:
-            time.sleep(remaining - self._spin)
-        while self.now() < t:
-            pass
 
 
 class Loop:
@@ -185,10 +163,15 @@ class Loop:
         the first tick follows ``start`` at once (the handle's clutch reference and the
         first sample are not a collection old: tens of ms on a large heap); then it is off
         while the loop ticks and collects only between ticks, when the wall clock leaves
-        room (``dualtip.supervisor.tick.collector``). Nothing raised in the loop escapes it:
+        room (``dualtip.supervisor.tick.collector``). A clock with ``pace`` (the wall clock)
+        is told the period first, on this thread, so it paces for the scheduling the thread
+        has (``dualtip.supervisor.tick.pacing``). Nothing raised in the loop escapes it:
         an exception becomes the run's ``ending``.
         """
         clock, stats, sup = self.setup.clock, self.stats, self.supervisor
+        pace = getattr(clock, "pace", None)
+        if pace is not None:
+            pace(self.dt)
         with IdleCollector() as collector:
             wall0 = time.perf_counter()
             deadline = 0.0

@@ -9,9 +9,12 @@ calls) leaves a warning in ``grant.warnings`` and the loop runs on as it was; no
 refused silently. ``grant`` says what was obtained (``describe``); on leaving, the
 scheduling policy and the affinity are restored.
 
-A ``SCHED_FIFO`` loop that spins (``WallClock`` spins the last 0.3 ms of each period) takes
-its core from every ordinary process on it; the kernel's real-time throttling (by default
-5 % of each second left to the rest) keeps the machine usable.
+A ``SCHED_FIFO`` loop takes its core from every ordinary process on it while it runs; the
+wall clock therefore paces it to sleep in every period (``dualtip.supervisor.tick.pacing``:
+``Loop.run`` tells the clock its period on the loop's thread, which then reads the policy
+granted here), never spinning through one: a real-time thread that never sleeps is stopped by
+the kernel's real-time throttling for the rest of each second once it has used
+``sched_rt_runtime_us`` of it (950 ms by default).
 """
 
 from __future__ import annotations
