@@ -89,3 +89,16 @@ def test_the_hysteresis_compensation_brings_tip_II_onto_the_grasp_line(aligned, 
     bare.loop.run()
     uncompensated = summarise(bare)["tasks"][0]["alignment"]["II"]["error_nm"]
     assert uncompensated > 2 * compensated
+
+
+@pytest.mark.parametrize("tip", ["I", "II"])
+def test_the_guide_fit_is_used_its_latency_after_the_point_that_completed_it(aligned, tip):
+    """The fit runs off the tick (``dualtip.supervisor.tick.offload``): its grasp line is
+    taken ``LATENCY`` of rig time after the tick that kept its last point, to the tick."""
+    from dualtip.supervisor.tick.offload import LATENCY
+
+    run, _ = aligned
+    task = run.supervisor.run.tasks[0]
+    points, _ = task.contact_points[tip]
+    submitted = task.collectors[tip].times[len(points) - 1]
+    assert task.notes[f"localised_at_{tip}"] - submitted == pytest.approx(LATENCY, abs=1e-9)

@@ -6,6 +6,7 @@ Provided as ``guide`` and ``full_contact`` by ``dualtip.plugins.detectors``.
 from __future__ import annotations
 
 import math
+from collections import deque
 
 from dualtip.supervisor.estimation.measurements import Contact, aligned
 from dualtip.supervisor.estimation.sphere_fit import (
@@ -17,6 +18,7 @@ from dualtip.supervisor.estimation.sphere_fit import (
 from dualtip.supervisor.machine.groups import LeafSpec
 from dualtip.supervisor.rig import Reading
 from dualtip.supervisor.tick.context import RunContext
+from dualtip.supervisor.tick.offload import LATENCY, ticks_for
 from dualtip.supervisor.tick.signals import APPROACH, Signals
 
 __all__ = ["CLEARANCE", "STEADY", "estimator_name", "full_contact", "guide"]
@@ -52,6 +54,14 @@ def guide(spec: LeafSpec, run: RunContext):
     readback; both in the frame of ``tip_x``/``tip_y``); once it holds
     ``n`` points, fits the configured estimator after each newly kept point.
 
+    The fit runs off the tick (``dualtip.supervisor.tick.offload``): submitted on the tick
+    its point was kept, its outcome is used ``offload.LATENCY`` (20 ms) of rig time later —
+    on exactly that tick on a virtual clock, so a seeded simulated run does not depend on
+    the machine's speed; on the first tick from then on that has it on the wall clock. The
+    exploration goes on meanwhile (later points submit later fits); the fits' outcomes are
+    used in the order they were submitted, and once one is accepted the later ones are
+    dropped. A fit's latency thus delays ``guided`` by 20 ms against a fit on the tick.
+
     An accepted fit stores the grasp line ``y0`` (m, the tip's frame), the fit and its points
     in the task context; ``guided`` fires once the tip is next clear of the surface (free
     amplitude, and ``CLEARANCE`` behind every kept point along its approach), so that the
@@ -80,13 +90,49 @@ def guide(spec: LeafSpec, run: RunContext):
     measured = spec.actuator == "nanostage"
     free = task.free_amplitude[tip] - run.config.alignment.detect_drop
     approach = APPROACH[tip]
+    offload = run.offload
+    latency = ticks_for(LATENCY, run.dt)
     front = [math.inf]
     """Smallest ``approach·x`` of the kept points, m: the contact nearest the tip's side."""
+    pending: deque[list] = deque()
+    """Fits submitted and not yet used: ``[ticks until due, job, points, amplitudes]``."""
+
+    def apply(job, points, amplitudes, t: float) -> bool:
+        """Use a fit's outcome on tick ``t`` (s); whether it gave the grasp line."""
+        try:
+            result = job.result()
+        except FitRefused as refusal:
+            task.notes[f"refusals_{tip}"] = task.notes.get(f"refusals_{tip}", 0) + 1
+            task.notes[f"last_refusal_{tip}"] = str(refusal)
+            return False
+        task.grasp_line[tip] = result.y0
+        task.fits[tip] = result
+        task.contact_points[tip] = (points, amplitudes)
+        task.notes[f"localised_at_{tip}"] = t
+        front[0] = float((approach * points[:, 0]).min())
+        return True
+
+    def due(t: float) -> None:
+        """Count down the pending fits; use each one due whose result is in, in order."""
+        for entry in pending:
+            entry[0] -= 1
+        while pending and pending[0][0] <= 0:
+            entry = pending[0]
+            ready, _ = offload.take(entry[1])
+            if not ready:
+                return
+            pending.popleft()
+            if apply(entry[1], entry[2], entry[3], t):
+                pending.clear()
 
     def check(reading: Reading, sig: Signals) -> str | None:
         if front[0] < math.inf:
             clear = approach * sig.tip_x < front[0] - CLEARANCE and sig.amplitude > free
             return "guided" if clear else None
+        if pending:
+            due(sig.t)
+            if front[0] < math.inf:
+                return None
         if measured:
             x, y = -reading.nanostage[0], -reading.nanostage[1]
         else:
@@ -94,17 +140,8 @@ def guide(spec: LeafSpec, run: RunContext):
         if not collector.offer(x, y, sig.amplitude, sig.t) or not collector.ready:
             return None
         points, amplitudes = collector.points, collector.amplitudes
-        try:
-            result = fit(points, amplitudes, times=collector.times, **known)
-        except FitRefused as refusal:
-            task.notes[f"refusals_{tip}"] = task.notes.get(f"refusals_{tip}", 0) + 1
-            task.notes[f"last_refusal_{tip}"] = str(refusal)
-            return None
-        task.grasp_line[tip] = result.y0
-        task.fits[tip] = result
-        task.contact_points[tip] = (points, amplitudes)
-        task.notes[f"localised_at_{tip}"] = sig.t
-        front[0] = float((approach * points[:, 0]).min())
+        job = offload.submit(fit, points, amplitudes, times=collector.times, **known)
+        pending.append([latency, job, points, amplitudes])
         return None
 
     return check

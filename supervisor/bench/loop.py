@@ -57,6 +57,7 @@ from dualtip.supervisor.cli.main import positive
 from dualtip.supervisor.run import Run, RunOptions, prepare
 from dualtip.supervisor.tick.collector import IdleCollector
 from dualtip.supervisor.tick.loop import WallClock
+from dualtip.supervisor.tick.threads import import_fits, single_threaded
 
 __all__ = ["LATE", "NULL_PHASES", "NULL_TICKS", "PacedClock", "compute_time", "loop_bench",
            "wall_clock"]
@@ -328,13 +329,18 @@ def _timed_ticks(run: Run, limit: int, times: list, cpu: list, names: list,
                  sim_steps: list, collections: _GcCount) -> None:
     """Tick ``run`` on its virtual clock until it finishes or ``limit`` ticks, the collector
     kept out of the ticks as ``Loop.run`` keeps it (``IdleCollector``: it collects between
-    ticks, outside the timed window). ``times``: each tick's wall time, ``cpu``: the
-    thread's CPU time in it (ns; what a loaded machine's preemption does not inflate).
+    ticks, outside the timed window), and the guide fits computed between ticks as
+    ``Loop.run`` computes them on a virtual clock (``dualtip.supervisor.tick.offload``), the
+    BLAS single-threaded and the fits' imports done first (``tick.threads``).
+    ``times``: each tick's wall time, ``cpu``: the thread's CPU time in it (ns; what a
+    loaded machine's preemption does not inflate).
     ``collections.in_ticks`` counts the collections that ran in a tick or a simulator
     step."""
     loop, clock, sup = run.loop, run.setup.clock, run.supervisor
+    offload = sup.run.offload
     clock_ns, cpu_ns = time.perf_counter_ns, time.thread_time_ns
-    with IdleCollector() as collector:
+    import_fits()
+    with single_threaded(), IdleCollector() as collector:
         loop.start()
         deadline = clock.now()
         for _ in range(limit):
@@ -355,6 +361,7 @@ def _timed_ticks(run: Run, limit: int, times: list, cpu: list, names: list,
             times.append(t1 - t0)
             cpu.append(c1 - c0)
             sim_steps.append(t2 - t1)
+            offload.idle()
             collector.idle(math.inf)
 
 

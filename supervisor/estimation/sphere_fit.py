@@ -224,6 +224,10 @@ class FitRefused(Exception):
         self.reason = reason
         self.detail = detail
 
+    def __reduce__(self):
+        """Pickled with its reason and detail (a fit run in a helper process refuses so)."""
+        return type(self), (self.reason, self.detail)
+
 
 @dataclass(frozen=True, slots=True)
 class _Solution:

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from dualtip.supervisor.inputs.rig_config import Couplings, RigConfig
+from dualtip.supervisor.tick.offload import Offload
 
 __all__ = ["Command", "RunContext", "TaskContext"]
 
@@ -70,7 +71,8 @@ class RunContext:
     ``piezotube`` is the piezotube's hysteresis compensation the rig's commands go through
     (``dualtip.supervisor.estimation.hysteresis.PlayInverse``; None when switched off);
     ``calibration`` what the run identified on the rig (e.g. ``{"piezotube": {...}}``, the
-    summary's ``calibration``).
+    summary's ``calibration``); ``offload`` the lane for computations taken off the tick
+    (``dualtip.supervisor.tick.offload``: the guide fits).
     """
 
     config: RigConfig
@@ -83,6 +85,7 @@ class RunContext:
     events: list[tuple[float, str, str, str]] = field(default_factory=list)
     piezotube: Any = None
     calibration: dict[str, Any] = field(default_factory=dict)
+    offload: Offload = field(default_factory=Offload)
 
     @property
     def task(self) -> TaskContext:

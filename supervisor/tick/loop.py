@@ -34,6 +34,7 @@ from dualtip.supervisor.tick.interlock import Interlock
 from dualtip.supervisor.tick.pacing import WallClock
 from dualtip.supervisor.tick.safety import Safety
 from dualtip.supervisor.tick.signals import Sensing, Signals
+from dualtip.supervisor.tick.threads import import_fits, single_threaded
 
 __all__ = ["Loop", "LoopStats", "WallClock"]
 
@@ -165,14 +166,21 @@ class Loop:
         while the loop ticks and collects only between ticks, when the wall clock leaves
         room (``dualtip.supervisor.tick.collector``). A clock with ``pace`` (the wall clock)
         is told the period first, on this thread, so it paces for the scheduling the thread
-        has (``dualtip.supervisor.tick.pacing``). Nothing raised in the loop escapes it:
+        has (``dualtip.supervisor.tick.pacing``). Between ticks the run's offload sends or
+        computes what the tick submitted (``dualtip.supervisor.tick.offload``: a helper
+        process on the wall clock, this thread on a virtual one). The process's BLAS runs
+        single-threaded meanwhile, and SciPy's fits are imported before the first tick
+        (``dualtip.supervisor.tick.threads``). Nothing raised in the loop escapes it:
         an exception becomes the run's ``ending``.
         """
         clock, stats, sup = self.setup.clock, self.stats, self.supervisor
         pace = getattr(clock, "pace", None)
         if pace is not None:
             pace(self.dt)
-        with IdleCollector() as collector:
+        offload = sup.run.offload
+        import_fits()
+        with (offload.serving(helper=clock.realtime), single_threaded(),
+              IdleCollector() as collector):
             wall0 = time.perf_counter()
             deadline = 0.0
             try:
@@ -187,6 +195,7 @@ class Loop:
                             self.tick()
                             stats.ticks += 1
                             deadline += self.dt
+                            offload.idle()
                             if clock.realtime:
                                 spare = deadline - clock.now()
                                 self._count_overrun(-spare)

@@ -1,0 +1,272 @@
+"""Computations taken off the tick: a fit submitted on one tick is used ``latency`` s of rig
+time later, computed meanwhile where it cannot delay the loop.
+
+A guide fit (``drifting``: ≈ 1.7 ms of CPU, more under load) does not fit in a 250 µs tick.
+``Offload.submit(fn, *args, **kwargs)`` returns a ``Job`` at once; the caller counts its own
+ticks and takes ``Job.result()`` once ``ticks_for(latency)`` of them have passed. Where the
+job is computed depends on the clock the loop runs on (``Loop.run`` says, ``serving``):
+
+- **virtual clock** (simulated rigs, tests, benches' trials): in the loop's own thread,
+  between ticks (``idle``) or, at the latest, when its result is taken. The result is
+  taken on exactly the tick it is due, so a seeded run is the same run on a fast machine or
+  a slow one (the summaries and recordings do not depend on how long a fit took).
+- **wall clock** (a rig on hardware, ``bench loop``'s wall-clock part): in a helper process
+  started when the loop starts (a thread would hold the interpreter's lock for up to
+  ``sys.getswitchinterval()`` at a time, ≈ 5 ms, delaying the tick). The job is sent
+  between ticks (``idle``: the pickling is not on a tick); its result is taken on the first
+  tick at or after the due one on which it has arrived (the loop never waits for it;
+  ``late`` counts the ticks it was awaited past its due one). A function that cannot be
+  sent (not importable by name) is computed in the loop's thread between ticks, as on a
+  virtual clock; a helper that died is replaced by the same.
+
+Either way a job's exception is raised by ``result()``, as a direct call would have raised
+it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import multiprocessing
+import os
+import pickle
+from collections import deque
+from collections.abc import Callable
+
+__all__ = ["LATENCY", "Job", "Offload", "ticks_for"]
+
+LATENCY = 0.02
+"""s of rig time from a fit's submission to the tick its result is used on (20 ticks at
+1 kHz, 80 at 4 kHz): ≈ 10× a ``drifting`` fit's CPU time, so a helper process on a busy
+machine still delivers it in time."""
+
+
+ONE_THREAD = {name: "1" for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS",
+                                     "MKL_NUM_THREADS")}
+"""The helper's environment: its native thread pools of one thread (``tick.threads``)."""
+
+
+def ticks_for(latency: float, dt: float) -> int:
+    """Whole ticks of ``dt`` s covering ``latency`` s (at least one)."""
+    return max(1, math.ceil(latency / dt - 1e-9))
+
+
+class Job:
+    """One submitted computation: ``done`` once its result (or exception) is in."""
+
+    __slots__ = ("_call", "_error", "_value", "done", "sent")
+
+    def __init__(self, call: tuple[Callable, tuple, dict]):
+        self._call = call
+        self._value = None
+        self._error: BaseException | None = None
+        self.done = False
+        self.sent = False
+
+    def compute(self) -> None:
+        """Run the computation here and now (the loop's thread)."""
+        fn, args, kwargs = self._call
+        try:
+            self._value = fn(*args, **kwargs)
+        except Exception as exc:
+            self._error = exc
+        self._settle()
+
+    def _settle(self) -> None:
+        self.done = True
+        self._call = None
+
+    def result(self):
+        """The computation's value; raises its exception."""
+        if self._error is not None:
+            raise self._error
+        return self._value
+
+
+class Offload:
+    """The run's lane for computations off the tick (module docstring)."""
+
+    __slots__ = ("_conn", "_inflight", "_process", "_queue", "late")
+
+    def __init__(self):
+        self._queue: deque[Job] = deque()
+        self._inflight: deque[Job] = deque()
+        self._process = None
+        self._conn = None
+        self.late = 0
+        """Ticks on which a due job's result had not yet arrived from the helper."""
+
+    @property
+    def helper(self) -> bool:
+        """Whether jobs go to a helper process (the loop runs on the wall clock)."""
+        return self._conn is not None
+
+    def submit(self, fn: Callable, *args, **kwargs) -> Job:
+        """Queue ``fn(*args, **kwargs)``; the arguments must not change afterwards."""
+        job = Job((fn, args, kwargs))
+        self._queue.append(job)
+        return job
+
+    def take(self, job: Job) -> tuple[bool, object]:
+        """On a tick the job is due (or after): ``(True, result)`` if it can be used now —
+        on a virtual clock always (computing it if need be), with a helper once it has
+        arrived — else ``(False, None)`` and the tick counts as ``late``. Raises the job's
+        exception."""
+        if not job.done:
+            self._collect()
+        if not job.done:
+            if self.helper and job.sent:
+                self.late += 1
+                return False, None
+            self._compute_through(job)
+        return True, job.result()
+
+    def idle(self) -> None:
+        """Between ticks: with a helper, send what was submitted and collect what arrived;
+        without, compute what was submitted."""
+        if not self._queue and not self._inflight:
+            return
+        if self.helper:
+            self._send()
+            self._collect()
+        else:
+            while self._queue:
+                self._queue.popleft().compute()
+
+    def serving(self, helper: bool) -> _Serving:
+        """``with offload.serving(helper):`` for the loop's run: a helper process while it
+        lasts if ``helper`` (the loop is on the wall clock), else computed in the loop's
+        thread."""
+        return _Serving(self, helper)
+
+    def _compute_through(self, job: Job) -> None:
+        """Compute, in order, the queued jobs up to ``job``."""
+        while self._queue:
+            queued = self._queue.popleft()
+            queued.compute()
+            if queued is job:
+                return
+
+    def _send(self) -> None:
+        """Send the queued jobs to the helper; one that cannot be pickled is computed
+        here."""
+        conn = self._conn
+        while self._queue:
+            job = self._queue.popleft()
+            try:
+                payload = pickle.dumps(job._call, protocol=pickle.HIGHEST_PROTOCOL)
+            except (pickle.PicklingError, AttributeError, TypeError):
+                job.compute()
+                continue
+            try:
+                conn.send_bytes(payload)
+            except OSError:
+                self._queue.appendleft(job)
+                self._lost()
+                return
+            job.sent = True
+            self._inflight.append(job)
+
+    def _collect(self) -> None:
+        conn = self._conn
+        if conn is None:
+            return
+        try:
+            while self._inflight and conn.poll():
+                ok, value = pickle.loads(conn.recv_bytes())
+                job = self._inflight.popleft()
+                if ok:
+                    job._value = value
+                else:
+                    job._error = value
+                job._settle()
+        except (OSError, EOFError):
+            self._lost()
+
+    def _lost(self) -> None:
+        """The helper died: what it held is computed here, in order, and so is the rest."""
+        self._stop()
+        for job in reversed(self._inflight):
+            job.sent = False
+            self._queue.appendleft(job)
+        self._inflight.clear()
+
+    def _start(self) -> None:
+        context = multiprocessing.get_context("spawn")
+        here, there = context.Pipe()
+        process = context.Process(target=_serve, args=(there,), name="dualtip-offload",
+                                  daemon=True)
+        with _environment(ONE_THREAD):  # the helper's BLAS: one thread, as the loop's
+            process.start()
+        there.close()
+        self._process, self._conn = process, here
+
+    def _stop(self) -> None:
+        conn, process = self._conn, self._process
+        self._conn = self._process = None
+        if conn is not None:
+            conn.close()
+        if process is not None:
+            process.join(timeout=2.0)
+            if process.is_alive():
+                process.kill()
+                process.join()
+
+
+class _Serving:
+    __slots__ = ("_helper", "_offload")
+
+    def __init__(self, offload: Offload, helper: bool):
+        self._offload, self._helper = offload, helper
+
+    def __enter__(self) -> Offload:
+        if self._helper:
+            self._offload._start()
+        return self._offload
+
+    def __exit__(self, *exc) -> None:
+        offload = self._offload
+        if offload.helper:
+            offload._collect()
+            offload._lost()  # what is still out is computed here when taken
+
+
+@contextlib.contextmanager
+def _environment(values: dict[str, str]):
+    """``os.environ`` updated with ``values`` while the block runs."""
+    saved = {name: os.environ.get(name) for name in values}
+    os.environ.update(values)
+    try:
+        yield
+    finally:
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
+
+
+def _serve(conn) -> None:
+    """The helper process: compute each job received, send back ``(ok, value)``."""
+    from dualtip.supervisor.tick.threads import import_fits
+
+    import_fits()
+
+    while True:
+        try:
+            payload = conn.recv_bytes()
+        except (EOFError, OSError):
+            return
+        fn, args, kwargs = pickle.loads(payload)
+        try:
+            reply = (True, fn(*args, **kwargs))
+        except Exception as exc:
+            reply = (False, exc)
+        try:
+            data = pickle.dumps(reply, protocol=pickle.HIGHEST_PROTOCOL)
+        except Exception as exc:
+            data = pickle.dumps((False, RuntimeError(f"{type(exc).__name__}: {exc}")))
+        try:
+            conn.send_bytes(data)
+        except OSError:
+            return

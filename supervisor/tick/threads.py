@@ -1,0 +1,39 @@
+"""The loop's process's native thread pools (BLAS, OpenMP) held to one thread while it
+ticks, and what the fits import lazily imported before the first tick.
+
+The few array operations on a tick (a phase's plan on entry: an approach's curve fit, the
+piezotube's play fit; a sphere's size on contact) are small; split over worker threads on a
+shared machine they wait for those threads to be scheduled: an SVD of a 200 × 100 matrix
+took 84 ms at the median and 2 s at worst with OpenBLAS's two threads at a load of 5 on 2
+cores, 2.2 ms (6.6 ms at worst) on one. A real-time loop's workers would not even share its
+scheduling. So ``Loop.run`` runs with ``single_threaded()``.
+
+The fits import SciPy lazily (``dualtip validate`` and ``--help`` stay fast); imported on a
+tick, the first one cost 0.3 s (a phase entry that fitted the approach). ``import_fits()``
+imports them before the loop starts.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib
+
+__all__ = ["FIT_MODULES", "import_fits", "single_threaded"]
+
+FIT_MODULES = ("scipy.optimize", "scipy.interpolate", "scipy.linalg")
+"""What the estimators (``dualtip.supervisor.estimation``) import when they first fit."""
+
+
+def import_fits() -> None:
+    """Import ``FIT_MODULES`` now (a no-op once imported)."""
+    for name in FIT_MODULES:
+        importlib.import_module(name)
+
+
+@contextlib.contextmanager
+def single_threaded():
+    """While the block runs, every native thread pool of the process has one thread."""
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1):
+        yield

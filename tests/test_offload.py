@@ -1,0 +1,80 @@
+"""Computations off the tick (``dualtip.supervisor.tick.offload``): on a virtual clock computed
+between ticks or when due, in a helper process on the wall clock; the result and the
+exception are a direct call's either way."""
+
+import pytest
+from dualtip.supervisor.estimation.sphere_fit import FitRefused, Refusal
+from dualtip.supervisor.tick.offload import Offload, ticks_for
+
+
+def refuse(detail: str):
+    raise FitRefused(Refusal.Y0_ILL_DETERMINED, detail)
+
+
+def taken(offload: Offload, job) -> object:
+    """Poll ``job`` as the due ticks would, between them letting the offload idle."""
+    while True:
+        ready, value = offload.take(job)
+        if ready:
+            return value
+        offload.idle()
+
+
+@pytest.mark.parametrize(("latency", "dt", "ticks"), [(0.02, 1e-3, 20), (0.02, 2.5e-4, 80),
+                                                      (1e-4, 1e-3, 1)],
+                         ids=["1kHz", "4kHz", "under-a-tick"])
+def test_the_latency_in_ticks(latency, dt, ticks):
+    assert ticks_for(latency, dt) == ticks
+
+
+def test_on_a_virtual_clock_a_job_is_computed_between_ticks():
+    offload = Offload()
+    job = offload.submit(divmod, 7, 2)
+    assert not job.done, "submitting computes nothing on the tick"
+    offload.idle()
+    assert job.done and offload.take(job) == (True, (3, 1))
+
+
+def test_on_a_virtual_clock_a_job_not_yet_computed_is_computed_when_due():
+    offload = Offload()
+    first, second = offload.submit(pow, 2, 10), offload.submit(pow, 3, 2)
+    assert offload.take(second) == (True, 9)
+    assert first.done and offload.take(first) == (True, 1024), "computed in order"
+    assert offload.late == 0, "a virtual clock never waits"
+
+
+def test_a_jobs_exception_is_raised_when_it_is_taken():
+    offload = Offload()
+    job = offload.submit(refuse, "three points on a line")
+    offload.idle()
+    with pytest.raises(FitRefused, match="three points on a line"):
+        offload.take(job)
+
+
+def test_in_a_helper_process_the_result_and_the_refusal_come_back_intact():
+    offload = Offload()
+    with offload.serving(helper=True):
+        assert offload.helper
+        job = offload.submit(divmod, 7, 2)
+        refused = offload.submit(refuse, "collinear")
+        here = offload.submit(lambda: "not sent")  # a lambda cannot be pickled: computed here
+        offload.idle()
+        assert job.sent and refused.sent and not here.sent and here.done
+        assert taken(offload, job) == (3, 1)
+        with pytest.raises(FitRefused) as caught:
+            taken(offload, refused)
+        refusal = caught.value
+        assert (refusal.reason, refusal.detail) == (Refusal.Y0_ILL_DETERMINED, "collinear")
+        assert offload.take(here) == (True, "not sent")
+    assert not offload.helper, "the helper stops with the loop"
+
+
+def test_a_helper_that_died_is_replaced_by_the_loops_thread():
+    offload = Offload()
+    with offload.serving(helper=True):
+        offload._process.kill()
+        offload._process.join()
+        job = offload.submit(divmod, 9, 4)
+        offload.idle()
+        assert taken(offload, job) == (2, 1)
+        assert not offload.helper
