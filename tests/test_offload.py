@@ -13,11 +13,9 @@ def refuse(detail: str):
 
 def taken(offload: Offload, job) -> object:
     """Poll ``job`` as the due ticks would, between them letting the offload idle."""
-    while True:
-        ready, value = offload.take(job)
-        if ready:
-            return value
+    while not offload.ready(job):
         offload.idle()
+    return job.result()
 
 
 @pytest.mark.parametrize(("latency", "dt", "ticks"), [(0.02, 1e-3, 20), (0.02, 2.5e-4, 80),
@@ -32,14 +30,14 @@ def test_on_a_virtual_clock_a_job_is_computed_between_ticks():
     job = offload.submit(divmod, 7, 2)
     assert not job.done, "submitting computes nothing on the tick"
     offload.idle()
-    assert job.done and offload.take(job) == (True, (3, 1))
+    assert job.done and offload.ready(job) and job.result() == (3, 1)
 
 
 def test_on_a_virtual_clock_a_job_not_yet_computed_is_computed_when_due():
     offload = Offload()
     first, second = offload.submit(pow, 2, 10), offload.submit(pow, 3, 2)
-    assert offload.take(second) == (True, 9)
-    assert first.done and offload.take(first) == (True, 1024), "computed in order"
+    assert offload.ready(second) and second.result() == 9
+    assert first.done and first.result() == 1024, "computed in order"
     assert offload.late == 0, "a virtual clock never waits"
 
 
@@ -47,8 +45,9 @@ def test_a_jobs_exception_is_raised_when_it_is_taken():
     offload = Offload()
     job = offload.submit(refuse, "three points on a line")
     offload.idle()
+    assert offload.ready(job)
     with pytest.raises(FitRefused, match="three points on a line"):
-        offload.take(job)
+        job.result()
 
 
 def test_in_a_helper_process_the_result_and_the_refusal_come_back_intact():
@@ -65,7 +64,7 @@ def test_in_a_helper_process_the_result_and_the_refusal_come_back_intact():
             taken(offload, refused)
         refusal = caught.value
         assert (refusal.reason, refusal.detail) == (Refusal.Y0_ILL_DETERMINED, "collinear")
-        assert offload.take(here) == (True, "not sent")
+        assert offload.ready(here) and here.result() == "not sent"
     assert not offload.helper, "the helper stops with the loop"
 
 

@@ -118,8 +118,7 @@ def guide(spec: LeafSpec, run: RunContext):
             entry[0] -= 1
         while pending and pending[0][0] <= 0:
             entry = pending[0]
-            ready, _ = offload.take(entry[1])
-            if not ready:
+            if not offload.ready(entry[1]):
                 return
             pending.popleft()
             if apply(entry[1], entry[2], entry[3], t):

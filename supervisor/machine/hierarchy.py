@@ -5,7 +5,9 @@ States are ``task<i>.<group>.<leaf>`` (separator ``.``), plus ``done``, ``failed
 the operator names an event; on entering a leaf, the leaf's plan (``Phase``) is built and
 cached, and the loop runs that cache until the next event.
 
-Callback order (transitions): ``before_state_change`` runs ``_leaving`` (remembers the
+Callback order (transitions; a transition between two task leaves is compiled into a table,
+``leaf_transitions``, and runs the same callbacks without the machine's resolution):
+``before_state_change`` runs ``_leaving`` (remembers the
 task leaf left for a hold); ``after_state_change`` runs ``_entered``, which builds the new
 phase, shows it on the console (with the ``Screen``: the scene estimate of the task's
 sphere and its target) and notifies observers. Entering a task's first leaf resolves its
@@ -57,7 +59,8 @@ from dualtip.supervisor.tick.signals import Signals
 from transitions import MachineError
 from transitions.extensions.nesting import HierarchicalMachine, NestedState
 
-__all__ = ["AWAITING_CONFIRM", "INVALID", "TERMINAL", "Supervisor", "build_states"]
+__all__ = ["AWAITING_CONFIRM", "INVALID", "TERMINAL", "Supervisor", "build_states",
+           "leaf_transitions"]
 
 log = logging.getLogger(__name__)
 
@@ -142,6 +145,67 @@ def build_states(tasks, groups: Mapping[str, GroupSpec]) -> tuple[list[dict], li
     return states, transitions
 
 
+def leaf_transitions(states: list, transitions: list[dict]) -> dict[tuple[str, str], str]:
+    """The unconditional transitions out of the task leaves, compiled: ``(leaf, event) →``
+    the leaf the machine ends in (a group or task destination resolved to its initial
+    leaf), as ``HierarchicalMachine`` resolves them — a leaf's own transition before its
+    parents', the first of several. Those into a hold, from a parent or with conditions are
+    left to the machine.
+
+    A ``HierarchicalMachine`` trigger costs ≈ 250 µs here on a loaded 2-core machine (its
+    nested-state resolution), the whole of a 4 kHz period; a dict look-up replaces it on
+    the transitions a run takes between leaves (``Supervisor._trigger``). No state has
+    enter or exit callbacks, so setting the model's state and running the machine's
+    ``before_state_change``/``after_state_change`` callbacks is the whole transition."""
+    initial: dict[str, str] = {}
+
+    def walk(prefix: str, children: list) -> None:
+        for child in children:
+            if not isinstance(child, dict):
+                continue
+            name = f"{prefix}.{child['name']}" if prefix else child["name"]
+            if child.get("children"):
+                initial[name] = f"{name}.{child['initial']}"
+                walk(name, child["children"])
+
+    walk("", states)
+    table: dict[tuple[str, str], str] = {}
+    for transition in transitions:
+        source = transition["source"]
+        if transition.get("conditions") or not isinstance(source, str) or source in initial:
+            continue
+        dest = transition["dest"]
+        while dest in initial:
+            dest = initial[dest]
+        if dest not in HOLDS:
+            table.setdefault((source, transition["trigger"]), dest)
+    return table
+
+
+class _Change:
+    """What the machine's callbacks read of a compiled transition (``event_data``)."""
+
+    __slots__ = ("event", "transition")
+
+    def __init__(self, event: str, source: str, dest: str):
+        self.event = _Named(event)
+        self.transition = _Transition(source, dest)
+
+
+class _Named:
+    __slots__ = ("name",)
+
+    def __init__(self, name: str):
+        self.name = name
+
+
+class _Transition:
+    __slots__ = ("dest", "source")
+
+    def __init__(self, source: str, dest: str):
+        self.source, self.dest = source, dest
+
+
 class Supervisor:
     """The machine's model: routes events, builds the phase of each leaf it enters.
 
@@ -185,6 +249,7 @@ class Supervisor:
             before_state_change=self._leaving, after_state_change=self._entered,
             model_attribute="state",
         )
+        self._leaf_transitions = leaf_transitions(states, transitions)
 
     # -- events -----------------------------------------------------------------------------
 
@@ -241,7 +306,17 @@ class Supervisor:
 
     def _trigger(self, event: str) -> bool:
         """Trigger ``event`` on the machine; True when the state changed. An event the state
-        does not accept is rejected (module docstring), never raised to the loop."""
+        does not accept is rejected (module docstring), never raised to the loop. A
+        transition between leaves is taken from the compiled table (``leaf_transitions``)."""
+        source = self.state
+        dest = self._leaf_transitions.get((source, event))
+        if dest is not None and event not in self._refused:
+            change = _Change(event, source, dest)
+            self._leaving(change)
+            self.state = dest
+            self._entered(change)
+            self._entry_failed()
+            return True
         if event not in self._refused and event in self.machine.events:
             try:
                 changed = self.trigger(event)

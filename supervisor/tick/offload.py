@@ -3,18 +3,19 @@ time later, computed meanwhile where it cannot delay the loop.
 
 A guide fit (``drifting``: ≈ 1.7 ms of CPU, more under load) does not fit in a 250 µs tick.
 ``Offload.submit(fn, *args, **kwargs)`` returns a ``Job`` at once; the caller counts its own
-ticks and takes ``Job.result()`` once ``ticks_for(latency)`` of them have passed. Where the
+ticks and, once ``ticks_for(latency)`` of them have passed, asks ``ready(job)`` and takes
+``job.result()``. Where the
 job is computed depends on the clock the loop runs on (``Loop.run`` says, ``serving``):
 
 - **virtual clock** (simulated rigs, tests, benches' trials): in the loop's own thread,
-  between ticks (``idle``) or, at the latest, when its result is taken. The result is
+  between ticks (``idle``) or, at the latest, when it is due (``ready``). The result is
   taken on exactly the tick it is due, so a seeded run is the same run on a fast machine or
   a slow one (the summaries and recordings do not depend on how long a fit took).
 - **wall clock** (a rig on hardware, ``bench loop``'s wall-clock part): in a helper process
   started when the loop starts (a thread would hold the interpreter's lock for up to
   ``sys.getswitchinterval()`` at a time, ≈ 5 ms, delaying the tick). The job is sent
-  between ticks (``idle``: the pickling is not on a tick); its result is taken on the first
-  tick at or after the due one on which it has arrived (the loop never waits for it;
+  between ticks (``idle``: the pickling is not on a tick); it is ``ready`` on the first tick
+  at or after the due one on which it has arrived (the loop never waits for it;
   ``late`` counts the ticks it was awaited past its due one). A function that cannot be
   sent (not importable by name) is computed in the loop's thread between ticks, as on a
   virtual clock; a helper that died is replaced by the same.
@@ -107,19 +108,18 @@ class Offload:
         self._queue.append(job)
         return job
 
-    def take(self, job: Job) -> tuple[bool, object]:
-        """On a tick the job is due (or after): ``(True, result)`` if it can be used now —
-        on a virtual clock always (computing it if need be), with a helper once it has
-        arrived — else ``(False, None)`` and the tick counts as ``late``. Raises the job's
-        exception."""
+    def ready(self, job: Job) -> bool:
+        """On a tick the job is due (or after): whether its outcome can be used now — on a
+        virtual clock always (computing it if need be), with a helper once it has arrived
+        (else the tick counts as ``late``). Then ``job.result()`` gives it."""
         if not job.done:
             self._collect()
         if not job.done:
             if self.helper and job.sent:
                 self.late += 1
-                return False, None
+                return False
             self._compute_through(job)
-        return True, job.result()
+        return True
 
     def idle(self) -> None:
         """Between ticks: with a helper, send what was submitted and collect what arrived;

@@ -68,12 +68,8 @@ class Phase:
         registry = run.registry
         self._view: ReadOnlySignals | None = None
         names = [name.format(feedback=feedback) for _, name in spec.couplings]
-        self._who = {
-            "couplings": [_who(registry, "couplings", name) for name in names],
-            "detectors": [_who(registry, "detectors", name) for name in spec.detectors],
-            "automations": ([_who(registry, "automations", spec.automation)]
-                            if spec.automation else []),
-        }
+        self._who = (registry, names)
+        """What names a plugin in a fault (``_plugin``): built only when one faults."""
         self.couplings = tuple(
             (AXES[axis], self._built("couplings", i, registry.get("couplings", name),
                                      task.couplings, axis))
@@ -179,7 +175,7 @@ class Phase:
         except RigFault:
             raise
         except BaseException as exc:
-            raise PluginFault(f"{self._who[kind][which]} raised {describe(exc)} while "
+            raise PluginFault(f"{self._plugin(kind, which)} raised {describe(exc)} while "
                               f"{self.name} was entered") from exc
 
     @staticmethod
@@ -211,7 +207,15 @@ class Phase:
         object ``which``)."""
         if kind == "couplings" and not isinstance(which, int):
             which = next(i for i, (_, c) in enumerate(self.couplings) if c is which)
-        return PluginFault(f"{self._who[kind][which]} {what} in {self.name}")
+        return PluginFault(f"{self._plugin(kind, which)} {what} in {self.name}")
+
+    def _plugin(self, kind: str, which: int) -> str:
+        """The plugin that provided ``kind`` number ``which`` of this leaf (``_who``)."""
+        registry, couplings = self._who
+        spec = self.spec
+        names = {"couplings": couplings, "detectors": spec.detectors,
+                 "automations": [spec.automation]}[kind]
+        return _who(registry, kind, names[which])
 
     def _tip(self, reading: Reading, sig: Signals, cmd: Command) -> None:
         """The driven point in the sample frame (m), the point the couplings render against.

@@ -1,0 +1,65 @@
+"""The compiled leaf-to-leaf transitions (``hierarchy.leaf_transitions``) end where the
+``HierarchicalMachine`` would, and a run through them notifies what the machine's callbacks
+would."""
+
+from pathlib import Path
+
+import pytest
+from dualtip.supervisor.machine.hierarchy import (
+    HOLDS,
+    _Machine,
+    build_states,
+    leaf_transitions,
+)
+from dualtip.supervisor.run import RunOptions, prepare
+
+PROTOCOLS = Path(__file__).resolve().parents[1] / "protocols"
+
+
+class Model:
+    state = ""
+
+
+@pytest.fixture(scope="module", params=["pick_place.yaml", "pyramid.yaml"],
+                ids=["pick_place", "pyramid"])
+def machine_data(request):
+    run = prepare(RunOptions(protocol=PROTOCOLS / request.param, rig="null", max_time=0.01))
+    context = run.supervisor.run
+    return build_states([t.task for t in context.tasks],
+                        context.registry.table("phase_groups"))
+
+
+def test_each_compiled_transition_ends_where_the_machine_ends(machine_data):
+    states, transitions = machine_data
+    table = leaf_transitions(states, transitions)
+    model = Model()
+    machine = _Machine(model=model, states=states, transitions=transitions,
+                       initial=states[0]["name"], auto_transitions=False,
+                       model_attribute="state")
+    assert len(table) > 20
+    for (leaf, event), dest in table.items():
+        machine.set_state(leaf, model=model)
+        assert model.trigger(event), (leaf, event)
+        assert model.state == dest, (leaf, event)
+
+
+def test_holds_parents_and_conditions_are_left_to_the_machine(machine_data):
+    states, transitions = machine_data
+    table = leaf_transitions(states, transitions)
+    leaves = {leaf for leaf, _ in table}
+    assert not any(dest in HOLDS for dest in table.values())
+    assert not any(event in ("pause", "abort", "fault", "resume", "reset")
+                   for _, event in table)
+    assert all(leaf.count(".") == 2 for leaf in leaves), "task leaves only"
+
+
+def test_a_run_through_the_table_records_the_machines_events():
+    run = prepare(RunOptions(protocol=PROTOCOLS / "pick_place.yaml", max_time=20.0))
+    run.loop.run()
+    events = run.events
+    assert events[0] == (0.0, "start", "", "task1.coarse.place")
+    sources = [source for _, _, source, _ in events[1:]]
+    dests = [dest for _, _, _, dest in events]
+    assert sources == dests[:-1], "each change leaves the leaf the last one entered"
+    assert ("surface", "task1.coarse.lowerII", "task1.coarse.retractII") in [
+        (event, source, dest) for _, event, source, dest in events]
