@@ -77,3 +77,16 @@ def test_a_helper_that_died_is_replaced_by_the_loops_thread():
         offload.idle()
         assert taken(offload, job) == (2, 1)
         assert not offload.helper
+
+
+@pytest.mark.parametrize(("mine", "cores", "helper"), [({3}, 4, {0, 1, 2}), ({0, 1}, 2, None),
+                                                     ({0}, 1, None)],
+                         ids=["pinned", "unpinned", "one-core"])
+def test_the_helper_runs_off_the_pinned_loops_core(monkeypatch, mine, cores, helper):
+    import os
+
+    from dualtip.supervisor.tick import offload
+
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: set(mine))
+    monkeypatch.setattr(os, "cpu_count", lambda: cores)
+    assert offload._other_cores() == helper

@@ -18,6 +18,7 @@ class FakeOs:
     def __init__(self, monkeypatch, fifo_permitted: bool):
         self.affinity, self.policy, self.priority = {0, 1, 2, 3}, os.SCHED_OTHER, 0
         self.permitted = fifo_permitted
+        self.reset_on_fork = False
         for name in ("sched_getaffinity", "sched_setaffinity", "sched_getscheduler",
                      "sched_getparam", "sched_setscheduler"):
             monkeypatch.setattr(os, name, getattr(self, name))
@@ -35,6 +36,8 @@ class FakeOs:
         return os.sched_param(self.priority)
 
     def sched_setscheduler(self, pid, policy, param):
+        self.reset_on_fork = bool(policy & os.SCHED_RESET_ON_FORK)
+        policy &= ~os.SCHED_RESET_ON_FORK
         if policy == os.SCHED_FIFO and not self.permitted:
             raise PermissionError(1, "Operation not permitted")
         self.policy, self.priority = policy, param.sched_priority
@@ -45,6 +48,7 @@ def test_where_permitted_the_loop_is_pinned_and_fifo_and_both_are_restored(monke
     with Realtime() as grant:
         assert fake.affinity == {3} and (fake.policy, fake.priority) == (os.SCHED_FIFO,
                                                                           PRIORITY)
+        assert fake.reset_on_fork, "the processes the run starts do not inherit SCHED_FIFO"
     assert (grant.core, grant.policy, grant.priority, grant.warnings) == (
         3, "SCHED_FIFO", PRIORITY, [])
     assert grant.describe() == f"realtime: pinned to core 3, SCHED_FIFO priority {PRIORITY}"

@@ -13,10 +13,11 @@ job is computed depends on the clock the loop runs on (``Loop.run`` says, ``serv
   a slow one (the summaries and recordings do not depend on how long a fit took).
 - **wall clock** (a rig on hardware, ``bench loop``'s wall-clock part): in a helper process
   started when the loop starts (a thread would hold the interpreter's lock for up to
-  ``sys.getswitchinterval()`` at a time, ≈ 5 ms, delaying the tick). The job is sent
-  between ticks (``idle``: the pickling is not on a tick); it is ``ready`` on the first tick
-  at or after the due one on which it has arrived (the loop never waits for it;
-  ``late`` counts the ticks it was awaited past its due one). A function that cannot be
+  ``sys.getswitchinterval()`` at a time, ≈ 5 ms, delaying the tick); under ``--realtime``
+  an ordinary process, off the loop's core. The job is sent between ticks (``idle``: the
+  pickling is not on a tick); it is ``ready`` on the first tick at or after the due one on
+  which it has arrived (the loop never waits for it; ``late`` counts the ticks it was
+  awaited past its due one). A function that cannot be
   sent (not importable by name) is computed in the loop's thread between ticks, as on a
   virtual clock; a helper that died is replaced by the same.
 
@@ -194,8 +195,8 @@ class Offload:
     def _start(self) -> None:
         context = multiprocessing.get_context("spawn")
         here, there = context.Pipe()
-        process = context.Process(target=_serve, args=(there,), name="dualtip-offload",
-                                  daemon=True)
+        process = context.Process(target=_serve, args=(there, _other_cores()),
+                                  name="dualtip-offload", daemon=True)
         with _environment(ONE_THREAD):  # the helper's BLAS: one thread, as the loop's
             process.start()
         there.close()
@@ -246,8 +247,23 @@ def _environment(values: dict[str, str]):
                 os.environ[name] = value
 
 
-def _serve(conn) -> None:
-    """The helper process: compute each job received, send back ``(ok, value)``."""
+def _other_cores() -> set[int] | None:
+    """The cores the helper should run on: all but the loop's, when the loop is pinned to
+    a subset of them (``--realtime``); None to leave the affinity as it is."""
+    try:
+        mine, every = os.sched_getaffinity(0), set(range(os.cpu_count() or 1))
+    except (AttributeError, OSError):
+        return None
+    others = every - mine
+    return others if others and mine != every else None
+
+
+def _serve(conn, cores: set[int] | None = None) -> None:
+    """The helper process: off the loop's core (``cores``), compute each job received,
+    send back ``(ok, value)``."""
+    if cores is not None:
+        with contextlib.suppress(OSError):
+            os.sched_setaffinity(0, cores)
     from dualtip.supervisor.tick.threads import import_fits
 
     import_fits()

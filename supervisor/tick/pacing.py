@@ -74,7 +74,8 @@ class Pacing:
 def thread_is_fifo() -> bool:
     """Whether the calling thread is scheduled ``SCHED_FIFO`` (False where unknowable)."""
     try:
-        return os.sched_getscheduler(0) == os.SCHED_FIFO
+        policy = os.sched_getscheduler(0) & ~getattr(os, "SCHED_RESET_ON_FORK", 0)
+        return policy == os.SCHED_FIFO
     except (AttributeError, OSError):
         return False
 

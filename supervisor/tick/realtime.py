@@ -3,7 +3,9 @@
 
 ``with Realtime() as grant:`` pins the process (the loop's thread is the main one) to one
 core of those it may run on — the last, so that core 0 keeps the system's interrupts and
-housekeeping — and asks for ``SCHED_FIFO`` at ``priority``. Each step that the operating
+housekeeping — and asks for ``SCHED_FIFO`` at ``priority``, reset on fork (the processes
+the run starts are ordinary ones, and the fits' helper runs off the loop's core:
+``dualtip.supervisor.tick.offload``). Each step that the operating
 system refuses (no ``CAP_SYS_NICE``, an ``RLIMIT_RTPRIO`` of 0, a platform without these
 calls) leaves a warning in ``grant.warnings`` and the loop runs on as it was; nothing is
 refused silently. ``grant`` says what was obtained (``describe``); on leaving, the
@@ -51,6 +53,11 @@ class RealtimeGrant:
                 "warnings": list(self.warnings)}
 
 
+_RESET_ON_FORK = getattr(os, "SCHED_RESET_ON_FORK", 0)
+"""Asked with ``SCHED_FIFO``: a process the loop's starts (the fits' helper, the view's)
+begins ``SCHED_OTHER`` — one inheriting ``SCHED_FIFO`` at the loop's priority on the loop's
+core would hold it until it blocked (the helper's imports: a 0.6 s stall)."""
+
 _POLICIES = {getattr(os, name): name for name in ("SCHED_OTHER", "SCHED_BATCH", "SCHED_IDLE",
                                                    "SCHED_FIFO", "SCHED_RR") if hasattr(os, name)}
 
@@ -75,10 +82,11 @@ class Realtime:
             self._affinity = None
             grant.warnings.append(f"could not pin the loop to a core ({_why(exc)})")
         try:
-            policy = os.sched_getscheduler(0)
+            policy = os.sched_getscheduler(0) & ~_RESET_ON_FORK
             self._scheduler = (policy, os.sched_getparam(0).sched_priority)
             grant.policy = _POLICIES.get(policy, str(policy))
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self._priority))
+            os.sched_setscheduler(0, os.SCHED_FIFO | _RESET_ON_FORK,
+                                  os.sched_param(self._priority))
             grant.policy, grant.priority = "SCHED_FIFO", self._priority
         except (AttributeError, OSError) as exc:
             grant.warnings.append(f"SCHED_FIFO not permitted ({_why(exc)}): the loop runs "
