@@ -207,11 +207,9 @@ class Offload:
         self._conn = self._process = None
         if conn is not None:
             conn.close()
-        if process is not None:
-            process.join(timeout=2.0)
-            if process.is_alive():
-                process.kill()
-                process.join()
+        if process is not None:  # what it computes is no longer wanted: no need to wait
+            process.kill()
+            process.join()
 
 
 class _Serving:
