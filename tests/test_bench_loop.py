@@ -100,3 +100,24 @@ def test_bench_loop_record_records_every_wall_clock_tick(tmp_path):
     assert result["recording_failure"] is None
     ticks = load(path).ticks
     assert len(ticks["t_s"]) == 200 and set(ticks["state"]) == {NULL_PHASES[0]}
+
+
+def test_paced_clock_blames_each_overrun_and_late_tick_on_its_cause():
+    """Five 1 ms periods: a collection makes tick 1 overrun, the writer's write makes tick
+    3 start late (tick 4 then catches up), a phase entry makes tick 4 overrun."""
+    clock = PacedClock(FakeClock(), capacity=5)
+    ms = 1e-3
+    clock.count = 5
+    clock.busy[:] = clock.busy_cpu[:] = [0.1 * ms, 1.2 * ms, 0.1 * ms, 0.1 * ms, 0.9 * ms]
+    clock.step[:] = 0.05 * ms
+    clock.late[:] = [0.0, 0.0, 0.1 * ms, 0.2 * ms, 0.0]
+    clock.ended[:] = [1 * ms, 2 * ms, 3 * ms, 4 * ms, 5 * ms]
+    clock.collected[1] = True
+    clock.entered[4] = True
+    clock.writes.append((1.5 * ms, 2.5 * ms))
+    clock.phases = ["a", "b", "b", "c", "d"]
+    blamed = clock.attribute(period=1 * ms)
+    assert blamed["overrun_causes"] == {"collection": {"count": 1, "phases": {"b": 1}},
+                                        "phase_entry": {"count": 1, "phases": {"d": 1}}}
+    assert blamed["late_causes"] == {"recorder": {"count": 1, "phases": {"b": 1}},
+                                     "behind": {"count": 1, "phases": {"c": 1}}}

@@ -115,6 +115,9 @@ class PacedClock:
         self.busy = np.zeros(capacity)
         self.busy_cpu = np.zeros(capacity)
         self.step = np.zeros(capacity)
+        self.ended = np.zeros(capacity)
+        self.writes: list[tuple[float, float]] = []
+        """Wall times (this clock's) the recorder's writer spent writing (``watch_writer``)."""
         self.collected = np.zeros(capacity, dtype=bool)
         self.entered = np.zeros(capacity, dtype=bool)
         self.switched = np.zeros(capacity, dtype=bool)
@@ -144,6 +147,7 @@ class PacedClock:
         left = wall.now()
         if i < len(self.late):
             self.late[i] = left - target
+            self.ended[i] = left
             self.busy[i] = began - self._left
             self.busy_cpu[i] = began_cpu - self._left_cpu
             self.step[i] = stepped - began
@@ -170,6 +174,29 @@ class PacedClock:
             self._phase = phase
             self.phases.append(phase.name)
 
+    def watch_writer(self, recorder) -> None:
+        """Note when ``recorder``'s writer thread writes (``writes``): its Python holds the
+        interpreter's lock, which the loop then waits for (up to the switch interval)."""
+        write, now = recorder._write_upto, self._wall.now
+
+        def timed(upto: int) -> None:
+            began = now()
+            try:
+                write(upto)
+            finally:
+                self.writes.append((began, now()))
+
+        recorder._write_upto = timed
+
+    def _writing(self, n: int) -> np.ndarray:
+        """Whether the writer wrote during each of the first ``n`` periods."""
+        ended = self.ended[:n]
+        began = np.concatenate([[-math.inf], ended[:-1]])
+        writing = np.zeros(n, dtype=bool)
+        for start, stop in self.writes:
+            writing |= (began < stop) & (ended > start)
+        return writing
+
     def attribute(self, period: float, late: float = LATE) -> dict:
         """Blame each overrun and each tick started more than ``late`` s late (the period
         error's tail) on one cause.
@@ -179,7 +206,8 @@ class PacedClock:
         ideal start. An overrun is counted as ``Loop.run`` counts it: tick ``i`` ending after
         the next deadline (``late[i - 1] + busy[i]`` over the period); it is blamed on
         periods ``i - 1`` and ``i``, a late start ``late[i]`` on period ``i``. The cause,
-        first that applies: a garbage collection, a phase entered in the tick (an event's
+        first that applies: a garbage collection, the recorder's writer writing
+        (``watch_writer``), a phase entered in the tick (an event's
         transition and the new leaf's plan), preemption (the thread switched out
         involuntarily in the period, or its tick's wall time ``PREEMPTED`` s above its CPU
         time), the simulator's step over half the period, the tick's own compute over
@@ -192,6 +220,7 @@ class PacedClock:
         late_s, busy, cpu, step = (a[:n] for a in (self.late, self.busy, self.busy_cpu,
                                                     self.step))
         collected, entered = self.collected[:n], self.entered[:n]
+        writing = self._writing(n)
         preempted = (busy - cpu > PREEMPTED) | self.switched[:n]
         long_step, long_tick = step > 0.5 * period, busy > 0.5 * period
         phases = np.array(self.phases[:n]) if self.phases else np.full(n, "")
@@ -199,11 +228,13 @@ class PacedClock:
         behind = np.concatenate([[False], late_s[:-1] > late])
 
         def causes(*flags: np.ndarray) -> np.ndarray:
-            return np.select(list(flags), ["collection", "phase_entry", "preempted",
-                                           "sim_step", "tick", "behind"], "wake_up")
+            return np.select(list(flags), ["collection", "recorder", "phase_entry",
+                                           "preempted", "sim_step", "tick", "behind"],
+                          "wake_up")
 
-        own = causes(collected, entered, preempted, long_step, long_tick, behind)
-        pair = causes(collected[1:] | collected[:-1], entered[1:] | entered[:-1],
+        own = causes(collected, writing, entered, preempted, long_step, long_tick, behind)
+        pair = causes(collected[1:] | collected[:-1], writing[1:] | writing[:-1],
+                      entered[1:] | entered[:-1],
                       preempted[1:] | preempted[:-1], long_step[:-1], long_tick[1:],
                       behind[:-1])
         overrun = late_s[:-1] + busy[1:] > period
@@ -429,6 +460,8 @@ def wall_clock(protocol: Path, rig: str, rate: float, seconds: float,
     collections = _GcCount()
     clock = PacedClock(run.setup.clock, capacity, run.supervisor, collections)
     run.setup.clock = clock
+    if recorder is not None:
+        clock.watch_writer(recorder.recorder)
     run.loop.max_time = seconds
     run.loop.max_overruns = sys.maxsize  # measure the whole run: count overruns, never fault
     with collections, viewing.watch(run):
