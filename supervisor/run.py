@@ -39,6 +39,7 @@ from dualtip.supervisor.rig import (
 )
 from dualtip.supervisor.tick.loop import Loop
 from dualtip.supervisor.tick.signals import Signals
+from dualtip.supervisor.tick.threads import import_fits
 
 __all__ = [
     "Checked",
@@ -186,8 +187,11 @@ def load_checked(options: RunOptions) -> tuple[Loaded, Registry]:
 
 
 def prepare(options: RunOptions, *, observers: tuple[Callable, ...] = ()) -> Run:
-    """Load and validate everything (raising ``InputError``/``PluginError``), wire the run."""
+    """Load and validate everything (raising ``InputError``/``PluginError``), wire the run;
+    the fits' SciPy is imported here, so that no tick imports it
+    (``dualtip.supervisor.tick.threads``)."""
     loaded, registry = load_checked(options)
+    import_fits()
     protocol = loaded.protocol
     seed = protocol.seed if options.seed is None else options.seed
     adapter, request = setup_request(loaded, options, seed, registry)

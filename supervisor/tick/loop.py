@@ -34,7 +34,7 @@ from dualtip.supervisor.tick.interlock import Interlock
 from dualtip.supervisor.tick.pacing import WallClock
 from dualtip.supervisor.tick.safety import Safety
 from dualtip.supervisor.tick.signals import Sensing, Signals
-from dualtip.supervisor.tick.threads import import_fits, single_threaded
+from dualtip.supervisor.tick.threads import single_threaded
 
 __all__ = ["Loop", "LoopStats", "WallClock"]
 
@@ -169,8 +169,8 @@ class Loop:
         has (``dualtip.supervisor.tick.pacing``). Between ticks the run's offload sends or
         computes what the tick submitted (``dualtip.supervisor.tick.offload``: a helper
         process on the wall clock, this thread on a virtual one). The process's BLAS runs
-        single-threaded meanwhile, and SciPy's fits are imported before the first tick
-        (``dualtip.supervisor.tick.threads``). Nothing raised in the loop escapes it:
+        single-threaded meanwhile (``dualtip.supervisor.tick.threads``; ``prepare`` imported
+        the fits' SciPy, so that no tick imports it). Nothing raised in the loop escapes it:
         an exception becomes the run's ``ending``.
         """
         clock, stats, sup = self.setup.clock, self.stats, self.supervisor
@@ -178,7 +178,6 @@ class Loop:
         if pace is not None:
             pace(self.dt)
         offload = sup.run.offload
-        import_fits()
         with (offload.serving(helper=clock.realtime), single_threaded(),
               IdleCollector() as collector):
             wall0 = time.perf_counter()

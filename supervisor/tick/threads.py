@@ -10,7 +10,8 @@ scheduling. So ``Loop.run`` runs with ``single_threaded()``.
 
 The fits import SciPy lazily (``dualtip validate`` and ``--help`` stay fast); imported on a
 tick, the first one cost 0.3 s (a phase entry that fitted the approach). ``import_fits()``
-imports them before the loop starts.
+imports them when a run is prepared (``dualtip.supervisor.run.prepare``: before the loop
+starts, and before its signal handlers, so a Ctrl-C then is the ordinary one).
 """
 
 from __future__ import annotations
