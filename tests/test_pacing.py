@@ -139,3 +139,22 @@ def test_the_loop_tells_its_clock_the_period_before_the_first_tick():
     stats = loop.run()
     assert clock.paced == [pytest.approx(250 * US)]
     assert stats.ticks == 8
+
+
+@pytest.mark.parametrize("realtime", [True, False], ids=["wall", "virtual"])
+def test_on_the_wall_clock_the_loop_runs_with_short_switches(realtime):
+    """A thread beside the loop keeps the interpreter's lock ≤ 0.1 ms once the loop asks."""
+    import sys
+
+    from dualtip.supervisor.tick.threads import SWITCH_INTERVAL
+
+    before = sys.getswitchinterval()
+    seen = []
+    run = prepare(RunOptions(protocol=PROTOCOL, rig="null", max_time=0.002))
+    run.setup.clock = FakeClock(realtime=realtime)
+    loop = Loop(run.setup, run.supervisor, rate=1000, max_time=0.002,
+                observers=(lambda *_: seen.append(sys.getswitchinterval()),))
+    loop.run()
+    want = SWITCH_INTERVAL if realtime else before
+    assert seen and all(x == pytest.approx(want, rel=1e-6) for x in seen)
+    assert sys.getswitchinterval() == before

@@ -83,6 +83,8 @@ def test_bench_loop_reports_what_it_got(monkeypatch, capsys, permitted):
     import json
 
     FakeOs(monkeypatch, fifo_permitted=permitted)
+    rests = []
+    monkeypatch.setattr("dualtip.supervisor.bench.loop.time.sleep", rests.append)
     monkeypatch.setattr("dualtip.supervisor.bench.loop.NULL_TICKS", 50)
     monkeypatch.setattr("dualtip.supervisor.bench.loop.NULL_PHASES", ("task1.alignI.explore",))
     assert main(["bench", "loop", "--rig", "null", "--seconds", "0.01", "--json",
@@ -95,3 +97,5 @@ def test_bench_loop_reports_what_it_got(monkeypatch, capsys, permitted):
     assert clock["policy"] == result["realtime"]["policy"], "paced for what was granted"
     assert clock["spin_us"] == (80.0 if permitted else 300.0)
     assert clock["waits"] == 10 and clock["sleeps_each_period"]
+    assert len(rests) == (1 if permitted else 0), (
+        "under FIFO the wall-clock part waits a real-time period after the flat-out part")

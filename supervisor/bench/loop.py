@@ -57,6 +57,7 @@ from dualtip.supervisor.cli.main import positive
 from dualtip.supervisor.run import Run, RunOptions, prepare
 from dualtip.supervisor.tick.collector import IdleCollector
 from dualtip.supervisor.tick.loop import WallClock
+from dualtip.supervisor.tick.pacing import thread_is_fifo
 from dualtip.supervisor.tick.threads import import_fits, single_threaded
 
 __all__ = ["LATE", "NULL_PHASES", "NULL_TICKS", "PacedClock", "compute_time", "loop_bench",
@@ -487,6 +488,20 @@ def wall_clock(protocol: Path, rig: str, rate: float, seconds: float,
     } | clock.attribute(1.0 / rate) | recorded
 
 
+def _rest_after_fifo() -> None:
+    """Under ``SCHED_FIFO``, sleep one real-time period (``sched_rt_period_us``, 1 s) before
+    the wall-clock part: the compute part ran flat out (a virtual clock never sleeps) and
+    used the period's real-time budget, so the kernel's throttling would stall the first
+    wall-clock second by ≈ 50 ms."""
+    if not thread_is_fifo():
+        return
+    try:
+        period = int(Path("/proc/sys/kernel/sched_rt_period_us").read_text()) * 1e-6
+    except (OSError, ValueError):
+        period = 1.0
+    time.sleep(period)
+
+
 def loop_bench(*, rig: str, rate: float, seconds: float, view_port: int | None = None,
                record: bool = False) -> dict:
     """Both measurements for ``rig`` (``null`` or ``sim``) at ``rate`` (Hz); with
@@ -498,6 +513,7 @@ def loop_bench(*, rig: str, rate: float, seconds: float, view_port: int | None =
         result = {"rig": rig, "rate_hz": rate, "seconds": seconds,
                   "view": view_port is not None, "record": record}
         result |= compute_time(protocol, rig, viewing)
+        _rest_after_fifo()
         result |= wall_clock(protocol, rig, rate, seconds, viewing,
                              Path(tmp) / "bench_loop.h5" if record else None)
         if view_port is not None:

@@ -17,6 +17,7 @@ then spin, as the period and the thread's scheduling allow; overruns counted).
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from collections.abc import Callable
@@ -34,7 +35,7 @@ from dualtip.supervisor.tick.interlock import Interlock
 from dualtip.supervisor.tick.pacing import WallClock
 from dualtip.supervisor.tick.safety import Safety
 from dualtip.supervisor.tick.signals import Sensing, Signals
-from dualtip.supervisor.tick.threads import single_threaded
+from dualtip.supervisor.tick.threads import short_switches, single_threaded
 
 __all__ = ["Loop", "LoopStats", "WallClock"]
 
@@ -169,8 +170,10 @@ class Loop:
         has (``dualtip.supervisor.tick.pacing``). Between ticks the run's offload sends or
         computes what the tick submitted (``dualtip.supervisor.tick.offload``: a helper
         process on the wall clock, this thread on a virtual one). The process's BLAS runs
-        single-threaded meanwhile (``dualtip.supervisor.tick.threads``; ``prepare`` imported
-        the fits' SciPy, so that no tick imports it). Nothing raised in the loop escapes it:
+        single-threaded meanwhile, and on the wall clock the interpreter's switch interval is
+        0.1 ms, so no thread beside the loop keeps it waiting for the interpreter's lock
+        (``dualtip.supervisor.tick.threads``; ``prepare`` imported the fits' SciPy, so that
+        no tick imports it). Nothing raised in the loop escapes it:
         an exception becomes the run's ``ending``.
         """
         clock, stats, sup = self.setup.clock, self.stats, self.supervisor
@@ -178,7 +181,8 @@ class Loop:
         if pace is not None:
             pace(self.dt)
         offload = sup.run.offload
-        with (offload.serving(helper=clock.realtime), single_threaded(),
+        switches = short_switches() if clock.realtime else contextlib.nullcontext()
+        with (offload.serving(helper=clock.realtime), single_threaded(), switches,
               IdleCollector() as collector):
             wall0 = time.perf_counter()
             deadline = 0.0
