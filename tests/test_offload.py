@@ -85,8 +85,8 @@ def test_a_helper_that_died_is_replaced_by_the_loops_thread():
 def test_the_helper_runs_off_the_pinned_loops_core(monkeypatch, mine, cores, helper):
     import os
 
-    from dualtip.supervisor.tick import offload
+    from dualtip.supervisor.tick.realtime import other_cores
 
     monkeypatch.setattr(os, "sched_getaffinity", lambda pid: set(mine))
     monkeypatch.setattr(os, "cpu_count", lambda: cores)
-    assert offload._other_cores() == helper
+    assert other_cores() == helper

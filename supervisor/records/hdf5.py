@@ -54,8 +54,10 @@ non-scalars) and the run summary as the JSON root attribute ``summary``.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
+import os
 import platform
 import threading
 import time
@@ -67,6 +69,7 @@ from typing import Any
 
 import h5py
 import numpy as np
+from dualtip.supervisor.tick.realtime import other_cores
 
 __all__ = [
     "FORMAT",
@@ -511,6 +514,7 @@ class _Writer:
         self._room = threading.Condition()
         self._stopping = False
         self.error: Exception | None = None
+        self._cores = other_cores()
         self._thread = threading.Thread(target=self._run, name="dualtip-recorder", daemon=True)
         self._thread.start()
 
@@ -539,6 +543,9 @@ class _Writer:
         self.raise_error()
 
     def _run(self) -> None:
+        if self._cores is not None:  # off a pinned loop's core (``--realtime``)
+            with contextlib.suppress(OSError):
+                os.sched_setaffinity(0, self._cores)
         recorder = self._recorder
         while not self._stopping:
             self._woken.wait()

@@ -35,6 +35,8 @@ import pickle
 from collections import deque
 from collections.abc import Callable
 
+from dualtip.supervisor.tick.realtime import other_cores
+
 __all__ = ["LATENCY", "Job", "Offload", "ticks_for"]
 
 LATENCY = 0.02
@@ -195,7 +197,7 @@ class Offload:
     def _start(self) -> None:
         context = multiprocessing.get_context("spawn")
         here, there = context.Pipe()
-        process = context.Process(target=_serve, args=(there, _other_cores()),
+        process = context.Process(target=_serve, args=(there, other_cores()),
                                   name="dualtip-offload", daemon=True)
         with _environment(ONE_THREAD):  # the helper's BLAS: one thread, as the loop's
             process.start()
@@ -243,17 +245,6 @@ def _environment(values: dict[str, str]):
                 os.environ.pop(name, None)
             else:
                 os.environ[name] = value
-
-
-def _other_cores() -> set[int] | None:
-    """The cores the helper should run on: all but the loop's, when the loop is pinned to
-    a subset of them (``--realtime``); None to leave the affinity as it is."""
-    try:
-        mine, every = os.sched_getaffinity(0), set(range(os.cpu_count() or 1))
-    except (AttributeError, OSError):
-        return None
-    others = every - mine
-    return others if others and mine != every else None
 
 
 def _serve(conn, cores: set[int] | None = None) -> None:

@@ -24,7 +24,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 
-__all__ = ["PRIORITY", "Realtime", "RealtimeGrant"]
+__all__ = ["PRIORITY", "Realtime", "RealtimeGrant", "other_cores"]
 
 PRIORITY = 50
 """``SCHED_FIFO`` priority asked for (1–99; above the kernel's threaded interrupts at 50
@@ -106,6 +106,18 @@ class Realtime:
                 os.sched_setaffinity(0, self._affinity)
             except OSError as error:
                 self.grant.warnings.append(f"could not restore the affinity ({_why(error)})")
+
+
+def other_cores() -> set[int] | None:
+    """The cores a process or thread started by the loop's thread should run on: all but
+    the loop's, when the loop is pinned to a subset of them (``Realtime``: its threads and
+    children inherit the pinning); None to leave the affinity as it is."""
+    try:
+        mine, every = os.sched_getaffinity(0), set(range(os.cpu_count() or 1))
+    except (AttributeError, OSError):
+        return None
+    others = every - mine
+    return others if others and mine != every else None
 
 
 def _why(exc: BaseException) -> str:
