@@ -173,8 +173,9 @@ class Loop:
         single-threaded meanwhile, and on the wall clock the interpreter's switch interval is
         0.1 ms, so no thread beside the loop keeps it waiting for the interpreter's lock
         (``dualtip.supervisor.tick.threads``; ``prepare`` imported the fits' SciPy, so that
-        no tick imports it). Nothing raised in the loop escapes it:
-        an exception becomes the run's ``ending``.
+        no tick imports it). The signal handlers are installed first, so a Ctrl-C while
+        these are set up ends the run as one while it ticks would. Nothing raised in the loop
+        escapes it: an exception becomes the run's ``ending``.
         """
         clock, stats, sup = self.setup.clock, self.stats, self.supervisor
         pace = getattr(clock, "pace", None)
@@ -182,39 +183,38 @@ class Loop:
             pace(self.dt)
         offload = sup.run.offload
         switches = short_switches() if clock.realtime else contextlib.nullcontext()
-        with (offload.serving(helper=clock.realtime), single_threaded(), switches,
-              IdleCollector() as collector):
+        with (ending_on_signals(self), offload.serving(helper=clock.realtime),
+              single_threaded(), switches, IdleCollector() as collector):
             wall0 = time.perf_counter()
             deadline = 0.0
             try:
-                with ending_on_signals(self):
-                    try:
-                        self.start()
-                        deadline = clock.now()
-                        while not sup.finished and self.ending is None:
-                            if not deadline < self.max_time:
-                                self.ending = TIME_LIMIT
-                                break
-                            self.tick()
-                            stats.ticks += 1
-                            deadline += self.dt
-                            offload.idle()
-                            if clock.realtime:
-                                spare = deadline - clock.now()
-                                self._count_overrun(-spare)
-                                collector.idle(spare)
-                            else:
-                                collector.idle(math.inf)
-                            self._between = True
-                            clock.wait_until(deadline)
-                            self._between = False
-                    except RunEnded as ended:
-                        self.ending = ended.reason
-                    except BaseException as exc:  # anywhere in the loop: stop, then hold
-                        self.ending = f"{describe(exc)} (the run stopped in {sup.state})"
-                    finally:
+                try:
+                    self.start()
+                    deadline = clock.now()
+                    while not sup.finished and self.ending is None:
+                        if not deadline < self.max_time:
+                            self.ending = TIME_LIMIT
+                            break
+                        self.tick()
+                        stats.ticks += 1
+                        deadline += self.dt
+                        offload.idle()
+                        if clock.realtime:
+                            spare = deadline - clock.now()
+                            self._count_overrun(-spare)
+                            collector.idle(spare)
+                        else:
+                            collector.idle(math.inf)
+                        self._between = True
+                        clock.wait_until(deadline)
                         self._between = False
-                    self.wind_down(deadline)
+                except RunEnded as ended:
+                    self.ending = ended.reason
+                except BaseException as exc:  # anywhere in the loop: stop, then hold
+                    self.ending = f"{describe(exc)} (the run stopped in {sup.state})"
+                finally:
+                    self._between = False
+                self.wind_down(deadline)
             finally:
                 stats.wall_time_s = time.perf_counter() - wall0
         return stats
