@@ -11,11 +11,13 @@ its stage's travel faults, and that set-point is not written. Every ending, fini
 stopped, winds down through the same hold (``dualtip.supervisor.tick.ending``).
 
 Time comes from an injected clock: virtual on the simulated rig (as fast as it can), the
-wall clock on hardware (sleep to just before the deadline, then spin; overruns counted).
+wall clock on hardware (``dualtip.supervisor.tick.pacing``: sleep to just before the deadline,
+then spin, as the period and the thread's scheduling allow; overruns counted).
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from collections.abc import Callable
@@ -30,8 +32,10 @@ from dualtip.supervisor.tick.ending import TIME_LIMIT, RunEnded, ending_on_signa
 from dualtip.supervisor.tick.faults import PluginFault, RigFault
 from dualtip.supervisor.tick.hold import Hold
 from dualtip.supervisor.tick.interlock import Interlock
+from dualtip.supervisor.tick.pacing import WallClock
 from dualtip.supervisor.tick.safety import Safety
 from dualtip.supervisor.tick.signals import Sensing, Signals
+from dualtip.supervisor.tick.threads import short_switches, single_threaded
 
 __all__ = ["Loop", "LoopStats", "WallClock"]
 
@@ -50,30 +54,6 @@ class LoopStats:
     failed), N."""
     ramp_ticks: int = 0
     """Ticks of the ending's ramp (``Loop.wind_down``), not counted in ``ticks``."""
-
-
-class WallClock:
-    """Implements ``dualtip.supervisor.rig.Clock`` on ``time.perf_counter``.
-
-    ``wait_until`` sleeps until ``spin`` seconds before the deadline, then spins, since a
-    sleep overshoots by ≈ 0.1–0.2 ms.
-    """
-
-    realtime = True
-
-    def __init__(self, spin: float = 0.0003):
-        self._start = time.perf_counter()
-        self._spin = spin
-
-    def now(self) -> float:
-        return time.perf_counter() - self._start
-
-    def wait_until(self, t: float) -> None:
-        remaining = t - self.now()
-        if remaining > self._spin:
-            time.sleep(remaining - self._spin)
-        while self.now() < t:
-            pass
 
 
 class Loop:
@@ -185,41 +165,56 @@ class Loop:
         the first tick follows ``start`` at once (the handle's clutch reference and the
         first sample are not a collection old: tens of ms on a large heap); then it is off
         while the loop ticks and collects only between ticks, when the wall clock leaves
-        room (``dualtip.supervisor.tick.collector``). Nothing raised in the loop escapes it:
-        an exception becomes the run's ``ending``.
+        room (``dualtip.supervisor.tick.collector``). A clock with ``pace`` (the wall clock)
+        is told the period first, on this thread, so it paces for the scheduling the thread
+        has (``dualtip.supervisor.tick.pacing``). Between ticks the run's offload sends or
+        computes what the tick submitted (``dualtip.supervisor.tick.offload``: a helper
+        process on the wall clock, this thread on a virtual one). The process's BLAS runs
+        single-threaded meanwhile, and on the wall clock the interpreter's switch interval is
+        0.1 ms, so no thread beside the loop keeps it waiting for the interpreter's lock
+        (``dualtip.supervisor.tick.threads``; ``prepare`` imported the fits' SciPy, so that
+        no tick imports it). The signal handlers are installed first, so a Ctrl-C while
+        these are set up ends the run as one while it ticks would. Nothing raised in the loop
+        escapes it: an exception becomes the run's ``ending``.
         """
         clock, stats, sup = self.setup.clock, self.stats, self.supervisor
-        with IdleCollector() as collector:
+        pace = getattr(clock, "pace", None)
+        if pace is not None:
+            pace(self.dt)
+        offload = sup.run.offload
+        switches = short_switches() if clock.realtime else contextlib.nullcontext()
+        with (ending_on_signals(self), offload.serving(helper=clock.realtime),
+              single_threaded(), switches, IdleCollector() as collector):
             wall0 = time.perf_counter()
             deadline = 0.0
             try:
-                with ending_on_signals(self):
-                    try:
-                        self.start()
-                        deadline = clock.now()
-                        while not sup.finished and self.ending is None:
-                            if not deadline < self.max_time:
-                                self.ending = TIME_LIMIT
-                                break
-                            self.tick()
-                            stats.ticks += 1
-                            deadline += self.dt
-                            if clock.realtime:
-                                spare = deadline - clock.now()
-                                self._count_overrun(-spare)
-                                collector.idle(spare)
-                            else:
-                                collector.idle(math.inf)
-                            self._between = True
-                            clock.wait_until(deadline)
-                            self._between = False
-                    except RunEnded as ended:
-                        self.ending = ended.reason
-                    except BaseException as exc:  # anywhere in the loop: stop, then hold
-                        self.ending = f"{describe(exc)} (the run stopped in {sup.state})"
-                    finally:
+                try:
+                    self.start()
+                    deadline = clock.now()
+                    while not sup.finished and self.ending is None:
+                        if not deadline < self.max_time:
+                            self.ending = TIME_LIMIT
+                            break
+                        self.tick()
+                        stats.ticks += 1
+                        deadline += self.dt
+                        offload.idle()
+                        if clock.realtime:
+                            spare = deadline - clock.now()
+                            self._count_overrun(-spare)
+                            collector.idle(spare)
+                        else:
+                            collector.idle(math.inf)
+                        self._between = True
+                        clock.wait_until(deadline)
                         self._between = False
-                    self.wind_down(deadline)
+                except RunEnded as ended:
+                    self.ending = ended.reason
+                except BaseException as exc:  # anywhere in the loop: stop, then hold
+                    self.ending = f"{describe(exc)} (the run stopped in {sup.state})"
+                finally:
+                    self._between = False
+                self.wind_down(deadline)
             finally:
                 stats.wall_time_s = time.perf_counter() - wall0
         return stats

@@ -3,15 +3,20 @@
 
 ``with Realtime() as grant:`` pins the process (the loop's thread is the main one) to one
 core of those it may run on — the last, so that core 0 keeps the system's interrupts and
-housekeeping — and asks for ``SCHED_FIFO`` at ``priority``. Each step that the operating
+housekeeping — and asks for ``SCHED_FIFO`` at ``priority``, reset on fork (the processes
+the run starts are ordinary ones, and the fits' helper runs off the loop's core:
+``dualtip.supervisor.tick.offload``). Each step that the operating
 system refuses (no ``CAP_SYS_NICE``, an ``RLIMIT_RTPRIO`` of 0, a platform without these
 calls) leaves a warning in ``grant.warnings`` and the loop runs on as it was; nothing is
 refused silently. ``grant`` says what was obtained (``describe``); on leaving, the
 scheduling policy and the affinity are restored.
 
-A ``SCHED_FIFO`` loop that spins (``WallClock`` spins the last 0.3 ms of each period) takes
-its core from every ordinary process on it; the kernel's real-time throttling (by default
-5 % of each second left to the rest) keeps the machine usable.
+A ``SCHED_FIFO`` loop takes its core from every ordinary process on it while it runs; the
+wall clock therefore paces it to sleep in every period (``dualtip.supervisor.tick.pacing``:
+``Loop.run`` tells the clock its period on the loop's thread, which then reads the policy
+granted here), never spinning through one: a real-time thread that never sleeps is stopped by
+the kernel's real-time throttling for the rest of each second once it has used
+``sched_rt_runtime_us`` of it (950 ms by default).
 """
 
 from __future__ import annotations
@@ -19,7 +24,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 
-__all__ = ["PRIORITY", "Realtime", "RealtimeGrant"]
+__all__ = ["PRIORITY", "Realtime", "RealtimeGrant", "other_cores"]
 
 PRIORITY = 50
 """``SCHED_FIFO`` priority asked for (1–99; above the kernel's threaded interrupts at 50
@@ -48,6 +53,11 @@ class RealtimeGrant:
                 "warnings": list(self.warnings)}
 
 
+_RESET_ON_FORK = getattr(os, "SCHED_RESET_ON_FORK", 0)
+"""Asked with ``SCHED_FIFO``: a process the loop's starts (the fits' helper, the view's)
+begins ``SCHED_OTHER`` — one inheriting ``SCHED_FIFO`` at the loop's priority on the loop's
+core would hold it until it blocked (the helper's imports: a 0.6 s stall)."""
+
 _POLICIES = {getattr(os, name): name for name in ("SCHED_OTHER", "SCHED_BATCH", "SCHED_IDLE",
                                                    "SCHED_FIFO", "SCHED_RR") if hasattr(os, name)}
 
@@ -72,10 +82,11 @@ class Realtime:
             self._affinity = None
             grant.warnings.append(f"could not pin the loop to a core ({_why(exc)})")
         try:
-            policy = os.sched_getscheduler(0)
+            policy = os.sched_getscheduler(0) & ~_RESET_ON_FORK
             self._scheduler = (policy, os.sched_getparam(0).sched_priority)
             grant.policy = _POLICIES.get(policy, str(policy))
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self._priority))
+            os.sched_setscheduler(0, os.SCHED_FIFO | _RESET_ON_FORK,
+                                  os.sched_param(self._priority))
             grant.policy, grant.priority = "SCHED_FIFO", self._priority
         except (AttributeError, OSError) as exc:
             grant.warnings.append(f"SCHED_FIFO not permitted ({_why(exc)}): the loop runs "
@@ -95,6 +106,18 @@ class Realtime:
                 os.sched_setaffinity(0, self._affinity)
             except OSError as error:
                 self.grant.warnings.append(f"could not restore the affinity ({_why(error)})")
+
+
+def other_cores() -> set[int] | None:
+    """The cores a process or thread started by the loop's thread should run on: all but
+    the loop's, when the loop is pinned to a subset of them (``Realtime``: its threads and
+    children inherit the pinning); None to leave the affinity as it is."""
+    try:
+        mine, every = os.sched_getaffinity(0), set(range(os.cpu_count() or 1))
+    except (AttributeError, OSError):
+        return None
+    others = every - mine
+    return others if others and mine != every else None
 
 
 def _why(exc: BaseException) -> str:
