@@ -12,10 +12,14 @@ tapping:                   # amplitude vs gap: plugins/sim/tapping.py
 force_noise: 1 nN
 
 adhesion:
-  model: dmt               # pull-off 2πRW (dmt) or 1.5πRW (jkr)
+  model: dmt               # pull-off 2πRW (dmt) or 1.5πRW (jkr); a touching pair 2πR*W
   work: 0.07 J/m^2
   spread: 0.5              # ±50 % per sphere
   rolling_resistance: 0.01 # of the pull-off force
+  friction: 0.2            # sphere–sphere sliding, Coulomb on the pair's DMT load 2πR*W
+                           # (R* = R1R2/(R1+R2), W = √(W1W2); plugins/sim/contacts.py) plus
+                           # the compression: nylon on nylon, static, 0.15–0.25 in handbook
+                           # tables; no measurement on these microspheres is known to us
   contact_stiffness: 200 N/m # sphere–substrate, in series with the grip (plugins/sim/grip.py)
   snap_range: 30 nm
 

@@ -53,7 +53,7 @@ def _sphere(name, centre, radius):
 
 
 def _settle_every_iteration(sphere, others):
-    """``contacts.settle`` as it was: every one of its iterations run."""
+    """``contacts.seat`` as it was: every one of its iterations run."""
     c, radius = sphere.centre, sphere.radius
     contacts.separate(sphere, others)
     for _ in range(contacts._ITERATIONS):
@@ -85,22 +85,22 @@ def _pocket():
     return top, layer
 
 
-def test_settle_leaves_a_cycle_where_running_every_iteration_leaves_it():
+def test_seat_leaves_a_cycle_where_running_every_iteration_leaves_it():
     top, layer = _pocket()
     reference, reference_layer = _pocket()
     _settle_every_iteration(reference, reference_layer)
-    contacts.settle(top, layer)
+    contacts.seat(top, layer)
     assert top.centre == reference.centre
     assert top.centre == [float.fromhex(v) for v in (
         "-0x1.1f1853c10eb94p-21", "-0x1.c1ea3ad350739p-22", "0x1.bbc68d79d36bap-18")]
 
 
-def test_settle_onto_the_substrate_and_onto_one_sphere_as_every_iteration_does():
+def test_seat_onto_the_substrate_and_onto_one_sphere_as_every_iteration_does():
     for start in ([0.0, 0.0, 10e-6], [0.3e-6, 0.2e-6, 12e-6]):
         ball, ref = (Sphere("a", list(start), 2e-6, 0.1) for _ in range(2))
         base = [Sphere("b", [0.5e-6, 0.0, 2.5e-6], 2.5e-6, 0.1)]
         ref_base = [Sphere("b", [0.5e-6, 0.0, 2.5e-6], 2.5e-6, 0.1)]
-        contacts.settle(ball, base)
+        contacts.seat(ball, base)
         _settle_every_iteration(ref, ref_base)
         assert ball.centre == ref.centre
         assert ball.centre[2] == pytest.approx(2e-6), "rolled off onto the substrate"

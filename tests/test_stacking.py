@@ -1,5 +1,6 @@
-"""Stacking in the simulator (issue 5 item 3): a sphere placed on others rests in their
-pocket; placing stops on the first layer; too low a transport knocks the sphere out."""
+"""Stacking in the simulator (issue 5 item 3): a sphere let go over others stays where it
+first touches them (adhesion, issue 14: in their pocket only when let go above it); placing
+stops on the first layer; too low a transport knocks the sphere out."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import math
 from pathlib import Path
 
 import pytest
-from dualtip.plugins.sim.contacts import SETTLE_STEP, resting_height, settle
+from dualtip.plugins.sim.contacts import SETTLE_STEP, resting_height, seat, settle
 from dualtip.plugins.sim.world import Sphere
 from dualtip.supervisor.run import RunOptions, prepare
 
@@ -25,12 +26,30 @@ def layer() -> list[Sphere]:
     return [Sphere(f"s{i}", [x, y, R], R, 0.07) for i, (x, y) in enumerate(LAYER, start=1)]
 
 
-@pytest.mark.parametrize("offset", [(0.0, 0.0), (0.4e-6, -0.3e-6), (-0.6e-6, 0.5e-6)],
-                         ids=["above", "off-centre", "far-off-centre"])
-def test_a_sphere_released_above_three_rests_in_their_pocket(offset):
+def test_a_sphere_released_above_their_pocket_rests_in_it():
+    top = Sphere("s4", [0.0, 0.0, 9e-6], R, 0.07)
+    settle(top, layer())
+    assert top.centre == [0.0, 0.0, pytest.approx(POCKET, rel=1e-12)]
+
+
+@pytest.mark.parametrize("offset", [(0.4e-6, -0.3e-6), (-0.6e-6, 0.5e-6)],
+                         ids=["off-centre", "far-off-centre"])
+def test_a_sphere_released_off_the_pocket_sticks_where_it_first_touches(offset):
     spheres = layer()
     top = Sphere("s4", [offset[0], offset[1], 9e-6], R, 0.07)
     settle(top, spheres)
+    assert top.centre[:2] == list(offset), "no roll down into the pocket: it adheres"
+    assert top.centre[2] == pytest.approx(resting_height(R, *offset, spheres), rel=1e-12)
+    assert top.centre[2] > POCKET + 0.05e-6
+    assert min(math.dist(top.centre, o.centre) for o in spheres) == pytest.approx(2 * R)
+
+
+@pytest.mark.parametrize("offset", [(0.0, 0.0), (0.4e-6, -0.3e-6), (-0.6e-6, 0.5e-6)],
+                         ids=["above", "off-centre", "far-off-centre"])
+def test_a_sphere_of_the_prepared_scene_is_seated_in_their_pocket(offset):
+    spheres = layer()
+    top = Sphere("s4", [offset[0], offset[1], 9e-6], R, 0.07)
+    seat(top, spheres)
     x, y, z = top.centre
     assert math.hypot(x, y) < 20e-9
     assert z == pytest.approx(POCKET, abs=2 * SETTLE_STEP)

@@ -45,13 +45,16 @@ class Tapping(Model):
 
 
 class Adhesion(Model):
-    """Contact mechanics of sphere–substrate and sphere–tip contacts."""
+    """Contact mechanics of sphere–substrate, sphere–sphere and sphere–tip contacts."""
 
     model: str = Field(pattern="^(dmt|jkr)$", description="pull-off model: dmt (2πRW) or jkr "
-                       "(1.5πRW), world.PULL_OFF")
+                       "(1.5πRW), contacts.PULL_OFF")
     work: SurfaceEnergy = Field(gt=0, description="work of adhesion W, J/m²")
     spread: Dimensionless = Field(ge=0, lt=1, description="per-sphere ± fraction of W")
     rolling_resistance: Dimensionless = Field(ge=0, description="fraction of the pull-off force")
+    friction: Dimensionless = Field(ge=0, description="sphere–sphere sliding friction "
+                                    "coefficient, on the pair's adhesive load "
+                                    "(contacts.push)")
     contact_stiffness: Stiffness = Field(gt=0, description="sphere–substrate stiffness, N/m")
     snap_range: Length = Field(ge=0, description="gap at which a surface snaps into contact, m")
 

@@ -1,28 +1,91 @@
-"""Sphere–sphere contacts: spheres do not interpenetrate; a free sphere rests in the lowest
-place it can reach (a pocket of others, or the substrate).
+"""Sphere–sphere contacts: spheres do not interpenetrate, and touching spheres adhere.
 
-Sample frame, m, z up, substrate at z = 0. Pure geometry on ``Sphere`` objects; the world
-and the grip call it when a sphere is placed, dropped, pushed or carried. Sphere–sphere
-adhesion (DMT, like sphere–substrate) keeps a sphere where it touches down: a sphere
-released above others rolls into their pocket and stays; a first-layer sphere is not moved
-by a neighbour pushed against it (its substrate contact and the pair's neck hold it).
+Sample frame, m, z up, substrate at z = 0. Quasi-static mechanics on ``Sphere`` objects; the
+world and the grip call it when a sphere is placed, dropped, pushed or carried.
+
+SPEC §4: a pair that touches adheres by DMT, pull-off ``2πR*W`` (``pair_pull_off``) with the
+reduced radius ``R* = R1·R2/(R1 + R2)`` and the pair's work of adhesion ``W = √(W1·W2)``
+(the geometric mean: with ``W_ii = 2γ_i`` for a sphere on its like, Berthelot's combining
+rule ``W_12 = 2√(γ1·γ2)`` for the interface of two). At this scale a sphere's weight (≈ 1 pN)
+is a millionth of that adhesion (≈ 0.5 µN), so
+
+- a freed sphere stays where it first touches (``settle``): it drops straight down until it
+  meets the substrate or a sphere, and does not roll down over it (rolling resistance, 1 %
+  of the pull-off, is ≈ 10⁴ times its weight);
+- a sphere pushed along the substrate into a neighbour (``push``) cannot go through it and
+  goes round it only by sliding at the pair's contact, against Coulomb friction
+  (``adhesion.friction``) on the adhesive load plus the compression, with the rolling
+  resistance on the glass on top: it jams, or slides with the tip pressing on it harder;
+- a neighbour that stops a push stays put (the pair rolling together would slide at their
+  contact, against the same friction; its substrate contact holds it too);
+- a sphere lifted off spheres (the grip) pulls off when the pull exceeds the sum of the
+  pairs' pull-offs (``pull_off``).
+
+``seat`` is the frictionless descent into a pocket, for the scene as prepared (a stacked
+sphere of the map was set down in its pocket, ``dualtip.plugins.sim.setup``).
 """
 
 from __future__ import annotations
 
 import math
 
-__all__ = ["SETTLE_STEP", "part", "resting_height", "separate", "settle"]
+__all__ = ["PULL_OFF", "SETTLE_STEP", "adhesive_load", "pair_pull_off", "part", "pull_off", "push",
+           "resting_height", "seat", "separate", "settle", "touching"]
+
+PULL_OFF = {"dmt": 2.0, "jkr": 1.5}
+"""Pull-off force of a contact in units of πR*W, by contact model (``adhesion.model``): DMT
+(stiff, small spheres: a long-range attraction outside the contact) gives 2πR*W, JKR
+(compliant, large: a neck that tears at the contact's edge) 1.5πR*W. On a flat R* = R."""
 
 SETTLE_STEP = 5e-9
-"""m: the descent per iteration of ``settle`` (the tolerance of the resting height)."""
+"""m: the descent per iteration of ``seat`` (the tolerance of the resting height)."""
 _ITERATIONS = 20000
 _TOUCH = 1e-9
 """m: a sphere this close to another counts as touching it (its contact constrains the
-way down)."""
+way down, it adheres)."""
 _PART_MARGIN = 1e-13
 """m: ``part`` leaves each parted pair this much further apart than touching (so rounding
 cannot leave them interpenetrating)."""
+
+
+def pair_pull_off(a, b) -> float:
+    """Pull-off force (N) of the contact of spheres ``a`` and ``b``: ``PULL_OFF·π·R*·W`` with
+    ``R* = R_a·R_b/(R_a + R_b)`` and ``W = √(W_a·W_b)`` (the module's docstring); ``a``'s
+    contact model."""
+    reduced = a.radius * b.radius / (a.radius + b.radius)
+    return PULL_OFF[a.model] * math.pi * reduced * math.sqrt(a.work * b.work)
+
+
+def touching(sphere, others) -> list:
+    """The spheres of ``others`` within ``_TOUCH`` of ``sphere``'s surface."""
+    c, near = sphere.centre, []
+    for other in others:
+        if math.dist(c, other.centre) <= sphere.radius + other.radius + _TOUCH:
+            near.append(other)
+    return near
+
+
+def adhesive_load(sphere, others) -> float:
+    """Sum (N) of the pull-offs of ``sphere``'s contacts with the spheres of ``others`` it
+    touches (``pair_pull_off``): the adhesive load friction acts on."""
+    return sum(pair_pull_off(sphere, other) for other in touching(sphere, others))
+
+
+def pull_off(sphere, centre, others) -> float:
+    """Pull-off force (N) of ``sphere`` at ``centre`` (m) from its support when lifted straight
+    up: its own ``pull_off_force`` on the substrate (``centre`` within ``_TOUCH`` of its
+    radius), else the sum over the spheres of ``others`` it touches there of each pair's
+    pull-off projected on the vertical (the contact normal's z; only contacts below the
+    centre hold it down)."""
+    if centre[2] <= sphere.radius + _TOUCH:
+        return sphere.pull_off_force()
+    total = 0.0
+    for other in others:
+        distance = math.dist(centre, other.centre)
+        normal_z = (centre[2] - other.centre[2]) / distance
+        if distance <= sphere.radius + other.radius + _TOUCH and normal_z > 0.0:
+            total += pair_pull_off(sphere, other) * normal_z
+    return total
 
 
 def resting_height(radius: float, x: float, y: float, others) -> float:
@@ -73,6 +136,83 @@ def separate(sphere, others, horizontal: bool = False) -> bool:
     return moved
 
 
+def push(sphere, direction, move: float, others, *, stiffness: float, friction: float,
+         resistance: float) -> float:
+    """Move ``sphere``, on the substrate, by ``move`` (m) along the horizontal unit vector
+    ``direction`` (a tip's push) against the neighbours of ``others`` it meets; returns the
+    part of ``move`` (m) it did not make (the tip's press is that much deeper).
+
+    Free, it moves the whole way. Meeting a neighbour (the first one along the way) it stops
+    at touch, and the push left, ``e``, presses on it with ``F = stiffness·e`` (N;
+    ``stiffness`` in N/m of push left) along ``direction``, at the angle ``φ`` from the
+    contact's inward normal: ``F·cos φ`` compresses the contact, ``F·sin φ`` is along it. It
+    slides round the neighbour only if ``F·sin φ > μ·(P + F·cos φ) + resistance`` (``μ`` =
+    ``friction``, ``P`` the pair's pull-off ``pair_pull_off``, ``resistance`` its rolling
+    resistance on the substrate, N), and then only until the push left is back at that
+    balance, ``e* = (μ·P + resistance)/(stiffness·(sin φ − μ·cos φ))``: sliding ``u`` along
+    the contact advances it ``u·sin φ`` along the push. Within the friction cone
+    (``tan φ ≤ μ``) it jams whatever the force. A slide into a second neighbour (the notch of
+    two) jams at the touch.
+    """
+    c = sphere.centre
+    dx, dy = direction
+    hit, step = None, move
+    for other in others:
+        reach_h = _reach_h(sphere, other)
+        if reach_h is None:
+            continue
+        o = other.centre
+        wx, wy = c[0] - o[0], c[1] - o[1]
+        along = wx * dx + wy * dy
+        if along >= 0.0:
+            continue
+        disc = along * along - (wx * wx + wy * wy) + reach_h * reach_h
+        if disc < 0.0:
+            continue
+        s = max(-along - math.sqrt(disc), 0.0)
+        if s < step:
+            hit, step = other, s
+    c[0] += step * dx
+    c[1] += step * dy
+    if hit is None:
+        return 0.0
+    left = move - step
+    touch = (c[0], c[1])
+    o, reach_h = hit.centre, _reach_h(sphere, hit)
+    nx, ny = (c[0] - o[0]) / reach_h, (c[1] - o[1]) / reach_h
+    cos_phi = -(dx * nx + dy * ny)
+    tx, ty = dx + cos_phi * nx, dy + cos_phi * ny
+    sin_phi = math.hypot(tx, ty)
+    force = stiffness * left
+    pull = pair_pull_off(sphere, hit)
+    if sin_phi < 1e-9 or force * sin_phi <= friction * (pull + force * cos_phi) + resistance:
+        return left
+    balance = (friction * pull + resistance) / (stiffness * (sin_phi - friction * cos_phi))
+    slide = (left - balance) / sin_phi
+    c[0] += slide * tx / sin_phi
+    c[1] += slide * ty / sin_phi
+    rx, ry = c[0] - o[0], c[1] - o[1]
+    r = math.hypot(rx, ry)
+    c[0], c[1] = o[0] + rx * reach_h / r, o[1] + ry * reach_h / r
+    for other in others:
+        reach_o = None if other is hit else _reach_h(sphere, other)
+        if reach_o is not None and math.hypot(c[0] - other.centre[0],
+                                              c[1] - other.centre[1]) < reach_o:
+            c[0], c[1] = touch
+            return left
+    return left - slide * sin_phi
+
+
+def _reach_h(sphere, other) -> float | None:
+    """Horizontal centre distance (m) at which ``sphere`` touches ``other`` at their heights,
+    or None when they cannot touch side by side."""
+    reach = sphere.radius + other.radius
+    dz = sphere.centre[2] - other.centre[2]
+    if abs(dz) >= reach:
+        return None
+    return math.sqrt(reach * reach - dz * dz)
+
+
 def part(spheres, iterations: int = 10000) -> None:
     """Push apart the spheres of ``spheres``, all resting on the substrate, that
     interpenetrate: each such pair moves apart along its horizontal line of centres, half
@@ -103,8 +243,27 @@ def part(spheres, iterations: int = 10000) -> None:
 
 
 def settle(sphere, others) -> None:
-    """Let a free sphere come to rest: it slides down over the spheres it touches until it
-    sits on the substrate or in a place it cannot leave downwards (a pocket of ``others``).
+    """Let a freed sphere come to rest where it first touches (the module's docstring): moved
+    out of any sphere of ``others`` it entered (along the line of centres), it stays if it
+    touches one of them or the substrate; otherwise it drops straight down onto the first
+    surface under it (``resting_height``) and adheres there."""
+    c, radius = sphere.centre, sphere.radius
+    for _ in range(8):
+        if not separate(sphere, others):
+            break
+    if c[2] <= radius:
+        c[2] = radius
+        separate(sphere, others, horizontal=True)
+        return
+    if touching(sphere, others):
+        return
+    c[2] = resting_height(radius, c[0], c[1], others)
+
+
+def seat(sphere, others) -> None:
+    """Seat a sphere of the prepared scene: it slides down over the spheres it touches,
+    frictionless, until it sits on the substrate or in a place it cannot leave downwards (a
+    pocket of ``others``).
 
     Each iteration moves the centre by ``SETTLE_STEP`` along the steepest way down that the
     contacts allow (straight down, along one sphere's surface, or along the groove of two),

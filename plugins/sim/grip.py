@@ -38,8 +38,9 @@ unless said otherwise.
   sideways into a free sphere (touching it more than 60° from its top), the held sphere
   rolls it aside (a transport too low drags a first layer apart); pressed more than
   ``snap_range`` into a sphere that cannot move (another held one), it is knocked out of the
-  grip (lost). A freed sphere settles
-  (``contacts.settle``): onto the substrate, or into the pocket of the spheres under it.
+  grip (lost). A freed sphere stays where it touches (``contacts.settle``: adhesion is a
+  million times its weight), or drops straight onto the first surface under it. Lifted off
+  spheres, it pulls off at the sum of the pairs' DMT pull-offs (``contacts.pull_off``).
 - **Release (iv)–(vi).** A tip sliding off the sphere lets go of it (its force jumps to 0).
   A tip freed from a sphere and not lifted away since (``FREED_RISE``) that comes within
   ``snap_range`` of the substrate (the release lowers it there) snaps onto it by its own
@@ -52,7 +53,7 @@ from __future__ import annotations
 import math
 
 from dualtip.plugins.sim.config import SimConfig
-from dualtip.plugins.sim.contacts import settle, support
+from dualtip.plugins.sim.contacts import pull_off, settle, support
 
 __all__ = ["Grip"]
 
@@ -179,13 +180,14 @@ class Grip:
         others = world.others(sphere)
         if not self.attached and self._shove(sphere, x, y, cz - oz, others):
             self.log.append((self.t, "shoved"))
-        rest, _ = support(radius, x, y, others)
+        rest, normal_z = support(radius, x, y, others)
         free_gap = cz - oz - rest
         if not self.attached and free_gap < -self.sim.adhesion.snap_range:
             self._knock(world)
             return
         pulled_off = self.pulled_off
-        load = self._substrate(free_gap, sphere)
+        load = self._substrate(free_gap, sphere, sphere.pull_off_force() if normal_z == 1.0
+                               else pull_off(sphere, (x, y, rest), others))
         if self.pulled_off and not pulled_off:
             self._hold(world)  # the slide of the pull-off: the slid geometry this very tick
             return
@@ -204,14 +206,15 @@ class Grip:
             cz -= load * (1.0 / self.k_tips + 0.5 / grip.contact_stiffness)
         c[0], c[1], c[2] = x, y, cz - oz
 
-    def _substrate(self, free_gap: float, sphere) -> float:
+    def _substrate(self, free_gap: float, sphere, pull_off: float) -> float:
         """Tension ``T`` (N, < 0 when pressed) the support puts on the held sphere.
 
         ``free_gap`` is the vertical gap the sphere would have to its support without any
         support force (m): the substrate, or the spheres under it (``contacts.support``); the
         DMT contact is the same (a sphere placed on a layer snaps onto it and is pressed
-        back to ``F0`` there). ``T`` stretches the chain of the module's docstring (Lift-off).
-        Updates the pull-off (and with it the slide) and the snap-in.
+        back to ``F0`` there) but for its pull-off, ``pull_off`` (N: 2πRW on the substrate,
+        the pairs' 2πR*W on spheres, ``contacts.pull_off``). ``T`` stretches the chain of the
+        module's docstring (Lift-off). Updates the pull-off (and with it the slide) and the snap-in.
         """
         adhesion = self.sim.adhesion
         if not self.attached:
@@ -220,7 +223,6 @@ class Grip:
                 return 0.0
             self.attached = True
             self.log.append((self.t, "snap"))
-        pull_off = sphere.pull_off_force()
         tension = free_gap / self.compliance()
         if tension >= pull_off and not self.pulled_off:
             self.attached, self.pulled_off = False, True

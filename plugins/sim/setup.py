@@ -7,7 +7,7 @@ from pathlib import Path
 
 from dualtip.plugins.composite.console import DeadmanConsole
 from dualtip.plugins.sim.config import SimConfig
-from dualtip.plugins.sim.contacts import part, settle
+from dualtip.plugins.sim.contacts import part, seat
 from dualtip.plugins.sim.evaluator import SimEvaluator
 from dualtip.plugins.sim.faults import FAULTS, inject
 from dualtip.plugins.sim.handle import SimHandle
@@ -62,12 +62,13 @@ def resolve(spheres: list[Sphere], stacked: list[Sphere]) -> None:
     """Make the true spheres physical: the ones on the substrate that interpenetrate are
     pushed apart along their line of centres (``contacts.part``); then each sphere of
     ``stacked`` (resting on others in the map), lowest first, settles onto the spheres under
-    it at its true place (``contacts.settle``: into their pocket, or down to the substrate).
+    it at its true place (``contacts.seat``: set down into their pocket, or down to the
+    substrate, as the scene was prepared).
     """
     part([s for s in spheres if s not in stacked])
     placed = [s for s in spheres if s not in stacked]
     for sphere in sorted(stacked, key=lambda s: s.centre[2]):
-        settle(sphere, placed)
+        seat(sphere, placed)
         placed.append(sphere)
 
 

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from dualtip.plugins.sim.calibration import TrueConstants
 from dualtip.plugins.sim.config import SimConfig
-from dualtip.plugins.sim.contacts import separate
+from dualtip.plugins.sim.contacts import PULL_OFF, adhesive_load, push, separate, settle
 from dualtip.plugins.sim.grip import TOUCH_GAP, Grip
 from dualtip.plugins.sim.stages import ClosedLoopStage, ManualStage, Piezotube
 from dualtip.plugins.sim.streams import CALIBRATION, BlockNormals, seeded
@@ -31,17 +31,14 @@ from dualtip.supervisor.inputs.rig_config import RigConfig
 __all__ = ["PULL_OFF", "Sphere", "World"]
 
 TIPS = ("I", "II")
+ON_SUBSTRATE = 1e-9
+"""m: a sphere whose centre is within this of its radius rests on the substrate (else on
+other spheres)."""
 FAR = 1e-12
 """m: a sphere whose centre lies further than ``gap + radius + FAR`` from a tip along x
 cannot be nearer than ``gap`` (its distance is at least that offset): ``nearest_surface``
 skips its distance. ``FAR`` dwarfs the rounding of the comparison (≈ 1e-21 m at these
 sizes), so the skipped sphere's gap, computed, would not have been below ``gap`` either."""
-
-
-PULL_OFF = {"dmt": 2.0, "jkr": 1.5}
-"""Pull-off force of a sphere on a flat in units of πRW, by contact model (``adhesion.model``):
-DMT (stiff, small spheres: a long-range attraction outside the contact) gives 2πRW, JKR
-(compliant, large: a neck that tears at the contact's edge) 1.5πRW."""
 
 
 @dataclass(slots=True)
@@ -295,8 +292,17 @@ class World:
         the sphere away by ``nudge`` (m). Pressed deeper, the sphere rolls ahead of the tip
         until the press is back at ``press_depth``, if the contact force on the excess
         (lateral stiffness × excess) beats rolling resistance (a fraction of the pull-off
-        force). The rolled sphere does not enter another: it slides along it
-        (``contacts.separate``; the other is held by its own adhesion).
+        force). The rolled sphere does not enter another (``contacts.push``): meeting one it
+        stops at touch and goes round it only by sliding at their adhering contact against
+        friction, so the tip presses deeper (its amplitude falls) while it jams or slides;
+        the other stays put (held by its own adhesion). The tip's push on the sphere is taken
+        as ``lateral_stiffness`` on the press beyond ``press_depth``: per m of horizontal
+        advance the press changes by the horizontal share of the contact's normal.
+
+        A sphere resting on others (off the substrate) stays put unless that push beats
+        friction on its contacts' adhesive load (``contacts.adhesive_load``); beyond it, it
+        is pushed off them: moved ahead, out of them, and left where it then touches
+        (``contacts.settle``).
         """
         depth = self.sim.tapping.press_depth
         resistance = self.sim.adhesion.rolling_resistance * sphere.pull_off_force()
@@ -310,10 +316,23 @@ class World:
         reach = sphere.radius - depth
         if rho == 0.0 or abs(dz) >= reach:
             return
-        move = nudge + (max(math.sqrt(reach * reach - dz * dz) - rho, 0.0) if rolls else 0.0)
-        c[0] += move * dx / rho
-        c[1] += move * dy / rho
-        separate(sphere, self.others(sphere), horizontal=True)
+        ahead = math.sqrt(reach * reach - dz * dz)
+        move = nudge + (max(ahead - rho, 0.0) if rolls else 0.0)
+        adhesion, others = self.sim.adhesion, self.others(sphere)
+        if c[2] > sphere.radius + ON_SUBSTRATE:
+            load = adhesive_load(sphere, others)
+            if self.sim.grip.lateral_stiffness * (press - depth) <= adhesion.friction * load:
+                return
+            c[0] += move * dx / rho
+            c[1] += move * dy / rho
+            for _ in range(8):
+                if not separate(sphere, others):
+                    break
+            settle(sphere, others)
+            return
+        push(sphere, (dx / rho, dy / rho), move, others,
+             stiffness=self.sim.grip.lateral_stiffness * ahead / reach,
+             friction=adhesion.friction, resistance=resistance)
 
     def others(self, sphere: Sphere) -> list[Sphere]:
         """Every sphere but ``sphere`` (the obstacles and supports it may touch)."""
