@@ -85,7 +85,7 @@ def test_the_slide_leaves_the_push_at_friction_on_the_adhesion():
     phi, k, mu, r = math.radians(40.0), 25.0, 0.2, 10e-9
     s3 = Sphere("s3", [0.0, 0.0, R], R, W)
     s2 = Sphere("s2", [2 * R * math.cos(phi), 2 * R * math.sin(phi), R], R, W)
-    left = contacts.push(s3, (1.0, 0.0), 50e-9, [s2], stiffness=k, friction=mu, resistance=r)
+    left = contacts.push(s3, (1e-6, 0.0), 50e-9, [s2], stiffness=k, friction=mu, resistance=r)
     pull = 2 * math.pi * (R / 2) * W
     assert contacts.pair_pull_off(s3, s2) == pytest.approx(pull, rel=1e-12)
     balance = (mu * pull + r) / (k * (math.sin(phi) - mu * math.cos(phi)))

@@ -136,11 +136,12 @@ def separate(sphere, others, horizontal: bool = False) -> bool:
     return moved
 
 
-def push(sphere, direction, move: float, others, *, stiffness: float, friction: float,
+def push(sphere, offset, move: float, others, *, stiffness: float, friction: float,
          resistance: float) -> float:
-    """Move ``sphere``, on the substrate, by ``move`` (m) along the horizontal unit vector
-    ``direction`` (a tip's push) against the neighbours of ``others`` it meets; returns the
-    part of ``move`` (m) it did not make (the tip's press is that much deeper).
+    """Move ``sphere``, on the substrate, by ``move`` (m) along the horizontal ``offset``
+    (m, from the pushing tip to its centre: the push's direction) against the neighbours of
+    ``others`` it meets; returns the part of ``move`` (m) it did not make (the tip's press is
+    that much deeper).
 
     Free, it moves the whole way. Meeting a neighbour (the first one along the way) it stops
     at touch, and the push left, ``e``, presses on it with ``F = stiffness·e`` (N;
@@ -155,7 +156,8 @@ def push(sphere, direction, move: float, others, *, stiffness: float, friction: 
     two) jams at the touch.
     """
     c = sphere.centre
-    dx, dy = direction
+    rho = math.hypot(offset[0], offset[1])
+    dx, dy = offset[0] / rho, offset[1] / rho
     hit, step = None, move
     for other in others:
         reach_h = _reach_h(sphere, other)
@@ -172,8 +174,8 @@ def push(sphere, direction, move: float, others, *, stiffness: float, friction: 
         s = max(-along - math.sqrt(disc), 0.0)
         if s < step:
             hit, step = other, s
-    c[0] += step * dx
-    c[1] += step * dy
+    c[0] += step * offset[0] / rho
+    c[1] += step * offset[1] / rho
     if hit is None:
         return 0.0
     left = move - step

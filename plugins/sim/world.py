@@ -330,7 +330,7 @@ class World:
                     break
             settle(sphere, others)
             return
-        push(sphere, (dx / rho, dy / rho), move, others,
+        push(sphere, (dx, dy), move, others,
              stiffness=self.sim.grip.lateral_stiffness * ahead / reach,
              friction=adhesion.friction, resistance=resistance)
 
