@@ -12,7 +12,10 @@ release in a pocket, the stop that comes to rest) and issue 17 (4)'s default est
 drifting; then the pocket and push failures of bench pyramid: a tip parts along the side
 that runs clear longer, the motorized stage parts from its readback after a jog by hand,
 a push stops where the touch is felt (the feel run 15 ms shorter, the pyramid 0.19 s; every
-placement within 1 nm of before)."""
+placement within 1 nm of before); then issue 14's adhering sphere–sphere contact: the
+pyramid's s4 stays where it was set down, 84 nm from its pocket (it slid in before: 2.5 nm),
+error 64 nm (s1–s3 as on 356b619); that integration had already moved every summary
+by rounding (≤ 6 nm, pick-and-place ≤ 0.01 nm), which these carry too."""
 
 from __future__ import annotations
 
