@@ -42,7 +42,7 @@ def test_every_sphere_is_placed_or_pushed_within_150_nm(pyramid):
         assert task["error_nm"] <= 150.0
 
 
-def test_the_first_layer_touches_and_the_top_sphere_rests_in_its_pocket(pyramid):
+def test_the_first_layer_touches_and_the_top_sphere_rests_where_it_was_set_down(pyramid):
     _, summary = pyramid
     final = {t["sphere"]: t["final_m"] for t in summary["tasks"]}
     radius = {t["sphere"]: t["radius_m"] for t in summary["tasks"]}  # true, off the map's
@@ -58,7 +58,12 @@ def test_the_first_layer_touches_and_the_top_sphere_rests_in_its_pocket(pyramid)
     # the truth off the map leaves it
     assert min(gap("s3", "s1"), gap("s3", "s2")) <= 150e-9
     assert max(gap("s3", "s1"), gap("s3", "s2")) <= 0.5e-6
+    # set down where the estimate puts the pocket, s4 adheres where it touched (issue 14):
+    # on the layer, within the tolerance of its true pocket, not slid into it
     top = final["s4"]
-    assert [math.dist(top, final[s]) for s in layer] == pytest.approx(
-        [radius["s4"] + radius[s] for s in layer], abs=20e-9)
+    gaps = [math.dist(top, final[s]) - radius["s4"] - radius[s] for s in layer]
+    assert min(gaps) == pytest.approx(0.0, abs=1e-9), "touching the layer"
+    assert min(gaps) >= -1e-9
     assert top[2] > max(final[s][2] for s in layer) + radius["s4"], "s4 rests on the layer"
+    pocket = {t["sphere"]: t for t in summary["tasks"]}["s4"]["pocket_nm"]
+    assert 20.0 < pocket <= 150.0
