@@ -217,3 +217,25 @@ def test_the_screen_shows_the_carried_estimate_and_the_resolved_target():
     signals.stage_x, signals.stage_y = -4e-6, 1e-6
     assert screen.sphere == pytest.approx((4e-6, -1e-6, R))
     assert screen.target == (10e-6, 0.0, R)
+
+
+def test_a_second_alignment_counts_the_radius_prior_once():
+    """The radius fit takes the scene's figure as its prior; its posterior replaces the
+    figure. A sphere re-aligned with its radius known to 30 nm, the points exact for a
+    radius 40 nm above it: the scene holds the fit's own value and σ — fused with the
+    prior again it would sit nearer the prior with a σ ≈ 0.8 of the fit's."""
+    run = context()
+    task = run.task
+    prior = run.scene.spheres["s1"].radius
+    prior.value, prior.sigma = R, 30e-9
+    truth = R + 40e-9
+    points, amplitudes = contact_points((3e-6, 0.0), truth)
+    task.contact_points["I"] = (points, amplitudes)
+    task.fits["I"] = Fit(0.0)
+    fit = sphere_size(points, amplitudes, H0, R, 30e-9)
+    contact_x = 3e-6 - measurements.horizontal(truth, H0, 80e-9)
+    measurements.aligned(run, "I", Contact(contact_x, 0.0, 80e-9, 3.0), (0.0, 0.0))
+    assert run.scene.radius_sigma("s1") == pytest.approx(fit.radius_sigma, rel=1e-9)
+    assert run.scene.radius("s1") == pytest.approx(fit.radius, rel=1e-12)
+    assert abs(run.scene.radius("s1") - truth) <= 2 * run.scene.radius_sigma("s1")
+    assert run.scene.sources("s1")["radius"] == "alignment"

@@ -94,14 +94,15 @@ def _height(run: RunContext, tip: str) -> float:
 
 
 def _radius(run: RunContext, t: float) -> None:
-    """Fuse the radius Tip I's contact points give (``sphere_size``) into the scene; the
-    sphere rests on the substrate (an alignment at ``h0`` above it says so): z is its radius."""
+    """The radius Tip I's contact points give (``sphere_size``, against the scene's radius
+    as its prior: its posterior, which replaces the scene's figure); the sphere rests on
+    the substrate (an alignment at ``h0`` above it says so): z is its radius."""
     task, scene = run.task, run.scene
     sphere = task.task.sphere
     points, amplitudes = task.contact_points["I"]
     size = sphere_size(points, [gap(task, "I", a) for a in amplitudes], _height(run, "I"),
                        scene.radius(sphere), scene.radius_sigma(sphere))
-    scene.measure(sphere, t, "alignment", radius=(size.radius, size.radius_sigma))
+    scene.refit_radius(sphere, t, "alignment", size.radius, size.radius_sigma)
     scene.on_substrate(sphere, t, "alignment")
 
 

@@ -142,6 +142,14 @@ class SceneEstimate:
                 estimate.centre[axis] = new
         self.history.append((t, sphere, source))
 
+    def refit_radius(self, sphere: str, t: float, source: str, radius: float,
+                     sigma: float) -> None:
+        """The radius is ``radius ± sigma`` (m): the posterior of a fit that took the current
+        figure as its prior, so it replaces the figure (fusing it again would count the prior
+        twice: the value pulled to it twice, the σ understated by up to √2)."""
+        self.spheres[sphere].radius = Figure(radius, sigma, source, t)
+        self.history.append((t, sphere, source))
+
     def move(self, sphere: str, t: float, source: str, **figures: tuple[float, float]) -> None:
         """The sphere moved: each of ``x``, ``y``, ``z`` given as ``(value, σ)`` (m) replaces
         its figure (what was known of the old position is void); it is no longer carried."""
