@@ -12,7 +12,10 @@ release in a pocket, the stop that comes to rest) and issue 17 (4)'s default est
 drifting; then the pocket and push failures of bench pyramid: a tip parts along the side
 that runs clear longer, the motorized stage parts from its readback after a jog by hand,
 a push stops where the touch is felt (the feel run 15 ms shorter, the pyramid 0.19 s; every
-placement within 1 nm of before)."""
+placement within 1 nm of before); then the radius fit's posterior replacing the scene's
+radius instead of being fused with the prior it already used (the pick-and-place placements
+1 nm closer; the pyramid's run diverges from there: s1 57 nm off instead of 62, s3 pushed
+70 nm off instead of 94)."""
 
 from __future__ import annotations
 
