@@ -12,10 +12,12 @@ release in a pocket, the stop that comes to rest) and issue 17 (4)'s default est
 drifting; then the pocket and push failures of bench pyramid: a tip parts along the side
 that runs clear longer, the motorized stage parts from its readback after a jog by hand,
 a push stops where the touch is felt (the feel run 15 ms shorter, the pyramid 0.19 s; every
-placement within 1 nm of before); then issue 14's adhering sphere–sphere contact: the
-pyramid's s4 stays where it was set down, 84 nm from its pocket (it slid in before: 2.5 nm),
-error 64 nm (s1–s3 as on 356b619); that integration had already moved every summary
-by rounding (≤ 6 nm, pick-and-place ≤ 0.01 nm), which these carry too."""
+placement within 1 nm of before); then, merged together: the drifting fit's priors read
+from rig.yaml (Tip II's creep σ 1.15 → 1.155 nm/s per axis), the pull-off also taken where
+the force stops following the lift, issue 14's adhering sphere–sphere contact (the
+pyramid's s4 stays where it is set down instead of sliding into its true pocket), and the
+radius fit's posterior replacing the scene's radius instead of being fused again with the
+prior it already used."""
 
 from __future__ import annotations
 
