@@ -17,7 +17,12 @@ under it, the nanostage (it moves the sample, readback to 0.1 nm):
    The automation drives the two actuators on alternate ticks (each at 500 Hz).
 3. **Fit.** `dualtip.supervisor.estimation.play_fit.PlayFitter` fits width, span and gain
    (plus offset and drift) to the up and down legs, the first down leg having saturated the
-   play; a few candidates per tick, the servo holding meanwhile.
+   play, off the tick (``dualtip.supervisor.tick.offload``; ≈ 8–25 ms of CPU in all), the
+   servo holding meanwhile. Its result is taken on the tick the fitter, run at
+   ``CANDIDATES`` per tick on the tick, would have finished on (`fit_play`'s ``ticks``:
+   19 for the default sweep, whatever the rate) — on exactly that tick on a virtual clock,
+   so a seeded run is the one it was with the fit on the tick; on the first tick from then
+   on that has it on the wall clock.
 4. **Apply and return.** An accepted fit replaces the compensation's model and play state
    (`PlayInverse.update`); the set-points are re-based on the new model's belief of where
    the tube is, so nothing jumps. Tip II's amplitude curve from the first approach, read in
@@ -56,9 +61,10 @@ from dualtip.supervisor.estimation.play_fit import PlayFitter
 from dualtip.supervisor.machine.groups import LeafSpec
 from dualtip.supervisor.rig import Reading
 from dualtip.supervisor.tick.context import Command, RunContext
+from dualtip.supervisor.tick.offload import Job
 from dualtip.supervisor.tick.signals import Signals
 
-__all__ = ["Calibrate"]
+__all__ = ["CANDIDATES", "Calibrate", "fit_play"]
 
 SERVO_GAIN = 0.3
 """Fraction of the gap error the nanostage corrects per update (every 2 ticks)."""
@@ -80,6 +86,18 @@ MISFIT = 1.15
 describe the data (e.g. a span beyond the sweep's reach)."""
 SETTLE = 0.02
 """s: wait at the end before ``calibrated``."""
+CANDIDATES = 4
+"""Half-widths a tick's worth of the fit evaluates: sets the ticks the fit stage lasts
+(`fit_play`)."""
+
+
+def fit_play(fitter: PlayFitter) -> tuple[PlayFitter, int]:
+    """Run ``fitter`` to its result (off the tick); with the ticks it takes at
+    ``CANDIDATES`` evaluations a tick."""
+    ticks = 1
+    while not fitter.advance(CANDIDATES):
+        ticks += 1
+    return fitter, ticks
 
 
 class Calibrate:
@@ -116,6 +134,9 @@ class Calibrate:
         self.feed = 0.0
         """m: the tube's intended motion since the last nanostage update."""
         self.fitter: PlayFitter | None = None
+        self.fit_job: Job | None = None
+        self.fit_ticks = 0
+        """Ticks of the fit stage so far."""
         self.errors: list[float] = []
         self.height: float | None = None
 
@@ -151,7 +172,7 @@ class Calibrate:
             self._sweep(tube_tick, dt)
         elif self.stage == "fit":
             self.errors.append(error)
-            if self.fitter.advance():
+            if self._fitted():
                 self._apply(sig)
         elif self.stage == "return" and self._return(dt):
             self.waited += dt
@@ -244,8 +265,20 @@ class Calibrate:
         bottom = int(np.argmin(data[: self.first + 4, 0]))
         commands, stage, amplitude, times = data[bottom:].T
         positions = stage + self.curve.gap(amplitude)
-        self.fitter = PlayFitter(commands, positions, times, turn=float(commands[0]),
-                                 rising_before=False, max_span=0.9 * self.config.leg)
+        fitter = PlayFitter(commands, positions, times, turn=float(commands[0]),
+                            rising_before=False, max_span=0.9 * self.config.leg)
+        self.fit_job = self.run.offload.submit(fit_play, fitter)
+
+    def _fitted(self) -> bool:
+        """A tick of the fit stage: whether the fit is in and due (module docstring)."""
+        self.fit_ticks += 1
+        if not self.run.offload.ready(self.fit_job):
+            return False
+        fitter, ticks = self.fit_job.result()
+        if self.fit_ticks < ticks:
+            return False
+        self.fitter = fitter
+        return True
 
     def _apply(self, sig: Signals) -> None:
         """Accept or refuse the fit; update the compensation; plan the way back."""

@@ -3,19 +3,21 @@ amplitude curve on the way, and setting its height.
 
 The descent is an approach curve (``dualtip.supervisor.estimation.amplitude``): ``lower``
 records the driven height, the amplitude and the force every tick until the ``surface``
-detector sees the tip press the substrate; ``retract`` fits the touch height and the
-amplitude curve from that record on entry, then raises the tip to ``h0`` above the touch.
+detector sees the tip press the substrate; ``retract`` fits the touch height from that
+record on entry (and its amplitude curve off the tick, in by ``settled``), then raises the
+tip to ``h0`` above the touch.
 """
 
 from __future__ import annotations
 
 import math
 
-from dualtip.supervisor.estimation.amplitude import Approach, fit_approach
+from dualtip.supervisor.estimation.amplitude import Approach, fit_curve, touch_and_samples
 from dualtip.supervisor.machine.groups import LeafSpec
 from dualtip.supervisor.rig import Reading
 from dualtip.supervisor.tick.context import Command, RunContext
 from dualtip.supervisor.tick.motion import start_point
+from dualtip.supervisor.tick.offload import LATENCY, Job, ticks_for
 from dualtip.supervisor.tick.signals import Signals
 
 __all__ = ["CURVE_HIGH", "MAX_RISE", "RISE", "Lower", "Retract"]
@@ -116,14 +118,22 @@ class Lower:
 class Retract:
     """Fit the approach, raise the tip to ``h0`` above the touch, settle, report ``settled``.
 
-    On entry the tip's approach gives the touch height ``z_touch`` (the force line) and the
-    amplitude curve, kept as ``task.amplitude_curves[tip]`` (an approach that cannot be
-    fitted leaves no curve, the note ``approach_refused_<tip>`` saying why, and takes the
-    tip's present height as the touch). The tip then rises at the approach speed to
-    ``z_touch + h0`` and waits ``settle_time`` (at least ``settle + average``). The height
-    reached is noted as ``tip_height_<tip>`` (m above the substrate): for the motorized
-    stage its readback averaged once settled, minus ``z_touch`` (its 50 nm resolution keeps
-    it from landing exactly on ``h0``); for the piezotube, the command's rise (no readback).
+    On entry the tip's approach gives the touch height ``z_touch`` (the force line) at once:
+    it sets the rise's target. Its amplitude curve (a spline fit, ≈ 3 ms, far more than a
+    tick) is fitted off the tick (``dualtip.supervisor.tick.offload``): submitted on entry,
+    it is kept as ``task.amplitude_curves[tip]`` on the ``ticks_for(offload.LATENCY)``-th
+    tick after entry (20 ms of rig time) on a virtual clock, on the first tick from then on
+    that has it on the wall clock; ``settled`` waits for it, so the curve is in before any
+    later leaf reads it (none reads it during the retract, which lasts at least
+    ``settle_time`` ≥ 0.25 s). An approach that cannot be fitted leaves no curve, the note
+    ``approach_refused_<tip>`` saying why: found at once (no force line, too few samples
+    for the curve: `amplitude.touch_and_samples`), the tip's present height is taken as the
+    touch; found by the curve's fit itself (its solve failing, which no recorded approach
+    has done), the touch height stays. The tip rises at the approach speed to ``z_touch +
+    h0`` and waits ``settle_time`` (at least ``settle + average``). The height reached is
+    noted as ``tip_height_<tip>`` (m above the substrate): for the motorized stage its
+    readback averaged once settled, minus ``z_touch`` (its 50 nm resolution keeps it from
+    landing exactly on ``h0``); for the piezotube, the command's rise (no readback).
     """
 
     settle = 0.05
@@ -134,6 +144,9 @@ class Retract:
         self.run = run
         self.alignment = run.config.alignment
         self.setpoint = list(run.setpoints[spec.actuator])
+        self.curve_job: Job | None = None
+        self.curve_due = ticks_for(LATENCY, run.dt)
+        """Ticks until the curve's fit is due (then until it is taken)."""
         self.touch = self._fit(reading)
         self.target = self.touch + self.alignment.h0
         self.elapsed = 0.0
@@ -142,22 +155,36 @@ class Retract:
         self.high_samples = 0
 
     def _fit(self, reading: Reading) -> float:
+        """The touch height (m), and the curve's fit submitted."""
         task, tip = self.run.task, self.tip
         approach = task.approaches.get(tip)
-        notes = task.notes
         try:
             if approach is None:
                 raise ValueError("no approach recorded")
-            touch, curve = fit_approach(approach, high=CURVE_HIGH * task.free_amplitude[tip],
-                                        stiffness=getattr(self.run.config.cantilevers, tip).k_n)
+            high = CURVE_HIGH * task.free_amplitude[tip]
+            touch, gaps, amplitudes = touch_and_samples(
+                approach, high=high, stiffness=getattr(self.run.config.cantilevers, tip).k_n)
         except ValueError as refused:
-            notes[f"approach_refused_{tip}"] = str(refused)
+            task.notes[f"approach_refused_{tip}"] = str(refused)
             return driven_z(self.actuator, reading, self.setpoint)
-        task.amplitude_curves[tip] = curve
-        notes[f"touch_z_{tip}"] = touch
+        task.notes[f"touch_z_{tip}"] = touch
+        self.curve_job = self.run.offload.submit(fit_curve, gaps, amplitudes, high)
         return touch
 
+    def _take_curve(self) -> None:
+        """On or after the curve's due tick: keep it once it is in."""
+        self.curve_due -= 1
+        if self.curve_due > 0 or not self.run.offload.ready(self.curve_job):
+            return
+        job, self.curve_job = self.curve_job, None
+        try:
+            self.run.task.amplitude_curves[self.tip] = job.result()
+        except ValueError as refused:
+            self.run.task.notes[f"approach_refused_{self.tip}"] = str(refused)
+
     def __call__(self, reading: Reading, sig: Signals, cmd: Command, dt: float) -> str | None:
+        if self.curve_job is not None:
+            self._take_curve()
         self.elapsed += dt
         step = self.alignment.approach_speed * dt
         self.setpoint[2] = min(self.target, self.setpoint[2] + step)
@@ -168,7 +195,8 @@ class Retract:
             self.high_samples += 1
         cmd.setpoint[:] = self.setpoint
         waited = self.elapsed - self.arrived
-        if waited >= self.alignment.settle_time and waited >= self.settle + self.average:
+        if (waited >= self.alignment.settle_time and waited >= self.settle + self.average
+                and self.curve_job is None):
             self._note_height()
             return "settled"
         return None

@@ -8,12 +8,13 @@ from __future__ import annotations
 import math
 from collections import deque
 
-from dualtip.supervisor.estimation.measurements import Contact, aligned
+from dualtip.supervisor.estimation.measurements import Contact, aligned, radius_inputs
 from dualtip.supervisor.estimation.sphere_fit import (
     ContactPointCollector,
     FitRefused,
     drifting_priors,
 )
+from dualtip.supervisor.estimation.sphere_size import sphere_size
 from dualtip.supervisor.machine.groups import LeafSpec
 from dualtip.supervisor.rig import Reading
 from dualtip.supervisor.tick.context import RunContext
@@ -157,8 +158,19 @@ def full_contact(spec: LeafSpec, run: RunContext):
     position in the guide's frame and its amplitude averaged over the steady samples, and
     the motorized readback averaged over the whole leaf (Tip I's stage holds still while it
     aligns).
+
+    Tip I's radius (``sphere_size`` of its guide fit's contact points, ≈ 3–4 ms) is fitted
+    off the tick: submitted to the run's offload on the leaf's entry (its inputs,
+    ``measurements.radius_inputs``, do not change while the tip approaches) and taken at
+    contact, at least ``STEADY`` ticks later. On a virtual clock it is always in by then,
+    so ``contact`` fires on the tick it would with the fit on that tick; on the wall clock
+    a fit not yet back holds ``contact`` until the first tick that has it.
     """
     threshold = run.task.couplings.A_CP
+    offload = run.offload
+    size = None
+    if spec.tip == "I" and "I" in run.task.contact_points:
+        size = offload.submit(sphere_size, *radius_inputs(run))
     tolerance = run.config.guide.on_line
     measured = spec.actuator == "nanostage"
     steady = [0, 0.0, 0.0, 0.0]
@@ -183,11 +195,12 @@ def full_contact(spec: LeafSpec, run: RunContext):
         steady[2] += y
         steady[3] += sig.amplitude
         count = steady[0]
-        if count < STEADY:
+        if count < STEADY or (size is not None and not offload.ready(size)):
             return None
         contact = Contact(steady[1] / count, steady[2] / count, steady[3] / count, sig.t)
         n = motorized[0]
-        aligned(run, spec.tip, contact, (motorized[1] / n, motorized[2] / n))
+        aligned(run, spec.tip, contact, (motorized[1] / n, motorized[2] / n),
+                None if size is None else size.result())
         return "contact"
 
     return check

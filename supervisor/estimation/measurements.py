@@ -28,13 +28,13 @@ import math
 from dataclasses import dataclass
 
 from dualtip.supervisor.estimation.layout import settled, slide
-from dualtip.supervisor.estimation.sphere_size import sphere_size
+from dualtip.supervisor.estimation.sphere_size import SphereSize, sphere_size
 from dualtip.supervisor.estimation.targets import TargetError, references, resolve
 from dualtip.supervisor.tick.context import RunContext
 
 __all__ = ["GAP_SIGMA", "LINE_SIGMA", "RELEASE_SIGMA", "SLID", "SUPPORT_MARGIN", "Contact",
            "aligned", "beyond_sigma", "gap", "gripped", "horizontal", "lost", "placed",
-           "pushed", "resolve_again", "tip_I_origin"]
+           "pushed", "radius_inputs", "resolve_again", "tip_I_origin"]
 
 GAP_SIGMA = 10e-9
 """m: σ of a gap read from an averaged amplitude near contact (the identified curve's error,
@@ -93,19 +93,31 @@ def _height(run: RunContext, tip: str) -> float:
     return run.task.notes.get(f"tip_height_{tip}", run.config.alignment.h0)
 
 
-def _radius(run: RunContext, t: float) -> None:
-    """Fuse the radius Tip I's contact points give (``sphere_size``) into the scene; the
-    sphere rests on the substrate (an alignment at ``h0`` above it says so): z is its radius."""
+def radius_inputs(run: RunContext) -> tuple:
+    """The arguments of ``sphere_size`` for the task's sphere from Tip I's contact points
+    (its guide fit's): the points, their gaps, Tip I's height and the scene's radius and σ.
+    Cheap; the fit itself is not (≈ 3–4 ms), so ``full_contact`` submits it to the run's
+    offload on its leaf's entry and hands its result to `aligned`."""
     task, scene = run.task, run.scene
     sphere = task.task.sphere
     points, amplitudes = task.contact_points["I"]
-    size = sphere_size(points, [gap(task, "I", a) for a in amplitudes], _height(run, "I"),
-                       scene.radius(sphere), scene.radius_sigma(sphere))
+    return (points, [gap(task, "I", a) for a in amplitudes], _height(run, "I"),
+            scene.radius(sphere), scene.radius_sigma(sphere))
+
+
+def _radius(run: RunContext, t: float, size: SphereSize | None) -> None:
+    """Fuse the radius Tip I's contact points give (``size``, computed here from
+    `radius_inputs` if None) into the scene; the sphere rests on the substrate (an alignment
+    at ``h0`` above it says so): z is its radius."""
+    scene, sphere = run.scene, run.task.task.sphere
+    if size is None:
+        size = sphere_size(*radius_inputs(run))
     scene.measure(sphere, t, "alignment", radius=(size.radius, size.radius_sigma))
     scene.on_substrate(sphere, t, "alignment")
 
 
-def aligned(run: RunContext, tip: str, contact: Contact, motorized) -> None:
+def aligned(run: RunContext, tip: str, contact: Contact, motorized,
+            size: SphereSize | None = None) -> None:
     """A tip reached full contact: what its alignment measured of the task's sphere.
 
     Tip I: the radius from its contact points (read on the closed-loop nanostage; Tip II's
@@ -114,13 +126,14 @@ def aligned(run: RunContext, tip: str, contact: Contact, motorized) -> None:
     in the sample frame), its x from the contact plus ``ρ``; fused with what the scene knew.
     Tip II: its frame is registered to the sample by the centre just measured
     (``task.frames["II"]``). ``motorized``: the motorized readback (x, y; m)
-    averaged while Tip I aligned (it stays put). Needs the tip's guide fit.
+    averaged while Tip I aligned (it stays put). Needs the tip's guide fit. ``size``: Tip
+    I's ``sphere_size`` of its contact points (`radius_inputs`), if already computed.
     """
     task, scene = run.task, run.scene
     sphere = task.task.sphere
     task.contacts[tip] = contact
     if tip == "I":
-        _radius(run, contact.t)
+        _radius(run, contact.t, size)
     radius, radius_sigma = scene.radius(sphere), scene.radius_sigma(sphere)
     height = _height(run, tip)
     g = gap(task, tip, contact.amplitude)

@@ -72,7 +72,8 @@ class RunContext:
     (``dualtip.supervisor.estimation.hysteresis.PlayInverse``; None when switched off);
     ``calibration`` what the run identified on the rig (e.g. ``{"piezotube": {...}}``, the
     summary's ``calibration``); ``offload`` the lane for computations taken off the tick
-    (``dualtip.supervisor.tick.offload``: the guide fits).
+    (``dualtip.supervisor.tick.offload``: the guide's fits, a retract's amplitude curve,
+    the calibration's play fit, Tip I's sphere size).
     """
 
     config: RigConfig

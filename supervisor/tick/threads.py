@@ -1,8 +1,9 @@
 """The loop's process's native thread pools (BLAS, OpenMP) held to one thread while it
 ticks, and what the fits import lazily imported before the first tick.
 
-The few array operations on a tick (a phase's plan on entry: an approach's curve fit, the
-piezotube's play fit; a sphere's size on contact) are small; split over worker threads on a
+The fits' array operations (the guide's, an approach's curve, the piezotube's play, a
+sphere's size: off the tick, but in the loop's thread between ticks on a virtual clock,
+``dualtip.supervisor.tick.offload``) are small; split over worker threads on a
 shared machine they wait for those threads to be scheduled: an SVD of a 200 × 100 matrix
 took 84 ms at the median and 2 s at worst with OpenBLAS's two threads at a load of 5 on 2
 cores, 2.2 ms (6.6 ms at worst) on one. A real-time loop's workers would not even share its

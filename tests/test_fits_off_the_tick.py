@@ -1,0 +1,188 @@
+"""Issue 17: the fits that overran a 4 kHz tick run off it (``tick.offload``): a retract's
+amplitude curve, the calibration's play fit and Tip I's sphere size at full contact. The
+tick that submits a fit computes none; on a virtual clock the result is used on the stated
+tick; on the wall clock a result not yet back holds what needs it. Explicit ticks, no
+sleeps."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from dualtip.plugins.automations import calibrate, height
+from dualtip.plugins.detectors import guide
+from dualtip.supervisor.estimation.amplitude import fit_approach
+from dualtip.supervisor.estimation.play_fit import PlayFitter
+from dualtip.supervisor.machine.groups import LeafSpec
+from dualtip.supervisor.tick.offload import Offload
+from test_amplitude_curve import A0, K_N, NM, descent
+from test_play_fit import LEG, sweep
+
+DT = 2.5e-4
+"""s: a 4 kHz tick; the offload's 20 ms are 80 of them."""
+
+
+class Counted:
+    """``fn`` counting its calls."""
+
+    def __init__(self, fn):
+        self.fn, self.calls = fn, 0
+
+    def __call__(self, *args, **kwargs):
+        self.calls += 1
+        return self.fn(*args, **kwargs)
+
+
+class Withheld(Offload):
+    """A wall clock's offload whose helper has not sent the result back yet (``back``)."""
+
+    back = False
+
+    def ready(self, job) -> bool:
+        return self.back and super().ready(job)
+
+
+# -- a retract: the touch at once, the curve 20 ms later ------------------------------------
+
+
+def retract_run(offload: Offload) -> SimpleNamespace:
+    task = SimpleNamespace(approaches={"I": descent(12.5 * NM)}, free_amplitude={"I": A0},
+                           amplitude_curves={}, notes={})
+    config = SimpleNamespace(
+        alignment=SimpleNamespace(h0=0.1e-6, approach_speed=1e-4, settle_time=0.25),
+        cantilevers=SimpleNamespace(I=SimpleNamespace(k_n=K_N)))
+    return SimpleNamespace(task=task, config=config, offload=offload, dt=DT,
+                           setpoints={"motorized": [0.0, 0.0, 0.0]})
+
+
+READING = SimpleNamespace(motorized=(0.0, 0.0, 0.1e-6))
+
+
+def tick(retract: height.Retract) -> str | None:
+    return retract(READING, None, SimpleNamespace(setpoint=[0.0] * 3), DT)
+
+
+def test_a_retract_knows_its_touch_at_once_and_keeps_the_curve_80_ticks_later(monkeypatch):
+    fit = Counted(height.fit_curve)
+    monkeypatch.setattr(height, "fit_curve", fit)
+    offload = Offload()
+    run = retract_run(offload)
+    retract = height.Retract(LeafSpec("retract", "", actuator="motorized", tip="I"), run,
+                             READING)
+    touch, curve = fit_approach(descent(12.5 * NM), high=height.CURVE_HIGH * A0, stiffness=K_N)
+    assert retract.touch == touch and retract.target == touch + 0.1e-6
+    assert fit.calls == 0, "the entry's tick fits no curve"
+    for n in range(1, 81):
+        assert run.task.amplitude_curves == {}, f"tick {n}: not due"
+        tick(retract)
+        offload.idle()
+        assert fit.calls == 1
+    assert np.array_equal(run.task.amplitude_curves["I"].gaps, curve.gaps)
+
+
+def test_a_retract_settles_only_once_its_curve_is_back():
+    offload = Withheld()
+    run = retract_run(offload)
+    retract = height.Retract(LeafSpec("retract", "", actuator="motorized", tip="I"), run,
+                             READING)
+    events = [tick(retract) for _ in range(2000)]  # 0.5 s: risen and settled twice over
+    assert "settled" not in events and run.task.amplitude_curves == {}
+    offload.back = True
+    assert tick(retract) == "settled"
+    assert run.task.amplitude_curves["I"].samples > 0
+
+
+# -- the calibration's play fit: taken on the tick the fitter on the tick finished on -------
+
+
+def test_the_play_fit_is_computed_off_the_tick_and_taken_when_the_tick_fitter_was_done(
+        monkeypatch):
+    commands, positions, times, _ = sweep(0.2, 1.0e-6, 1.05, 2e-9, seed=3)
+
+    def fitter() -> PlayFitter:
+        return PlayFitter(commands, positions, times, turn=-LEG, rising_before=False,
+                          max_span=0.9 * LEG)
+
+    on_the_tick, ticks = fitter(), 1
+    while not on_the_tick.advance(calibrate.CANDIDATES):
+        ticks += 1
+    advance = Counted(PlayFitter.advance)
+    monkeypatch.setattr(PlayFitter, "advance", lambda self, n: advance(self, n))
+    offload = Offload()
+    stage = object.__new__(calibrate.Calibrate)
+    stage.run, stage.fitter, stage.fit_ticks = SimpleNamespace(offload=offload), None, 0
+    stage.fit_job = offload.submit(calibrate.fit_play, fitter())
+    assert advance.calls == 0, "the submitting tick evaluates no candidate"
+    offload.idle()
+    assert advance.calls == ticks
+    done = [stage._fitted() for _ in range(ticks)]
+    assert done == [False] * (ticks - 1) + [True]
+    assert stage.fitter.result == on_the_tick.result and stage.fitter.at_limit is False
+
+
+# -- Tip I's sphere size: submitted on the leaf's entry, taken at contact ---------------------
+
+
+def contact_run(offload: Offload) -> SimpleNamespace:
+    points = np.array([[0.0, 0.1e-6], [0.02e-6, 0.3e-6], [0.0, 0.5e-6]])
+    task = SimpleNamespace(couplings=SimpleNamespace(A_CP=0.1e-6), task=SimpleNamespace(
+        sphere="s1"), contact_points={"I": (points, np.full(3, 0.2e-6))},
+        amplitude_curves={}, notes={})
+    scene = SimpleNamespace(radius=lambda name: 2.5e-6, radius_sigma=lambda name: 0.2e-6)
+    config = SimpleNamespace(guide=SimpleNamespace(on_line=20e-9),
+                             alignment=SimpleNamespace(h0=1e-6))
+    return SimpleNamespace(task=task, scene=scene, config=config, offload=offload)
+
+
+def contact_ticks(check, n: int, offload: Offload) -> list:
+    reading = SimpleNamespace(motorized=(1e-6, 2e-6, 0.0), nanostage=(0.0, 0.0, 0.0))
+    fired = []
+    for k in range(n):
+        sig = SimpleNamespace(tip_x=0.0, tip_y=0.0, grasp_line=0.0, amplitude=0.05e-6,
+                              t=k * DT)
+        fired.append(check(reading, sig))
+        offload.idle()
+    return fired
+
+
+@pytest.fixture
+def recorded(monkeypatch):
+    """``sphere_size`` counted (its value a marker) and what ``aligned`` was handed."""
+    size = Counted(lambda *inputs: ("size of", inputs))
+    handed = []
+    monkeypatch.setattr(guide, "sphere_size", size)
+    monkeypatch.setattr(guide, "aligned", lambda run, tip, contact, motorized, given:
+                        handed.append(given))
+    return size, handed
+
+
+def test_the_sphere_size_is_fitted_between_ticks_and_handed_to_the_alignment(recorded):
+    size, handed = recorded
+    offload = Offload()
+    check = guide.full_contact(LeafSpec("guided", "", actuator="nanostage", tip="I"),
+                               contact_run(offload))
+    assert size.calls == 0, "the leaf's entry fits nothing"
+    fired = contact_ticks(check, guide.STEADY, offload)
+    assert size.calls == 1
+    assert fired == [None] * (guide.STEADY - 1) + ["contact"], "as with the fit on the tick"
+    assert handed[0][0] == "size of" and handed[0][1][2] == 1e-6, "Tip I's height: h0"
+
+
+def test_contact_waits_for_a_sphere_size_not_yet_back(recorded):
+    _, handed = recorded
+    offload = Withheld()
+    check = guide.full_contact(LeafSpec("guided", "", actuator="nanostage", tip="I"),
+                               contact_run(offload))
+    assert contact_ticks(check, 3 * guide.STEADY, offload) == [None] * (3 * guide.STEADY)
+    offload.back = True
+    assert contact_ticks(check, 1, offload) == ["contact"] and handed[0][0] == "size of"
+
+
+def test_tip_II_fits_no_sphere_size(recorded):
+    size, handed = recorded
+    offload = Offload()
+    check = guide.full_contact(LeafSpec("guided", "", actuator="piezotube", tip="II"),
+                               contact_run(offload))
+    assert contact_ticks(check, guide.STEADY, offload)[-1] == "contact"
+    assert size.calls == 0 and handed == [None]
