@@ -43,54 +43,64 @@ class Withheld(Offload):
         return self.back and super().ready(job)
 
 
-# -- a retract: the touch at once, the curve 20 ms later ------------------------------------
+# -- a retract: its approach fitted 20 ms after entry, the rise capped meanwhile -------------
 
 
 def retract_run(offload: Offload) -> SimpleNamespace:
     task = SimpleNamespace(approaches={"I": descent(12.5 * NM)}, free_amplitude={"I": A0},
                            amplitude_curves={}, notes={})
     config = SimpleNamespace(
-        alignment=SimpleNamespace(h0=0.1e-6, approach_speed=1e-4, settle_time=0.25),
+        alignment=SimpleNamespace(h0=0.1e-6, approach_speed=2e-6, settle_time=0.25),
         cantilevers=SimpleNamespace(I=SimpleNamespace(k_n=K_N)))
     return SimpleNamespace(task=task, config=config, offload=offload, dt=DT,
-                           setpoints={"motorized": [0.0, 0.0, 0.0]})
+                           setpoints={"motorized": [0.0, 0.0, -60 * NM]})
 
 
-READING = SimpleNamespace(motorized=(0.0, 0.0, 0.1e-6))
+READING = SimpleNamespace(motorized=(0.0, 0.0, -60 * NM))
+"""The tip pressed 0.1 µm below the synthetic descent's touch (40 nm)."""
 
 
-def tick(retract: height.Retract) -> str | None:
-    return retract(READING, None, SimpleNamespace(setpoint=[0.0] * 3), DT)
+def tick(retract: height.Retract, cmd=None) -> str | None:
+    return retract(READING, None, cmd or SimpleNamespace(setpoint=[0.0] * 3), DT)
 
 
-def test_a_retract_knows_its_touch_at_once_and_keeps_the_curve_80_ticks_later(monkeypatch):
-    fit = Counted(height.fit_curve)
-    monkeypatch.setattr(height, "fit_curve", fit)
+def retract(run) -> height.Retract:
+    return height.Retract(LeafSpec("retract", "", actuator="motorized", tip="I"), run,
+                          READING)
+
+
+def test_a_retract_takes_its_fit_80_ticks_after_entry_having_fitted_nothing_on_it(
+        monkeypatch):
+    touch, curve = fit_approach(descent(12.5 * NM), high=height.CURVE_HIGH * A0, stiffness=K_N)
+    fit = Counted(fit_approach)
+    monkeypatch.setattr(height, "fit_approach", fit)
     offload = Offload()
     run = retract_run(offload)
-    retract = height.Retract(LeafSpec("retract", "", actuator="motorized", tip="I"), run,
-                             READING)
-    touch, curve = fit_approach(descent(12.5 * NM), high=height.CURVE_HIGH * A0, stiffness=K_N)
-    assert retract.touch == touch and retract.target == touch + 0.1e-6
-    assert fit.calls == 0, "the entry's tick fits no curve"
-    for n in range(1, 81):
-        assert run.task.amplitude_curves == {}, f"tick {n}: not due"
-        tick(retract)
+    leaf = retract(run)
+    assert fit.calls == 0, "the entry's tick fits nothing"
+    assert leaf.target == pytest.approx(40 * NM, abs=1e-15), "provisional: h0 over the press"
+    for n in range(1, 80):
+        tick(leaf)
         offload.idle()
-        assert fit.calls == 1
+        assert fit.calls == 1 and run.task.amplitude_curves == {}, f"tick {n}: not due"
+    tick(leaf)
+    assert leaf.touch == touch and leaf.target == touch + 0.1e-6
+    assert run.task.notes["touch_z_I"] == touch
     assert np.array_equal(run.task.amplitude_curves["I"].gaps, curve.gaps)
 
 
-def test_a_retract_settles_only_once_its_curve_is_back():
+def test_a_retract_waiting_for_its_fit_stays_under_the_touch_and_does_not_settle():
     offload = Withheld()
     run = retract_run(offload)
-    retract = height.Retract(LeafSpec("retract", "", actuator="motorized", tip="I"), run,
-                             READING)
-    events = [tick(retract) for _ in range(2000)]  # 0.5 s: risen and settled twice over
+    leaf = retract(run)
+    cmd = SimpleNamespace(setpoint=[0.0] * 3)
+    events = [tick(leaf, cmd) for _ in range(2000)]  # 0.5 s: risen and settled over
     assert "settled" not in events and run.task.amplitude_curves == {}
+    assert cmd.setpoint[2] == pytest.approx(40 * NM, abs=1e-15), "held at the provisional"
     offload.back = True
-    assert tick(retract) == "settled"
-    assert run.task.amplitude_curves["I"].samples > 0
+    events = [tick(leaf, cmd) for _ in range(2000)]
+    assert events[-1] == "settled" and cmd.setpoint[2] == leaf.touch + 0.1e-6
+    assert leaf.touch == pytest.approx(40 * NM, abs=6 * NM)
 
 
 # -- the calibration's play fit: taken on the tick the fitter on the tick finished on -------

@@ -3,16 +3,16 @@ amplitude curve on the way, and setting its height.
 
 The descent is an approach curve (``dualtip.supervisor.estimation.amplitude``): ``lower``
 records the driven height, the amplitude and the force every tick until the ``surface``
-detector sees the tip press the substrate; ``retract`` fits the touch height from that
-record on entry (and its amplitude curve off the tick, in by ``settled``), then raises the
-tip to ``h0`` above the touch.
+detector sees the tip press the substrate; ``retract`` fits the touch height and the
+amplitude curve from that record (off the tick, submitted on entry), then raises the tip to
+``h0`` above the touch.
 """
 
 from __future__ import annotations
 
 import math
 
-from dualtip.supervisor.estimation.amplitude import Approach, fit_curve, touch_and_samples
+from dualtip.supervisor.estimation.amplitude import Approach, fit_approach
 from dualtip.supervisor.machine.groups import LeafSpec
 from dualtip.supervisor.rig import Reading
 from dualtip.supervisor.tick.context import Command, RunContext
@@ -118,22 +118,25 @@ class Lower:
 class Retract:
     """Fit the approach, raise the tip to ``h0`` above the touch, settle, report ``settled``.
 
-    On entry the tip's approach gives the touch height ``z_touch`` (the force line) at once:
-    it sets the rise's target. Its amplitude curve (a spline fit, ≈ 3 ms, far more than a
-    tick) is fitted off the tick (``dualtip.supervisor.tick.offload``): submitted on entry,
-    it is kept as ``task.amplitude_curves[tip]`` on the ``ticks_for(offload.LATENCY)``-th
-    tick after entry (20 ms of rig time) on a virtual clock, on the first tick from then on
-    that has it on the wall clock; ``settled`` waits for it, so the curve is in before any
-    later leaf reads it (none reads it during the retract, which lasts at least
-    ``settle_time`` ≥ 0.25 s). An approach that cannot be fitted leaves no curve, the note
-    ``approach_refused_<tip>`` saying why: found at once (no force line, too few samples
-    for the curve: `amplitude.touch_and_samples`), the tip's present height is taken as the
-    touch; found by the curve's fit itself (its solve failing, which no recorded approach
-    has done), the touch height stays. The tip rises at the approach speed to ``z_touch +
-    h0`` and waits ``settle_time`` (at least ``settle + average``). The height reached is
-    noted as ``tip_height_<tip>`` (m above the substrate): for the motorized stage its
-    readback averaged once settled, minus ``z_touch`` (its 50 nm resolution keeps it from
-    landing exactly on ``h0``); for the piezotube, the command's rise (no readback).
+    The tip's approach gives the touch height ``z_touch`` (the force line) and the amplitude
+    curve, kept as ``task.amplitude_curves[tip]``. The fit (`amplitude.fit_approach`: ≈ 3 ms
+    for the curve, and 0.3–0.5 ms for the touch over a 9 000-sample descent on the loop's
+    cold caches, both more than a 4 kHz tick) runs off the tick
+    (``dualtip.supervisor.tick.offload``): submitted on entry, taken on the
+    ``ticks_for(offload.LATENCY)``-th tick after it (20 ms of rig time) on a virtual clock,
+    on the first tick from then on that has it on the wall clock. Meanwhile the tip rises at
+    the approach speed towards a provisional target, ``h0`` above its pressed set-point at
+    entry: below ``z_touch + h0`` by the press (``touch_force / k_n``, ≈ 0.1 µm) and, at
+    2 µm/s, 0.51 µm further than the 40 nm the tip rises in 20 ms, so on a virtual clock the
+    rise is the one it was with the fit on the entry tick; the fit taken, the target is
+    ``z_touch + h0``. Nothing reads the curve before ``settled``, which waits for the fit.
+
+    An approach that cannot be fitted leaves no curve, the note ``approach_refused_<tip>``
+    saying why, and takes the tip's height at entry as the touch. The tip rises to
+    ``z_touch + h0`` and waits ``settle_time`` (at least ``settle + average``). The height
+    reached is noted as ``tip_height_<tip>`` (m above the substrate): for the motorized
+    stage its readback averaged once settled, minus ``z_touch`` (its 50 nm resolution keeps
+    it from landing exactly on ``h0``); for the piezotube, the command's rise (no readback).
     """
 
     settle = 0.05
@@ -144,59 +147,67 @@ class Retract:
         self.run = run
         self.alignment = run.config.alignment
         self.setpoint = list(run.setpoints[spec.actuator])
-        self.curve_job: Job | None = None
-        self.curve_due = ticks_for(LATENCY, run.dt)
-        """Ticks until the curve's fit is due (then until it is taken)."""
-        self.touch = self._fit(reading)
-        self.target = self.touch + self.alignment.h0
+        self.entry_z = driven_z(self.actuator, reading, self.setpoint)
+        """m: the touch taken if the approach cannot be fitted."""
+        self.touch = math.nan
+        self.target = self.setpoint[2] + self.alignment.h0
+        """m: provisional until the fit is taken (class docstring)."""
+        self.fit_job: Job | None = self._submit()
+        self.fit_due = ticks_for(LATENCY, run.dt)
+        """Ticks until the fit is due (then until it is taken)."""
         self.elapsed = 0.0
         self.arrived = math.inf
         self.z_high = 0.0
         self.high_samples = 0
+        if self.fit_job is None:
+            self._touched(self.entry_z)
 
-    def _fit(self, reading: Reading) -> float:
-        """The touch height (m), and the curve's fit submitted."""
+    def _submit(self) -> Job | None:
         task, tip = self.run.task, self.tip
         approach = task.approaches.get(tip)
+        if approach is None:
+            task.notes[f"approach_refused_{tip}"] = "no approach recorded"
+            return None
+        return self.run.offload.submit(
+            fit_approach, approach, high=CURVE_HIGH * task.free_amplitude[tip],
+            stiffness=getattr(self.run.config.cantilevers, tip).k_n)
+
+    def _take_fit(self) -> None:
+        """On or after the fit's due tick: take it once it is in."""
+        self.fit_due -= 1
+        if self.fit_due > 0 or not self.run.offload.ready(self.fit_job):
+            return
+        job, self.fit_job = self.fit_job, None
+        task, tip = self.run.task, self.tip
         try:
-            if approach is None:
-                raise ValueError("no approach recorded")
-            high = CURVE_HIGH * task.free_amplitude[tip]
-            touch, gaps, amplitudes = touch_and_samples(
-                approach, high=high, stiffness=getattr(self.run.config.cantilevers, tip).k_n)
+            touch, curve = job.result()
         except ValueError as refused:
             task.notes[f"approach_refused_{tip}"] = str(refused)
-            return driven_z(self.actuator, reading, self.setpoint)
-        task.notes[f"touch_z_{tip}"] = touch
-        self.curve_job = self.run.offload.submit(fit_curve, gaps, amplitudes, high)
-        return touch
-
-    def _take_curve(self) -> None:
-        """On or after the curve's due tick: keep it once it is in."""
-        self.curve_due -= 1
-        if self.curve_due > 0 or not self.run.offload.ready(self.curve_job):
+            self._touched(self.entry_z)
             return
-        job, self.curve_job = self.curve_job, None
-        try:
-            self.run.task.amplitude_curves[self.tip] = job.result()
-        except ValueError as refused:
-            self.run.task.notes[f"approach_refused_{self.tip}"] = str(refused)
+        task.amplitude_curves[tip] = curve
+        task.notes[f"touch_z_{tip}"] = touch
+        self._touched(touch)
+
+    def _touched(self, touch: float) -> None:
+        self.touch = touch
+        self.target = touch + self.alignment.h0
 
     def __call__(self, reading: Reading, sig: Signals, cmd: Command, dt: float) -> str | None:
-        if self.curve_job is not None:
-            self._take_curve()
+        if self.fit_job is not None:
+            self._take_fit()
         self.elapsed += dt
         step = self.alignment.approach_speed * dt
         self.setpoint[2] = min(self.target, self.setpoint[2] + step)
-        if self.setpoint[2] >= self.target and math.isinf(self.arrived):
+        if (self.setpoint[2] >= self.target and math.isinf(self.arrived)
+                and self.fit_job is None):
             self.arrived = self.elapsed
         elif self.elapsed - self.arrived > self.settle:
             self.z_high += reading.motorized[2]
             self.high_samples += 1
         cmd.setpoint[:] = self.setpoint
         waited = self.elapsed - self.arrived
-        if (waited >= self.alignment.settle_time and waited >= self.settle + self.average
-                and self.curve_job is None):
+        if waited >= self.alignment.settle_time and waited >= self.settle + self.average:
             self._note_height()
             return "settled"
         return None

@@ -35,8 +35,8 @@ import math
 
 import numpy as np
 
-__all__ = ["CONTACT_FROM", "MIN_CONTACT", "AmplitudeCurve", "Approach", "curve_samples",
-           "fit_approach", "fit_curve", "touch_and_samples", "touch_height"]
+__all__ = ["CONTACT_FROM", "MIN_CONTACT", "AmplitudeCurve", "Approach", "fit_approach",
+           "touch_height"]
 
 CONTACT_FROM = 20e-9
 """N above the free force from which a sample counts as pressing (20 × the force noise)."""
@@ -83,7 +83,12 @@ class AmplitudeCurve:
         from scipy.interpolate import BSpline  # here, not at import: start-up stays fast
         from scipy.optimize import lsq_linear
 
-        gaps, amplitudes = curve_samples(gaps, amplitudes, high=high, intervals=intervals)
+        gaps, amplitudes = np.asarray(gaps, float), np.asarray(amplitudes, float)
+        kept = amplitudes <= high
+        gaps, amplitudes = gaps[kept], amplitudes[kept]
+        if len(gaps) < 2 * (intervals + 3):
+            raise ValueError(f"{len(gaps)} samples below {high:.3g} m, need "
+                             f"{2 * (intervals + 3)}")
         low, top = (float(v) for v in np.percentile(amplitudes, [1.0, 100.0]))
         knots = np.concatenate([[low] * 3, np.linspace(low, top, intervals + 1), [top] * 3])
         basis = BSpline.design_matrix(np.clip(amplitudes, low, top), knots, 3).toarray()
@@ -220,40 +225,10 @@ def touch_height(z: np.ndarray, force: np.ndarray, free_force: float,
     return mean_z - slope * mean_f
 
 
-def curve_samples(gaps, amplitudes, *, high: float,
-                  intervals: int = INTERVALS) -> tuple[np.ndarray, np.ndarray]:
-    """The samples (gaps, amplitudes; m, new arrays) `AmplitudeCurve.fit` fits: those with
-    ``A ≤ high`` (m); a ValueError if they are too few for ``intervals`` spline intervals.
-    Cheap (no fit): a caller can learn at once whether the fit will take the samples."""
-    gaps, amplitudes = np.asarray(gaps, float), np.asarray(amplitudes, float)
-    kept = amplitudes <= high
-    gaps, amplitudes = gaps[kept], amplitudes[kept]
-    if len(gaps) < 2 * (intervals + 3):
-        raise ValueError(f"{len(gaps)} samples below {high:.3g} m, need "
-                         f"{2 * (intervals + 3)}")
-    return gaps, amplitudes
-
-
-def touch_and_samples(approach: Approach, *, high: float,
-                      stiffness: float) -> tuple[float, np.ndarray, np.ndarray]:
-    """The cheap half of `fit_approach` (tens of µs): ``z_touch`` (m) and the samples its
-    curve is fitted to (`curve_samples`: gaps from ``z_touch``, amplitudes); the same
-    ValueErrors, except one the spline's solve itself might raise."""
-    z, amplitude, force = approach.samples.T
-    z_touch = touch_height(z, force, approach.free_force, stiffness)
-    gaps, amplitudes = curve_samples(z - z_touch, amplitude, high=high)
-    return z_touch, gaps, amplitudes
-
-
-def fit_curve(gaps: np.ndarray, amplitudes: np.ndarray, high: float) -> AmplitudeCurve:
-    """The expensive half (≈ 3 ms): `AmplitudeCurve.fit` of `touch_and_samples`'s samples;
-    a function by name, so that it can be sent to the offload's helper process."""
-    return AmplitudeCurve.fit(gaps, amplitudes, high=high)
-
-
 def fit_approach(approach: Approach, *, high: float,
                  stiffness: float) -> tuple[float, AmplitudeCurve]:
     """``(z_touch, curve)`` of an approach (module docstring); ``high`` in m, the
     cantilever's calibrated ``stiffness`` in N/m."""
-    z_touch, gaps, amplitudes = touch_and_samples(approach, high=high, stiffness=stiffness)
-    return z_touch, fit_curve(gaps, amplitudes, high)
+    z, amplitude, force = approach.samples.T
+    z_touch = touch_height(z, force, approach.free_force, stiffness)
+    return z_touch, AmplitudeCurve.fit(z - z_touch, amplitude, high=high)
