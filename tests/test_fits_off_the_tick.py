@@ -196,3 +196,33 @@ def test_tip_II_fits_no_sphere_size(recorded):
                                contact_run(offload))
     assert contact_ticks(check, guide.STEADY, offload)[-1] == "contact"
     assert size.calls == 0 and handed == [None]
+
+
+def test_the_three_fits_go_to_the_wall_clocks_helper_and_come_back_intact():
+    """Sent, not computed in the loop's thread (a function not importable by name would
+    be): each comes back as a direct call's result."""
+    from dualtip.supervisor.estimation.sphere_size import sphere_size
+
+    approach = descent(12.5 * NM)
+    commands, positions, times, _ = sweep(0.2, 1.0e-6, 1.05, 2e-9, seed=3)
+
+    def fitter() -> PlayFitter:
+        return PlayFitter(commands, positions, times, turn=-LEG, rising_before=False,
+                          max_span=0.9 * LEG)
+
+    inputs = (*contact_run(None).task.contact_points["I"], 1e-6, 2.5e-6, 0.2e-6)
+    offload = Offload()
+    with offload.serving(helper=True):
+        jobs = [offload.submit(height.fit_approach, approach, high=0.85 * A0, stiffness=K_N),
+                offload.submit(calibrate.fit_play, fitter()),
+                offload.submit(sphere_size, *inputs)]
+        offload.idle()
+        assert all(job.sent for job in jobs)
+        while not all(offload.ready(job) for job in jobs):
+            offload.idle()
+    (touch, curve), (played, ticks), size = (job.result() for job in jobs)
+    assert touch == fit_approach(approach, high=0.85 * A0, stiffness=K_N)[0]
+    assert np.array_equal(curve.gaps, fit_approach(approach, high=0.85 * A0,
+                                                   stiffness=K_N)[1].gaps)
+    assert played.result == calibrate.fit_play(fitter())[0].result and ticks > 1
+    assert size == sphere_size(*inputs)
