@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from dualtip.plugins.automations import calibrate, height
 from dualtip.plugins.detectors import guide
-from dualtip.supervisor.estimation.amplitude import fit_approach
+from dualtip.supervisor.estimation.amplitude import AmplitudeCurve, fit_approach
 from dualtip.supervisor.estimation.play_fit import PlayFitter
 from dualtip.supervisor.machine.groups import LeafSpec
 from dualtip.supervisor.tick.offload import Offload
@@ -106,26 +106,44 @@ def test_a_retract_waiting_for_its_fit_stays_under_the_touch_and_does_not_settle
 # -- the calibration's play fit: taken on the tick the fitter on the tick finished on -------
 
 
+SWEEP = sweep(0.2, 1.0e-6, 1.05, 2e-9, seed=3)
+IDENTITY = AmplitudeCurve(np.array([0.0, 1.0]), np.array([0.0, 1.0]))
+"""An amplitude curve whose gap is the amplitude: the samples' amplitudes are 0."""
+
+
+def sweep_samples() -> np.ndarray:
+    """The calibration's sweep record (command, readback, amplitude, time) of ``SWEEP``."""
+    commands, positions, times, _ = SWEEP
+    return np.column_stack([commands, positions, np.zeros_like(times), times])
+
+
+def tick_fitter() -> PlayFitter:
+    """The fitter the calibration ran on the tick, on the same data."""
+    commands, positions, times, _ = SWEEP
+    return PlayFitter(commands, positions, times, turn=float(commands[0]),
+                      rising_before=False, max_span=0.9 * LEG)
+
+
 def test_the_play_fit_is_computed_off_the_tick_and_taken_when_the_tick_fitter_was_done(
         monkeypatch):
-    commands, positions, times, _ = sweep(0.2, 1.0e-6, 1.05, 2e-9, seed=3)
-
-    def fitter() -> PlayFitter:
-        return PlayFitter(commands, positions, times, turn=-LEG, rising_before=False,
-                          max_span=0.9 * LEG)
-
-    on_the_tick, ticks = fitter(), 1
+    on_the_tick, ticks = tick_fitter(), 1
     while not on_the_tick.advance(calibrate.CANDIDATES):
         ticks += 1
     advance = Counted(PlayFitter.advance)
     monkeypatch.setattr(PlayFitter, "advance", lambda self, n: advance(self, n))
+    built = Counted(PlayFitter.__init__)
+    monkeypatch.setattr(PlayFitter, "__init__", lambda self, *a, **k: built(self, *a, **k))
     offload = Offload()
     stage = object.__new__(calibrate.Calibrate)
-    stage.run, stage.fitter, stage.fit_ticks = SimpleNamespace(offload=offload), None, 0
-    stage.fit_job = offload.submit(calibrate.fit_play, fitter())
-    assert advance.calls == 0, "the submitting tick evaluates no candidate"
+    stage.run = SimpleNamespace(offload=offload)
+    stage.config = SimpleNamespace(leg=LEG)
+    stage.samples, stage.count = sweep_samples(), len(SWEEP[0])
+    stage.first, stage.curve = 0, IDENTITY
+    stage.fitter, stage.fit_ticks = None, 0
+    stage._begin_fit()
+    assert built.calls == advance.calls == 0, "the submitting tick sets up and fits nothing"
     offload.idle()
-    assert advance.calls == ticks
+    assert built.calls == 1 and advance.calls == ticks
     done = [stage._fitted() for _ in range(ticks)]
     assert done == [False] * (ticks - 1) + [True]
     assert stage.fitter.result == on_the_tick.result and stage.fitter.at_limit is False
@@ -204,17 +222,11 @@ def test_the_three_fits_go_to_the_wall_clocks_helper_and_come_back_intact():
     from dualtip.supervisor.estimation.sphere_size import sphere_size
 
     approach = descent(12.5 * NM)
-    commands, positions, times, _ = sweep(0.2, 1.0e-6, 1.05, 2e-9, seed=3)
-
-    def fitter() -> PlayFitter:
-        return PlayFitter(commands, positions, times, turn=-LEG, rising_before=False,
-                          max_span=0.9 * LEG)
-
     inputs = (*contact_run(None).task.contact_points["I"], 1e-6, 2.5e-6, 0.2e-6)
     offload = Offload()
     with offload.serving(helper=True):
         jobs = [offload.submit(height.fit_approach, approach, high=0.85 * A0, stiffness=K_N),
-                offload.submit(calibrate.fit_play, fitter()),
+                offload.submit(calibrate.fit_play, sweep_samples(), 0, IDENTITY, 0.9 * LEG),
                 offload.submit(sphere_size, *inputs)]
         offload.idle()
         assert all(job.sent for job in jobs)
@@ -224,5 +236,6 @@ def test_the_three_fits_go_to_the_wall_clocks_helper_and_come_back_intact():
     assert touch == fit_approach(approach, high=0.85 * A0, stiffness=K_N)[0]
     assert np.array_equal(curve.gaps, fit_approach(approach, high=0.85 * A0,
                                                    stiffness=K_N)[1].gaps)
-    assert played.result == calibrate.fit_play(fitter())[0].result and ticks > 1
+    assert played.result == calibrate.fit_play(sweep_samples(), 0, IDENTITY, 0.9 * LEG)[0].result
+    assert ticks > 1
     assert size == sphere_size(*inputs)

@@ -91,9 +91,18 @@ CANDIDATES = 4
 (`fit_play`)."""
 
 
-def fit_play(fitter: PlayFitter) -> tuple[PlayFitter, int]:
-    """Run ``fitter`` to its result (off the tick); with the ticks it takes at
-    ``CANDIDATES`` evaluations a tick."""
+def fit_play(samples: np.ndarray, first: int, curve, max_span: float) -> tuple[PlayFitter, int]:
+    """The sweep's play fit, off the tick (≈ 0.6 ms to set up, 8–25 ms to run): from the
+    sweep's ``samples`` (rows: command, nanostage readback, amplitude, time), the first
+    (down) leg's end ``first`` and Tip II's amplitude ``curve``, the fitted data start at the
+    first leg's lowest command (the play saturated); half-widths up to ``max_span/2`` (m).
+    Returns the finished `PlayFitter` and the ticks it takes at ``CANDIDATES`` evaluations a
+    tick."""
+    bottom = int(np.argmin(samples[: first + 4, 0]))
+    commands, stage, amplitude, times = samples[bottom:].T
+    positions = stage + curve.gap(amplitude)
+    fitter = PlayFitter(commands, positions, times, turn=float(commands[0]),
+                        rising_before=False, max_span=max_span)
     ticks = 1
     while not fitter.advance(CANDIDATES):
         ticks += 1
@@ -257,17 +266,12 @@ class Calibrate:
             self._begin_fit()
 
     def _begin_fit(self) -> None:
-        """The fitted data start at the first (down) leg's lowest command (the play
-        saturated)."""
+        """Submit the fit (`fit_play`) of the sweep's samples."""
         self.stage = "fit"
         self.feed = 0.0
-        data = self.samples[: self.count]
-        bottom = int(np.argmin(data[: self.first + 4, 0]))
-        commands, stage, amplitude, times = data[bottom:].T
-        positions = stage + self.curve.gap(amplitude)
-        fitter = PlayFitter(commands, positions, times, turn=float(commands[0]),
-                            rising_before=False, max_span=0.9 * self.config.leg)
-        self.fit_job = self.run.offload.submit(fit_play, fitter)
+        self.fit_job = self.run.offload.submit(fit_play, self.samples[: self.count],
+                                               self.first, self.curve,
+                                               0.9 * self.config.leg)
 
     def _fitted(self) -> bool:
         """A tick of the fit stage: whether the fit is in and due (module docstring)."""
