@@ -228,7 +228,8 @@ def test_the_three_fits_go_to_the_wall_clocks_helper_and_come_back_intact():
         jobs = [offload.submit(height.fit_approach, approach, high=0.85 * A0, stiffness=K_N),
                 offload.submit(calibrate.fit_play, sweep_samples(), 0, IDENTITY, 0.9 * LEG),
                 offload.submit(sphere_size, *inputs)]
-        offload.idle()
+        for _ in range(10):  # a chunk an idle (offload.CHUNK)
+            offload.idle()
         assert all(job.sent for job in jobs)
         while not all(offload.ready(job) for job in jobs):
             offload.idle()

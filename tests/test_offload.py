@@ -90,3 +90,36 @@ def test_the_helper_runs_off_the_pinned_loops_core(monkeypatch, mine, cores, hel
     monkeypatch.setattr(os, "sched_getaffinity", lambda pid: set(mine))
     monkeypatch.setattr(os, "cpu_count", lambda: cores)
     assert other_cores() == helper
+
+
+def test_a_large_job_goes_to_the_helper_a_chunk_an_idle_and_comes_back_intact():
+    import numpy as np
+    from dualtip.supervisor.tick.offload import CHUNK
+
+    samples = np.arange(3 * CHUNK // 8, dtype=float)  # 3 chunks and a bit of pickling
+    offload = Offload()
+    with offload.serving(helper=True):
+        job = offload.submit(np.sum, samples)
+        idles = 0
+        while not job.sent:
+            offload.idle()
+            idles += 1
+            if not job.sent:
+                assert not offload.ready(job), "due while still being sent: late"
+        assert idles == 4 and offload.late == 3
+        assert taken(offload, job) == samples.sum()
+
+
+def test_a_job_half_sent_to_a_helper_that_died_is_computed_here():
+    import numpy as np
+    from dualtip.supervisor.tick.offload import CHUNK
+
+    offload = Offload()
+    with offload.serving(helper=True):
+        job = offload.submit(np.sum, np.ones(CHUNK // 4))
+        offload.idle()
+        assert not job.sent
+        offload._process.kill()
+        offload._process.join()
+        offload._lost()
+        assert offload.ready(job) and job.result() == CHUNK // 4

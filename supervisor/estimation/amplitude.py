@@ -190,10 +190,23 @@ class Approach:
     def __len__(self) -> int:
         return self._count
 
+    def __reduce__(self):
+        """Pickled with its samples only, not the spare capacity (sent to the offload's
+        helper: ≈ 0.24 MB rather than 0.39 MB for a 9 000-sample descent)."""
+        return _restored, (self.free_force, self.samples)
+
     @property
     def samples(self) -> np.ndarray:
         """The samples so far, shape (k, 3): z, A, F (a view)."""
         return self._data[: self._count]
+
+
+def _restored(free_force: float, samples: np.ndarray) -> Approach:
+    """An `Approach` holding ``samples`` (k, 3), as pickled."""
+    approach = Approach(free_force, capacity=max(len(samples), 1))
+    approach._data[: len(samples)] = samples
+    approach._count = len(samples)
+    return approach
 
 
 def touch_height(z: np.ndarray, force: np.ndarray, free_force: float,

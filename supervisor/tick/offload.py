@@ -13,12 +13,13 @@ job is computed depends on the clock the loop runs on (``Loop.run`` says, ``serv
   a slow one (the summaries and recordings do not depend on how long a fit took).
 - **wall clock** (a rig on hardware, ``bench loop``'s wall-clock part): in a helper process
   started when the loop starts (a thread would hold the interpreter's lock for up to
-  ``sys.getswitchinterval()`` at a time, ≈ 5 ms, delaying the tick); under ``--realtime``
-  an ordinary process, off the loop's core. The job is sent between ticks (``idle``: the
-  pickling is not on a tick); it is ``ready`` on the first tick at or after the due one on
-  which it has arrived (the loop never waits for it; ``late`` counts the ticks it was
-  awaited past its due one). A function that cannot be
-  sent (not importable by name) is computed in the loop's thread between ticks, as on a
+  ``sys.getswitchinterval()`` at a time, ≈ 5 ms, delaying the tick); under ``--realtime`` an
+  ordinary process, off the loop's core. The job is sent between ticks (``idle``: the
+  pickling is not on a tick), at most ``CHUNK`` bytes an idle (a retract's approach is ≈
+  0.24 MB: sent whole through the 64 KiB pipe it held the loop 0.2–0.9 ms); it is ``ready``
+  on the first tick at or after the due one on which it has arrived (the loop never waits
+  for it; ``late`` counts the ticks it was awaited past its due one). A function that cannot
+  be sent (not importable by name) is computed in the loop's thread between ticks, as on a
   virtual clock; a helper that died is replaced by the same.
 
 Either way a job's exception is raised by ``result()``, as a direct call would have raised
@@ -37,13 +38,17 @@ from collections.abc import Callable
 
 from dualtip.supervisor.tick.realtime import other_cores
 
-__all__ = ["LATENCY", "Job", "Offload", "ticks_for"]
+__all__ = ["CHUNK", "LATENCY", "Job", "Offload", "ticks_for"]
 
 LATENCY = 0.02
 """s of rig time from a fit's submission to the tick its result is used on (20 ticks at
 1 kHz, 80 at 4 kHz): ≈ 10× a ``drifting`` fit's CPU time, so a helper process on a busy
 machine still delivers it in time."""
 
+
+CHUNK = 32 * 1024
+"""Bytes sent to the helper between two ticks at most (half the pipe's buffer, so a write
+does not wait for the helper to read)."""
 
 ONE_THREAD = {name: "1" for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS",
                                      "MKL_NUM_THREADS")}
@@ -90,11 +95,13 @@ class Job:
 class Offload:
     """The run's lane for computations off the tick (module docstring)."""
 
-    __slots__ = ("_conn", "_inflight", "_process", "_queue", "late")
+    __slots__ = ("_conn", "_inflight", "_partial", "_process", "_queue", "late")
 
     def __init__(self):
         self._queue: deque[Job] = deque()
         self._inflight: deque[Job] = deque()
+        self._partial: list | None = None
+        """The job being sent, its pickled call and the bytes of it sent so far."""
         self._process = None
         self._conn = None
         self.late = 0
@@ -118,7 +125,7 @@ class Offload:
         if not job.done:
             self._collect()
         if not job.done:
-            if self.helper and job.sent:
+            if self.helper and (job.sent or self._sending(job)):
                 self.late += 1
                 return False
             self._compute_through(job)
@@ -127,7 +134,7 @@ class Offload:
     def idle(self) -> None:
         """Between ticks: with a helper, send what was submitted and collect what arrived;
         without, compute what was submitted."""
-        if not self._queue and not self._inflight:
+        if not self._queue and not self._inflight and self._partial is None:
             return
         if self.helper:
             self._send()
@@ -150,25 +157,38 @@ class Offload:
             if queued is job:
                 return
 
+    def _sending(self, job: Job) -> bool:
+        return self._partial is not None and self._partial[0] is job
+
     def _send(self) -> None:
-        """Send the queued jobs to the helper; one that cannot be pickled is computed
-        here."""
-        conn = self._conn
-        while self._queue:
-            job = self._queue.popleft()
+        """Send the queued jobs to the helper, ``CHUNK`` bytes at most (a larger job goes
+        on in the next idle); one that cannot be pickled is computed here."""
+        conn, budget = self._conn, CHUNK
+        while budget > 0:
+            if self._partial is None:
+                if not self._queue:
+                    return
+                job = self._queue.popleft()
+                try:
+                    payload = pickle.dumps(job._call, protocol=pickle.HIGHEST_PROTOCOL)
+                except (pickle.PicklingError, AttributeError, TypeError):
+                    job.compute()
+                    continue
+                self._partial = [job, payload, 0]
+            job, payload, offset = self._partial
+            end = min(offset + budget, len(payload))
+            last = end == len(payload)
             try:
-                payload = pickle.dumps(job._call, protocol=pickle.HIGHEST_PROTOCOL)
-            except (pickle.PicklingError, AttributeError, TypeError):
-                job.compute()
-                continue
-            try:
-                conn.send_bytes(payload)
+                conn.send_bytes((b"." if last else b"+") + payload[offset:end])
             except OSError:
-                self._queue.appendleft(job)
                 self._lost()
                 return
-            job.sent = True
-            self._inflight.append(job)
+            budget -= end - offset
+            self._partial[2] = end
+            if last:
+                self._partial = None
+                job.sent = True
+                self._inflight.append(job)
 
     def _collect(self) -> None:
         conn = self._conn
@@ -189,6 +209,9 @@ class Offload:
     def _lost(self) -> None:
         """The helper died: what it held is computed here, in order, and so is the rest."""
         self._stop()
+        if self._partial is not None:
+            self._queue.appendleft(self._partial[0])
+            self._partial = None
         for job in reversed(self._inflight):
             job.sent = False
             self._queue.appendleft(job)
@@ -248,7 +271,8 @@ def _environment(values: dict[str, str]):
 
 
 def _serve(conn, cores: set[int] | None = None) -> None:
-    """The helper process: off the loop's core (``cores``), compute each job received,
+    """The helper process: off the loop's core (``cores``), compute each job received (in
+    parts: each message's first byte is ``+`` if more of the job follows, else ``.``),
     send back ``(ok, value)``."""
     if cores is not None:
         with contextlib.suppress(OSError):
@@ -257,11 +281,16 @@ def _serve(conn, cores: set[int] | None = None) -> None:
 
     import_fits()
 
+    parts: list[bytes] = []
     while True:
         try:
-            payload = conn.recv_bytes()
+            message = conn.recv_bytes()
         except (EOFError, OSError):
             return
+        parts.append(message[1:])
+        if message[:1] == b"+":  # a part: the rest follows
+            continue
+        payload, parts = b"".join(parts), []
         fn, args, kwargs = pickle.loads(payload)
         try:
             reply = (True, fn(*args, **kwargs))
