@@ -139,14 +139,14 @@ def test_the_play_fit_is_computed_off_the_tick_and_taken_when_the_tick_fitter_wa
     stage.config = SimpleNamespace(leg=LEG)
     stage.samples, stage.count = sweep_samples(), len(SWEEP[0])
     stage.first, stage.curve = 0, IDENTITY
-    stage.fitter, stage.fit_ticks = None, 0
+    stage.fit, stage.fit_ticks = None, 0
     stage._begin_fit()
     assert built.calls == advance.calls == 0, "the submitting tick sets up and fits nothing"
     offload.idle()
     assert built.calls == 1 and advance.calls == ticks
     done = [stage._fitted() for _ in range(ticks)]
     assert done == [False] * (ticks - 1) + [True]
-    assert stage.fitter.result == on_the_tick.result and stage.fitter.at_limit is False
+    assert stage.fit == on_the_tick.result and stage.at_limit is on_the_tick.at_limit is False
 
 
 # -- Tip I's sphere size: submitted on the leaf's entry, taken at contact ---------------------
@@ -233,10 +233,10 @@ def test_the_three_fits_go_to_the_wall_clocks_helper_and_come_back_intact():
         assert all(job.sent for job in jobs)
         while not all(offload.ready(job) for job in jobs):
             offload.idle()
-    (touch, curve), (played, ticks), size = (job.result() for job in jobs)
+    (touch, curve), (played, _, ticks), size = (job.result() for job in jobs)
     assert touch == fit_approach(approach, high=0.85 * A0, stiffness=K_N)[0]
     assert np.array_equal(curve.gaps, fit_approach(approach, high=0.85 * A0,
                                                    stiffness=K_N)[1].gaps)
-    assert played.result == calibrate.fit_play(sweep_samples(), 0, IDENTITY, 0.9 * LEG)[0].result
+    assert played == calibrate.fit_play(sweep_samples(), 0, IDENTITY, 0.9 * LEG)[0]
     assert ticks > 1
     assert size == sphere_size(*inputs)

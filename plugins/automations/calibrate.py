@@ -57,7 +57,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from dualtip.supervisor.estimation.play_fit import PlayFitter
+from dualtip.supervisor.estimation.play_fit import PlayFit, PlayFitter
 from dualtip.supervisor.machine.groups import LeafSpec
 from dualtip.supervisor.rig import Reading
 from dualtip.supervisor.tick.context import Command, RunContext
@@ -91,13 +91,15 @@ CANDIDATES = 4
 (`fit_play`)."""
 
 
-def fit_play(samples: np.ndarray, first: int, curve, max_span: float) -> tuple[PlayFitter, int]:
+def fit_play(samples: np.ndarray, first: int, curve,
+             max_span: float) -> tuple[PlayFit, bool, int]:
     """The sweep's play fit, off the tick (≈ 0.6 ms to set up, 8–25 ms to run): from the
     sweep's ``samples`` (rows: command, nanostage readback, amplitude, time), the first
     (down) leg's end ``first`` and Tip II's amplitude ``curve``, the fitted data start at the
     first leg's lowest command (the play saturated); half-widths up to ``max_span/2`` (m).
-    Returns the finished `PlayFitter` and the ticks it takes at ``CANDIDATES`` evaluations a
-    tick."""
+    Returns the fit, whether its span is at the limit tried (`PlayFitter.at_limit`) and the
+    ticks it takes at ``CANDIDATES`` evaluations a tick (a small reply: the fitter's arrays
+    stay in the helper)."""
     bottom = int(np.argmin(samples[: first + 4, 0]))
     commands, stage, amplitude, times = samples[bottom:].T
     positions = stage + curve.gap(amplitude)
@@ -106,7 +108,7 @@ def fit_play(samples: np.ndarray, first: int, curve, max_span: float) -> tuple[P
     ticks = 1
     while not fitter.advance(CANDIDATES):
         ticks += 1
-    return fitter, ticks
+    return fitter.result, fitter.at_limit, ticks
 
 
 class Calibrate:
@@ -142,7 +144,9 @@ class Calibrate:
         self.first = 0
         self.feed = 0.0
         """m: the tube's intended motion since the last nanostage update."""
-        self.fitter: PlayFitter | None = None
+        self.fit: PlayFit | None = None
+        self.at_limit = False
+        """The play fit, once taken, and whether its span is at the limit tried."""
         self.fit_job: Job | None = None
         self.fit_ticks = 0
         """Ticks of the fit stage so far."""
@@ -278,15 +282,15 @@ class Calibrate:
         self.fit_ticks += 1
         if not self.run.offload.ready(self.fit_job):
             return False
-        fitter, ticks = self.fit_job.result()
+        fit, at_limit, ticks = self.fit_job.result()
         if self.fit_ticks < ticks:
             return False
-        self.fitter = fitter
+        self.fit, self.at_limit = fit, at_limit
         return True
 
     def _apply(self, sig: Signals) -> None:
         """Accept or refuse the fit; update the compensation; plan the way back."""
-        fit, config = self.fitter.result, self.config
+        fit, config = self.fit, self.config
         old = self.tube.model if self.tube is not None else (math.nan, math.nan, 1.0)
         entry = {"hysteresis": fit.width, "span_m": fit.span, "gain": fit.gain,
                  "residual_rms_m": fit.residual_rms, "noise_rms_m": fit.noise_rms,
@@ -299,7 +303,7 @@ class Calibrate:
                 and fit.residual_rms <= MISFIT * fit.noise_rms):
             reason = (f"misfit {fit.residual_rms * 1e9:.1f} nm rms over "
                       f"{fit.noise_rms * 1e9:.1f} nm of noise")
-        elif self.fitter.at_limit:
+        elif self.at_limit:
             reason = f"span beyond the sweep's reach ({fit.span * 1e6:.2f} µm)"
         elif not (WIDTH_RANGE[0] <= fit.width < WIDTH_RANGE[1]
                   and GAIN_RANGE[0] <= fit.gain <= GAIN_RANGE[1]
