@@ -33,6 +33,7 @@ import math
 import multiprocessing
 import os
 import pickle
+import struct
 from collections import deque
 from collections.abc import Callable
 
@@ -170,21 +171,27 @@ class Offload:
                     return
                 job = self._queue.popleft()
                 try:
-                    payload = pickle.dumps(job._call, protocol=pickle.HIGHEST_PROTOCOL)
+                    segments = _wire(job._call)
                 except (pickle.PicklingError, AttributeError, TypeError):
                     job.compute()
                     continue
-                self._partial = [job, payload, 0]
-            job, payload, offset = self._partial
-            end = min(offset + budget, len(payload))
-            last = end == len(payload)
+                self._partial = [job, segments, 0, 0]
+            job, segments, index, offset = self._partial
+            pieces = []
+            while budget > 0 and index < len(segments):
+                piece = segments[index][offset:offset + budget]
+                pieces.append(piece)
+                budget -= len(piece)
+                offset += len(piece)
+                if offset == len(segments[index]):
+                    index, offset = index + 1, 0
+            last = index == len(segments)
             try:
-                conn.send_bytes((b"." if last else b"+") + payload[offset:end])
+                conn.send_bytes(b"".join([b"." if last else b"+", *pieces]))
             except OSError:
                 self._lost()
                 return
-            budget -= end - offset
-            self._partial[2] = end
+            self._partial[2:] = [index, offset]
             if last:
                 self._partial = None
                 job.sent = True
@@ -270,10 +277,34 @@ def _environment(values: dict[str, str]):
                 os.environ[name] = value
 
 
+def _wire(call) -> list[memoryview]:
+    """A call as the segments sent for it: the lengths (``<I`` count, ``<Q`` each), the
+    pickle (protocol 5) and the arrays' buffers out of band — views, not copies, so that
+    an idle copies only the ``CHUNK`` it sends."""
+    buffers: list[pickle.PickleBuffer] = []
+    head = pickle.dumps(call, protocol=5, buffer_callback=buffers.append)
+    segments = [memoryview(head)] + [buffer.raw() for buffer in buffers]
+    lengths = struct.pack(f"<I{len(segments)}Q", len(segments),
+                          *(len(segment) for segment in segments))
+    return [memoryview(lengths), *segments]
+
+
+def _unwire(payload: bytearray):
+    """The call `_wire` sent (its arrays writable, in ``payload``)."""
+    (count,) = struct.unpack_from("<I", payload)
+    lengths = struct.unpack_from(f"<{count}Q", payload, 4)
+    view, start = memoryview(payload), 4 + 8 * count
+    segments = []
+    for length in lengths:
+        segments.append(view[start:start + length])
+        start += length
+    return pickle.loads(segments[0], buffers=segments[1:])
+
+
 def _serve(conn, cores: set[int] | None = None) -> None:
     """The helper process: off the loop's core (``cores``), compute each job received (in
-    parts: each message's first byte is ``+`` if more of the job follows, else ``.``),
-    send back ``(ok, value)``."""
+    parts: each message's first byte is ``+`` if more of the job follows, else ``.``; the
+    whole as `_wire` made it), send back ``(ok, value)``."""
     if cores is not None:
         with contextlib.suppress(OSError):
             os.sched_setaffinity(0, cores)
@@ -290,8 +321,8 @@ def _serve(conn, cores: set[int] | None = None) -> None:
         parts.append(message[1:])
         if message[:1] == b"+":  # a part: the rest follows
             continue
-        payload, parts = b"".join(parts), []
-        fn, args, kwargs = pickle.loads(payload)
+        payload, parts = bytearray().join(parts), []
+        fn, args, kwargs = _unwire(payload)
         try:
             reply = (True, fn(*args, **kwargs))
         except Exception as exc:
