@@ -57,7 +57,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from dualtip.supervisor.estimation.play_fit import PlayFit, PlayFitter
+from dualtip.supervisor.estimation.play_fit import CANDIDATES, PlayFit, PlayFitter
 from dualtip.supervisor.machine.groups import LeafSpec
 from dualtip.supervisor.rig import Reading
 from dualtip.supervisor.tick.context import Command, RunContext
@@ -86,9 +86,6 @@ MISFIT = 1.15
 describe the data (e.g. a span beyond the sweep's reach)."""
 SETTLE = 0.02
 """s: wait at the end before ``calibrated``."""
-CANDIDATES = 4
-"""Half-widths a tick's worth of the fit evaluates: sets the ticks the fit stage lasts
-(`fit_play`)."""
 
 
 def fit_play(samples: np.ndarray, first: int, curve,

@@ -57,8 +57,8 @@ from dualtip.supervisor.cli.main import positive
 from dualtip.supervisor.run import Run, RunOptions, prepare
 from dualtip.supervisor.tick.collector import IdleCollector
 from dualtip.supervisor.tick.loop import WallClock
-from dualtip.supervisor.tick.pacing import thread_is_fifo
-from dualtip.supervisor.tick.threads import import_fits, single_threaded
+from dualtip.supervisor.tick.pacing import describe_report, thread_is_fifo
+from dualtip.supervisor.tick.threads import single_threaded
 
 __all__ = ["LATE", "NULL_PHASES", "NULL_TICKS", "PacedClock", "compute_time", "loop_bench",
            "wall_clock"]
@@ -371,7 +371,6 @@ def _timed_ticks(run: Run, limit: int, times: list, cpu: list, names: list,
     loop, clock, sup = run.loop, run.setup.clock, run.supervisor
     offload = sup.run.offload
     clock_ns, cpu_ns = time.perf_counter_ns, time.thread_time_ns
-    import_fits()
     with single_threaded(), IdleCollector() as collector:
         loop.start()
         deadline = clock.now()
@@ -560,8 +559,7 @@ def _print_table(result: dict) -> None:
           f"{result['wall_ticks']} ticks, period error p99 {result['period_p99_us']} µs, "
           f"max {result['period_max_us']} µs, {result['overruns']} overruns")
     clock = result["clock"]
-    print(f"clock: {clock['describe']}; slept in {clock['sleeps']} of {clock['waits']} periods, "
-          f"spun {clock['spin_s']:.3f} s")
+    print(f"clock: {describe_report(clock)}")
     for kind in ("overrun_causes", "late_causes"):
         causes = ", ".join(f"{cause} {row['count']}" for cause, row in result[kind].items())
         print(f"{kind.replace('_', ' ')}: {causes or 'none'}")

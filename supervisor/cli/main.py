@@ -292,14 +292,15 @@ def realtime_grant():
 
 def _print_pacing(clock) -> None:
     """After a ``--realtime`` run, say on stderr how its wall clock paced the loop."""
+    from dualtip.supervisor.tick.pacing import describe_report
+
     report = getattr(clock, "report", None)
     if report is None:
         return
     done = report()
     if done is None:
         return
-    print(f"dualtip: clock: {done['describe']}; slept in {done['sleeps']} of {done['waits']} "
-          f"periods, spun {done['spin_s']:.3f} s", file=sys.stderr)
+    print(f"dualtip: clock: {describe_report(done)}", file=sys.stderr)
 
 
 @command("run", "run a protocol (on the simulated rig by default)", _run_command_options)

@@ -39,6 +39,10 @@ GRID = 10e-9
 """m: spacing of the half-width grid."""
 
 
+CANDIDATES = 4
+"""Half-widths `PlayFitter.advance` evaluates a call by default: on the tick, a tick's worth
+of the fit (the calibration's fit stage lasts as many ticks, `calibrate.fit_play`)."""
+
 @dataclass(frozen=True, slots=True)
 class PlayFit:
     """An identified tube model (see the module docstring): ``width`` (w), ``span`` (2r, m),
@@ -123,7 +127,7 @@ class PlayFitter:
         residual = self.positions - design @ coeffs
         return float(residual @ residual), coeffs, states, residual
 
-    def advance(self, evaluations: int = 4) -> bool:
+    def advance(self, evaluations: int = CANDIDATES) -> bool:
         """Evaluate up to ``evaluations`` candidates; True once the fit is done."""
         if self.result is not None:
             return True

@@ -9,11 +9,10 @@ nothing in the hold reads a measurement.
 
 from __future__ import annotations
 
-import math
-
 from dualtip.supervisor.machine.groups import LeafSpec
 from dualtip.supervisor.rig import Reading
 from dualtip.supervisor.tick.context import Command
+from dualtip.supervisor.tick.offload import ticks_for
 from dualtip.supervisor.tick.signals import Signals
 
 __all__ = ["Hold"]
@@ -49,7 +48,7 @@ class Hold:
         force = cmd.force
         if self._start is None:
             self._start = (force[0], force[1], force[2])
-            self._needed = max(1, math.ceil(self._total / dt - 1e-9))
+            self._needed = ticks_for(self._total, dt)
         self._ticks += 1
         scale = max(0.0, 1.0 - self._ticks / self._needed)
         start = self._start

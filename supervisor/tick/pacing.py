@@ -26,7 +26,8 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
-__all__ = ["FIFO_SHARE", "FIFO_SPIN", "OTHER_SPIN", "Pacing", "WallClock", "thread_is_fifo"]
+__all__ = ["FIFO_SHARE", "FIFO_SPIN", "OTHER_SPIN", "RESET_ON_FORK", "Pacing", "WallClock",
+           "describe_report", "thread_is_fifo"]
 
 OTHER_SPIN = 0.3e-3
 """s spun before each deadline under ``SCHED_OTHER`` (a sleep's overshoot there ≈ 0.1–0.2 ms)."""
@@ -71,10 +72,23 @@ class Pacing:
                 "sleeps_each_period": self.sleeps, "describe": self.describe()}
 
 
+RESET_ON_FORK = getattr(os, "SCHED_RESET_ON_FORK", 0)
+"""Asked with ``SCHED_FIFO`` (`dualtip.supervisor.tick.realtime`), masked off a policy read
+back (0 where the platform has none): a process the loop's starts (the fits' helper, the
+view's) begins ``SCHED_OTHER`` — one inheriting ``SCHED_FIFO`` at the loop's priority on the
+loop's core would hold it until it blocked (the helper's imports: a 0.6 s stall)."""
+
+
+def describe_report(report: dict) -> str:
+    """One line of a `WallClock.report`: its pacing and what the clock did with it."""
+    return (f"{report['describe']}; slept in {report['sleeps']} of {report['waits']} periods, "
+            f"spun {report['spin_s']:.3f} s")
+
+
 def thread_is_fifo() -> bool:
     """Whether the calling thread is scheduled ``SCHED_FIFO`` (False where unknowable)."""
     try:
-        policy = os.sched_getscheduler(0) & ~getattr(os, "SCHED_RESET_ON_FORK", 0)
+        policy = os.sched_getscheduler(0) & ~RESET_ON_FORK
         return policy == os.SCHED_FIFO
     except (AttributeError, OSError):
         return False

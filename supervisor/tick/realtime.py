@@ -24,6 +24,8 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 
+from dualtip.supervisor.tick.pacing import RESET_ON_FORK
+
 __all__ = ["PRIORITY", "Realtime", "RealtimeGrant", "other_cores"]
 
 PRIORITY = 50
@@ -53,11 +55,6 @@ class RealtimeGrant:
                 "warnings": list(self.warnings)}
 
 
-_RESET_ON_FORK = getattr(os, "SCHED_RESET_ON_FORK", 0)
-"""Asked with ``SCHED_FIFO``: a process the loop's starts (the fits' helper, the view's)
-begins ``SCHED_OTHER`` — one inheriting ``SCHED_FIFO`` at the loop's priority on the loop's
-core would hold it until it blocked (the helper's imports: a 0.6 s stall)."""
-
 _POLICIES = {getattr(os, name): name for name in ("SCHED_OTHER", "SCHED_BATCH", "SCHED_IDLE",
                                                    "SCHED_FIFO", "SCHED_RR") if hasattr(os, name)}
 
@@ -82,10 +79,10 @@ class Realtime:
             self._affinity = None
             grant.warnings.append(f"could not pin the loop to a core ({_why(exc)})")
         try:
-            policy = os.sched_getscheduler(0) & ~_RESET_ON_FORK
+            policy = os.sched_getscheduler(0) & ~RESET_ON_FORK
             self._scheduler = (policy, os.sched_getparam(0).sched_priority)
             grant.policy = _POLICIES.get(policy, str(policy))
-            os.sched_setscheduler(0, os.SCHED_FIFO | _RESET_ON_FORK,
+            os.sched_setscheduler(0, os.SCHED_FIFO | RESET_ON_FORK,
                                   os.sched_param(self._priority))
             grant.policy, grant.priority = "SCHED_FIFO", self._priority
         except (AttributeError, OSError) as exc:
