@@ -161,6 +161,19 @@ def test_bad_first_reading_faults_before_any_move(spy):
     assert setup.rig.moves == []
 
 
+def test_a_non_finite_handle_at_start_faults_before_any_coupling(spy):
+    seen = []
+    setup = setup_of(positions=[(0.0, 0.0, INF), (0.0, 0.0, 0.0)])
+    loop = make_loop(setup, seen=seen)
+    loop.start()
+    ticks(loop, 5)
+    sup = loop.supervisor
+    assert sup.state == "fault"
+    assert sup.fault_reason.startswith("haptic handle position not finite")
+    assert seen == []
+    assert setup.rig.moves == []
+
+
 def _run_with_costs(costs, max_time=0.3):
     setup = setup_of(costs=[0.0, *costs], realtime=True)  # the start reading costs nothing
     loop = make_loop(setup)
