@@ -174,6 +174,32 @@ def test_a_non_finite_handle_at_start_faults_before_any_coupling(spy):
     assert setup.rig.moves == []
 
 
+UNSOUND_ENTRIES = {
+    "handle_at_start": ({"positions": [(0.0, 0.0, INF), (0.0, 0.0, 0.0)]}, 0,
+                        "haptic handle position not finite while task1.spy.drive"),
+    "handle_at_reset": ({"positions": [(0.0, 0.0, 0.0)] * 2 + [(0.0, 0.0, INF), (0.0, 0.0, 0.0)],
+                         "commands": {1: "reset"}}, 1,
+                        "haptic handle position not finite while task1.spy.drive"),
+    "reading_at_reset": ({"samples": [None, {"amplitude_I": NAN}], "commands": {1: "reset"}}, 1,
+                         "photodiode dropout while task1.spy.drive was entered"),
+}
+
+
+@pytest.mark.parametrize(("fakes", "calls", "cause"), UNSOUND_ENTRIES.values(),
+                         ids=UNSOUND_ENTRIES.keys())
+def test_a_leaf_is_never_entered_on_an_unsound_handle_or_reading(spy, fakes, calls, cause):
+    seen = []
+    setup = setup_of(**fakes)
+    loop = make_loop(setup, seen=seen)
+    loop.start()
+    ticks(loop, 5)
+    sup = loop.supervisor
+    assert sup.state == "fault"
+    assert cause in sup.fault_reason
+    assert len(seen) == 3 * calls  # x, y, z couplings on the sound ticks before it only
+    assert all(finite(call) for call in seen)
+
+
 def _run_with_costs(costs, max_time=0.3):
     setup = setup_of(costs=[0.0, *costs], realtime=True)  # the start reading costs nothing
     loop = make_loop(setup)

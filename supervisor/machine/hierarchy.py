@@ -54,6 +54,7 @@ from dualtip.supervisor.rig import Console, Reading
 from dualtip.supervisor.tick.context import RunContext, TaskContext
 from dualtip.supervisor.tick.faults import PluginFault, RigFault
 from dualtip.supervisor.tick.hold import Hold
+from dualtip.supervisor.tick.interlock import Interlock
 from dualtip.supervisor.tick.phase import Phase
 from dualtip.supervisor.tick.signals import Signals
 from transitions import MachineError
@@ -420,6 +421,10 @@ class Supervisor:
             return
         else:
             spec = IDLE
+        self._entry_fault = self._unsound_entry(state)
+        if self._entry_fault is not None:
+            self.phase = Hold(state, "", run.config.safety.fault_ramp)
+            return
         try:
             self.phase = Phase(state, spec, run, self.reading, self.handle)
         except (PluginFault, RigFault) as exc:
@@ -432,6 +437,16 @@ class Supervisor:
         self.phase.latch(run, self.signals)
         prompt = spec.prompt.format(**self._prompt_fields()) if spec.prompt else state
         self._show(state, prompt)
+
+    def _unsound_entry(self, state: str) -> str | None:
+        """Why ``state`` must not be entered on the sample and handle position it would
+        latch (its clutch reference, its start point), or None: a ``reset`` or ``resume``
+        on the very tick whose reading or handle failed the interlock would otherwise offset
+        every later tick from a non-finite reference."""
+        reading = self.reading
+        reason = Interlock.unsound(reading) if reading is not None else None
+        reason = reason or Interlock.handle_fault(self.handle)
+        return None if reason is None else f"{reason} while {state} was entered"
 
     def _show(self, state: str, prompt: str) -> None:
         """The console's screen: the state, what the operator is asked, the live screen."""

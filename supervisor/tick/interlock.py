@@ -45,6 +45,21 @@ class Interlock:
 
     def reading_fault(self, reading: Reading, now: float) -> str | None:
         """Why ``reading`` (taken at loop time ``now``, s) must not be used, or None."""
+        reason = self.unsound(reading)
+        if reason is not None:
+            return reason
+        t = reading.t
+        if t > self._last_t:
+            self._last_t, self._fresh_at = t, now
+        elif now - self._fresh_at > self._stale_after:
+            return (f"measurement stale: no new sample for {(now - self._fresh_at) * 1e3:.0f} ms "
+                    f"(limit {self._stale_after * 1e3:g} ms, last sample t = {t:.3f} s)")
+        return None
+
+    @staticmethod
+    def unsound(reading: Reading) -> str | None:
+        """Why ``reading`` must not be used whenever it was taken (a device's fault, a value
+        missing or not finite), or None; ``reading_fault`` adds its freshness."""
         if reading.fault is not None:
             return reading.fault
         try:
@@ -54,15 +69,7 @@ class Interlock:
                      + n[0] + n[1] + n[2] + m[0] + m[1] + m[2])
         except (TypeError, IndexError):
             return "measurement malformed (a value is not a number)"
-        if not math.isfinite(total):
-            return self._not_finite(reading)
-        t = reading.t
-        if t > self._last_t:
-            self._last_t, self._fresh_at = t, now
-        elif now - self._fresh_at > self._stale_after:
-            return (f"measurement stale: no new sample for {(now - self._fresh_at) * 1e3:.0f} ms "
-                    f"(limit {self._stale_after * 1e3:g} ms, last sample t = {t:.3f} s)")
-        return None
+        return None if math.isfinite(total) else Interlock._not_finite(reading)
 
     @staticmethod
     def handle_fault(handle) -> str | None:

@@ -97,20 +97,15 @@ class Loop:
         """Initialise the actuators' set-points from the rig and enter the first phase.
 
         The sample read here is also the first tick's: a rig is sampled once per tick, so a
-        replay of the recorded ticks starts from exactly what the run started from. The
-        handle position read here is the first leaf's clutch reference, so it passes the
-        same interlock as a tick's: a non-finite one faults the run before any coupling
-        is called (otherwise every later tick's handle offset from it is infinite).
+        replay of the recorded ticks starts from exactly what the run started from.
         """
         rig, run = self.setup.rig, self.supervisor.run
         reading = self._first = rig.read()
-        handle = self.setup.haptic.position()
-        reason = (self.interlock.reading_fault(reading, self.setup.clock.now())
-                  or self.interlock.handle_fault(handle))
+        reason = self.interlock.reading_fault(reading, self.setup.clock.now())
         run.setpoints["nanostage"][:] = reading.nanostage
         run.setpoints["motorized"][:] = reading.motorized
         self.sensing.update(reading, self.signals)
-        self.supervisor.start(reading, handle)
+        self.supervisor.start(reading, self.setup.haptic.position())
         if reason is not None:
             self.supervisor.fail(reason)
 
