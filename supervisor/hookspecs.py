@@ -72,7 +72,8 @@ def dualtip_phase_groups() -> Mapping[str, Any]:
     """Phase groups by name: ``dualtip.supervisor.machine.groups.GroupSpec`` values.
 
     A task kind expands to a sequence of group names (``TASK_GROUPS``: ``pick_place`` is
-    coarse → alignI → alignII → grasp → pickplace → release); each group's leaves name the
+    coarse → alignI → alignII → grasp → pickplace → release, with ``survey`` after coarse
+    for a sphere placed into a pocket: ``task_groups``); each group's leaves name the
     actuator, photodiode, couplings, detectors and automation of that state. To replace a
     built-in group, disable the built-in plugin ``phases`` and provide every group.
     """

@@ -30,7 +30,7 @@ from collections.abc import Callable, Iterator
 from typing import Any
 
 from dualtip.supervisor.hookspecs import PROJECT
-from dualtip.supervisor.machine.groups import TASK_GROUPS, GroupSpec
+from dualtip.supervisor.machine.groups import GroupSpec, task_groups
 from dualtip.supervisor.machine.hierarchy import new_run_context
 from dualtip.supervisor.machine.overrides import with_overrides
 from dualtip.supervisor.registry import PluginError, Registry, describe, shown, source_of
@@ -109,7 +109,7 @@ def _leaves(loaded, registry: Registry) -> Iterator[tuple[int, str, Any]]:
     run may enter."""
     groups = registry.provided["phase_groups"]
     for index, task in enumerate(loaded.protocol.tasks):
-        for group_name in TASK_GROUPS[task.kind]:
+        for group_name in task_groups(task):
             group = groups.get(group_name)
             if group is not None and isinstance(group.factory, GroupSpec):
                 for spec in group.factory.leaves:

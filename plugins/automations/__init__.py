@@ -21,8 +21,9 @@ def dualtip_automations():
     from .push import BackOff
     from .release import Part
     from .stop import VerticalStop
+    from .survey import Survey
 
     return {"centre": Centre, "level": Level, "lower": Lower, "retract": Retract,
             "calibrate": Calibrate,
             "record_grip": RecordGrip, "part": Part, "back_off": BackOff,
-            "vertical_stop": VerticalStop}
+            "vertical_stop": VerticalStop, "survey": Survey}

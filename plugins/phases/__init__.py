@@ -17,6 +17,7 @@ def dualtip_phase_groups():
     from .coarse import COARSE, COARSE_I
     from .pickplace import GRASP, PICKPLACE, RELEASE
     from .push import PUSH
+    from .survey import SURVEY
 
-    return {group.name: group for group in (COARSE, COARSE_I, ALIGN_I, ALIGN_II, GRASP,
-                                            PICKPLACE, RELEASE, PUSH)}
+    return {group.name: group for group in (COARSE, COARSE_I, SURVEY, ALIGN_I, ALIGN_II,
+                                            GRASP, PICKPLACE, RELEASE, PUSH)}

@@ -146,3 +146,6 @@ class SimConfig(Model):
     map_offsets: dict[str, tuple[Length, Length]] = Field(
         default_factory=dict, description="sphere id → (dx, dy), m: the true centre's offset "
         "from the protocol's map (a wrong map, for tests)")
+    map_radius_offsets: dict[str, Length] = Field(
+        default_factory=dict, description="sphere id → dr, m: the true radius's offset from "
+        "the protocol's map (a wrong map, for tests)")

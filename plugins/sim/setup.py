@@ -35,8 +35,9 @@ def spheres_from_scene(scene, sim: SimConfig, rng, map_rng) -> list[Sphere]:
     radius); one with a z (resting on others) keeps it. With any error the truth is then
     made physical (``resolve``): spheres do not interpenetrate. Without error the truth is
     the map as written. Both streams draw the same numbers whatever the errors' sizes. A
-    sphere named in ``sim.map_offsets`` lies that much further (x, y) off the map (a map
-    wrong by a known amount, for tests).
+    sphere named in ``sim.map_offsets`` lies that much further (x, y) off the map, one named
+    in ``sim.map_radius_offsets`` is that much larger (a map wrong by a known amount, for
+    tests).
     """
     error = sim.map_error
     spread = sim.adhesion.spread
@@ -46,6 +47,7 @@ def spheres_from_scene(scene, sim: SimConfig, rng, map_rng) -> list[Sphere]:
         work = sim.adhesion.work * (1.0 + spread * float(rng.uniform(-1.0, 1.0)))
         dx, dy = (float(v) for v in map_rng.normal(0.0, 1.0, 2))
         radius = spec.radius + error.radius * float(map_rng.uniform(-1.0, 1.0))
+        radius += sim.map_radius_offsets.get(spec.id, 0.0)
         ox, oy = sim.map_offsets.get(spec.id, (0.0, 0.0))
         x, y = x + error.position * dx + ox, y + error.position * dy + oy
         sphere = Sphere(spec.id, [x, y, rest[0] if rest else radius], radius, work,
@@ -53,7 +55,7 @@ def spheres_from_scene(scene, sim: SimConfig, rng, map_rng) -> list[Sphere]:
         spheres.append(sphere)
         if rest:
             stacked.append(sphere)
-    if error.position or error.radius or sim.map_offsets:
+    if error.position or error.radius or sim.map_offsets or sim.map_radius_offsets:
         resolve(spheres, stacked)
     return spheres
 
@@ -86,13 +88,14 @@ def sim_config(request: SetupRequest) -> SimConfig:
 
 def check_request(rig: RigConfig, request: SetupRequest) -> None:
     """``make_setup.validate``: check the simulation configuration without building the rig
-    (``map_offsets`` must name spheres of the scene)."""
+    (``map_offsets`` and ``map_radius_offsets`` must name spheres of the scene)."""
     sim = sim_config(request)
     known = {s.id for s in request.scene.spheres}
-    for sphere in sim.map_offsets:
+    for field, sphere in [*(("map_offsets", s) for s in sim.map_offsets),
+                          *(("map_radius_offsets", s) for s in sim.map_radius_offsets)]:
         if sphere not in known:
             written_at = request.options.get("sim_overrides_at")
-            key = ("map_offsets", sphere)
+            key = (field, sphere)
             if written_at is not None:
                 key = (*written_at.key, *key)
                 where = written_at.path, locate(key, written_at.lines).line

@@ -34,7 +34,7 @@ from dualtip.supervisor.tick.context import RunContext
 
 __all__ = ["GAP_SIGMA", "LINE_SIGMA", "RELEASE_SIGMA", "SLID", "SUPPORT_MARGIN", "Contact",
            "aligned", "beyond_sigma", "gap", "gripped", "horizontal", "lost", "placed",
-           "pushed", "radius_inputs", "resolve_again", "tip_I_origin"]
+           "pushed", "radius_inputs", "resolve_again", "surveyed", "tip_I_origin"]
 
 GAP_SIGMA = 10e-9
 """m: σ of a gap read from an averaged amplitude near contact (the identified curve's error,
@@ -249,3 +249,15 @@ def pushed(run: RunContext, start_x: float, x: float, t: float, x_sigma: float,
     if abs(py - y) > SLID:
         x_sigma, sy = math.hypot(x_sigma, met), math.hypot(sy, met)
     scene.move(sphere, t, "push", x=(px, x_sigma), y=(py, sy), z=(z, sz))
+
+
+def surveyed(run: RunContext, sphere: str, top: float, t: float) -> None:
+    """Tip I read the top of ``sphere``, resting on the substrate, ``top`` (m) above the
+    substrate (the survey: the motorized readback less the substrate's touch less the gap
+    its amplitude reads). Its radius and its centre's height are ``top/2``, each ``± σ/2``
+    with σ the two gaps' (the top's, the substrate touch's: ``GAP_SIGMA`` each), fused
+    with what the scene knew (the alignment's fit of one contour: an independent reading).
+    Noted as ``survey_<sphere>`` (the top, m)."""
+    half, sigma = 0.5 * top, math.sqrt(0.5) * GAP_SIGMA
+    run.task.notes[f"survey_{sphere}"] = top
+    run.scene.measure(sphere, t, "survey", radius=(half, sigma), z=(half, sigma))

@@ -5,7 +5,8 @@ Per sphere a centre (x, y, z; sample frame, m) and a radius (m), each figure wit
 standard deviation σ (m) and its *source*: ``map`` (the protocol's scene, σ from the rig's
 ``scene_estimate``), ``microscope`` (an optical estimate, for a rig whose console reports
 one), ``alignment`` (a tip's contact points and full contact, and the grasp that follows),
-``placement`` (where the supervisor set it down), ``push`` (where a push left it). Only
+``placement`` (where the supervisor set it down), ``push`` (where a push left it), ``survey``
+(a tip lowered onto its top). Only
 measurements change it (``dualtip.supervisor.estimation.measurements`` turns readings into
 figures); every plan is computed from it.
 
@@ -24,7 +25,7 @@ from dataclasses import dataclass, field
 
 __all__ = ["SOURCES", "Figure", "SceneEstimate", "SphereEstimate"]
 
-SOURCES = ("map", "microscope", "alignment", "placement", "push")
+SOURCES = ("map", "microscope", "alignment", "placement", "push", "survey")
 AXES = ("x", "y", "z")
 
 

@@ -49,6 +49,7 @@ __all__ = [
     "Safety",
     "SceneEstimate",
     "Stage",
+    "Survey",
     "Timeouts",
     "load_model",
     "validate_model",
@@ -301,6 +302,26 @@ class Push(Model):
                                "below its rolling level is the pushed sphere touching another, m")
 
 
+class Survey(Model):
+    """Measuring the spheres a stacking task places onto (``survey`` phase, method §8): Tip I
+    is raised over them, lowered onto each one's top and read there through its amplitude
+    curve; a sphere on the substrate is half as large as its top is high."""
+
+    speed: LengthRate = Field(10e-6, gt=0, description="Tip I's speed between the tops, m/s")
+    clearance: Length = Field(1e-6, gt=0, description="Tip I travels this far above the "
+                              "highest estimated top (3σ included), and starts each descent "
+                              "this far above the top it goes to, m")
+    back_off: Length = Field(1.5e-6, ge=0, description="Tip I first moves this far along −x, "
+                             "away from the sphere it was placed beside, before it rises, m")
+    touch_share: Dimensionless = Field(0.5, gt=0, lt=1, description="the descent stops once "
+                                       "the amplitude is this share of A0 (tapping, not "
+                                       "pressing: a pressed sphere rolls), -")
+    average: Time = Field(0.1, gt=0, description="amplitude and readback averaged there, s")
+    settle: Time = Field(0.05, ge=0, description="wait before averaging, s")
+    reach: Length = Field(1e-6, gt=0, description="a descent this far below the estimated "
+                          "top (beyond its 3σ) without the touch fails the survey, m")
+
+
 class SceneEstimate(Model):
     """The scene estimate (SPEC §7, ``dualtip.supervisor.estimation.scene``): how good the
     protocol's map is, how fast an estimate ages, where the stages sit in the sample frame,
@@ -330,6 +351,7 @@ class RigConfig(Model):
     alignment: Alignment
     pick_place: PickPlace
     push: Push = Push()
+    survey: Survey = Survey()
     safety: Safety
     timeouts: Timeouts = Timeouts()
     piezotube_model: PiezotubeModel = Field(default_factory=PiezotubeModel)

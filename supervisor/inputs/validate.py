@@ -33,7 +33,7 @@ from dualtip.supervisor.hookspecs import PROJECT
 from dualtip.supervisor.inputs.protocol import Pocket, Touching
 from dualtip.supervisor.inputs.rig_config import RigConfig
 from dualtip.supervisor.inputs.yaml_lines import InputError, InputErrors, LineMap, locate
-from dualtip.supervisor.machine.groups import TASK_GROUPS
+from dualtip.supervisor.machine.groups import task_groups
 from dualtip.supervisor.registry import is_plugin_file
 
 __all__ = [
@@ -257,7 +257,7 @@ def _coupling_keys(task) -> Iterator[tuple[str, str, str, str, str]]:
 
 def _leaf_error(task, registry, group: str, leaf: str, form: str) -> str | None:
     """Why ``group.leaf`` names no leaf of ``task``'s phase groups, or None."""
-    groups = TASK_GROUPS[task.kind]
+    groups = task_groups(task)
     if group not in groups:
         return (f"no group {group!r} in a {task.kind} task; its groups: {', '.join(groups)} "
                 f"(write {form})")
@@ -316,7 +316,7 @@ def _check_groups(report: _Report, protocol, registry, reported: set) -> None:
     Each missing name is reported once, at the first task that needs it."""
     for index, task in enumerate(protocol.tasks):
         feedback = getattr(task, "feedback", "")
-        for group in TASK_GROUPS[task.kind]:
+        for group in task_groups(task):
             provided = registry.provided["phase_groups"].get(group)
             needs: list[tuple[str, str, str]] = []
             if provided is None:

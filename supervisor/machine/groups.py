@@ -11,7 +11,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["NEXT", "TASK_GROUPS", "GroupSpec", "LeafSpec"]
+from dualtip.supervisor.inputs.protocol import Pocket
+
+__all__ = ["NEXT", "TASK_GROUPS", "GroupSpec", "LeafSpec", "task_groups"]
 
 NEXT = "^next"
 """Destination meaning: the first leaf of the task's next group (or the next task)."""
@@ -60,4 +62,15 @@ TASK_GROUPS: dict[str, tuple[str, ...]] = {
     "pick_place": ("coarse", "alignI", "alignII", "grasp", "pickplace", "release"),
     "push": ("coarseI", "alignI", "push"),
 }
-"""The phase groups each task kind expands to, in order."""
+"""The phase groups each task kind expands to, in order (`task_groups` adds the survey)."""
+
+
+def task_groups(task) -> tuple[str, ...]:
+    """The phase groups ``task`` expands to: its kind's ``TASK_GROUPS``, and for a sphere
+    placed into the pocket of others (``place_on: spheres``, a ``pocket`` target) the
+    ``survey`` of those spheres' tops right after coarse positioning (method §8)."""
+    groups = TASK_GROUPS[task.kind]
+    if (getattr(task, "place_on", "substrate") == "spheres"
+            and isinstance(getattr(task, "target", None), Pocket)):
+        return (groups[0], "survey", *groups[1:])
+    return groups

@@ -46,7 +46,7 @@ from typing import Any
 
 from dualtip.supervisor.estimation.scene import SceneEstimate
 from dualtip.supervisor.estimation.targets import TargetError, resolve
-from dualtip.supervisor.machine.groups import NEXT, TASK_GROUPS, GroupSpec, LeafSpec
+from dualtip.supervisor.machine.groups import NEXT, GroupSpec, LeafSpec, task_groups
 from dualtip.supervisor.machine.overrides import with_overrides
 from dualtip.supervisor.machine.screen import Screen
 from dualtip.supervisor.registry import describe
@@ -86,7 +86,7 @@ class _Machine(HierarchicalMachine):
 
 
 def _groups(task) -> tuple[str, ...]:
-    return TASK_GROUPS[task.kind]
+    return task_groups(task)
 
 
 class _ReturnsTo:
