@@ -102,6 +102,15 @@ push:                      # push task: Tip I rolls the sphere along +x
   touch_drop: 3 nm         # the amplitude this far below its rolling level (4.7 σ of a 10-sample
                            # window's mean): the sphere met another, the push stops (the touch)
 
+survey:                    # stacking into a pocket: Tip I reads each support's top (= 2r on the substrate)
+  speed: 10 um/s           # Tip I's moves between the tops (motorized stage, closed loop)
+  clearance: 1 um          # travel this far above the highest top (+3σ); each descent starts this far above its top
+  back_off: 1.5 um         # first along −x, away from the sphere Tip I was placed beside, then up
+  touch_share: 0.5         # the descent stops at this share of A0: tapping the top, never pressing it (it would roll)
+  average: 100 ms          # amplitude and readback averaged there (the gap through the tip's amplitude curve)
+  settle: 50 ms            # after the stop, before averaging
+  reach: 1 um              # this far below the top's 3σ with no touch: the survey fails (the sphere is elsewhere)
+
 timeouts:                  # a phase group lasting longer fails the task (a fault: reset retries it)
   phase: 300 s             # any group not named below (a whole sphere by hand: < 5 min)
   groups: {grasp: 120 s, release: 60 s}
