@@ -115,3 +115,37 @@ def test_tip_I_parts_from_where_its_stage_was_jogged_not_from_its_last_set_point
         assert setpoint[0] == pytest.approx(stage[0], abs=1e-9)  # no run back along x
         assert setpoint[2] == pytest.approx(stage[2], abs=1e-9)
     assert abs(sent[-1][1] - stage[1]) > 0.0  # it parts along y from there
+
+
+SEED_26 = {  # bench pyramid seed 26 at Tip II's release, 171.3 s, once the survey had
+    # resolved the pocket from the measured tops: sphere 4 truly in it, its neighbours close
+    "s1": ((18.6e-9, 3015.1e-9, 2462.7e-9), 2462.7e-9, 29.2e-9),
+    "s2": ((2628.1e-9, -1474.3e-9, 2774.8e-9), 2774.8e-9, 28.7e-9),
+    "s3": ((-2657.7e-9, -1744.5e-9, 2500.7e-9), 2500.7e-9, 19.2e-9),
+    "s4": ((-627.7e-9, 326.0e-9, 7032.9e-9), 2879.7e-9, 40e-9),
+}
+SEED_26_HEIGHT = 580.7e-9
+SEED_26_OFFSET = 1439.9e-9
+
+
+def test_a_back_off_cut_short_gives_way_to_a_path_along_y_within_narrower_margins():
+    """Seed 26: with every neighbour's 3σ margin both sides along y close within the 1.7 µm
+    Tip II needs, and backing off along x meets sphere 2's margin 0.3 µm past the bend:
+    Tip II ended still pressed (+156 nN) and the run faulted. Along +y, within margins
+    narrowed towards ``PART_MARGIN``, it runs clear."""
+    run = placed_in(SEED_26)
+    run.task.notes["tip_offset_II"] = SEED_26_OFFSET
+    (cx, cy, cz), radius = run.scene.centre("s4"), run.scene.radius("s4")
+    below = radius - SEED_26_HEIGHT
+    rho = math.sqrt(radius ** 2 - below ** 2)
+    x, z = cx + SEED_26_OFFSET, cz - below
+    wide = _neighbours(run)
+    steps = [k * 20e-9 for k in range(1, int((rho + PART_MARGIN) / 20e-9) + 1)]
+    for side in (1.0, -1.0):
+        assert min(clearance(x, cy + side * a, cy + side * a, z, wide) for a in steps) < 0.0
+    axis, direction, distance = release_path(run, "II", T, SEED_26_HEIGHT)
+    assert axis == 1
+    assert distance >= rho + PART_MARGIN
+    bare = [(c, r, PART_MARGIN) for c, r, _ in wide]
+    assert all(clearance(x, cy + direction * a, cy + direction * a, z, bare) > 0.0
+               for a in [*steps, distance])

@@ -13,8 +13,8 @@ from dualtip.supervisor.tick.faults import RigFault
 from dualtip.supervisor.tick.motion import AxisMove
 from dualtip.supervisor.tick.signals import APPROACH, Signals
 
-__all__ = ["LOWER_MARGIN", "PART_MARGIN", "PART_SIGMAS", "Part", "contact_height", "lowering",
-           "release_path", "start_setpoint"]
+__all__ = ["LOWER_MARGIN", "NARROWER", "PART_MARGIN", "PART_SIGMAS", "Part", "contact_height",
+           "lowering", "release_path", "start_setpoint"]
 
 PART_MARGIN = 50e-9
 """m: the least clearance a parting tip keeps to a neighbouring sphere, beyond its
@@ -23,6 +23,9 @@ PART_SIGMAS = 3.0
 """The neighbour's estimated x–y σ counts this many times into its margin."""
 PART_STEP = 20e-9
 """m: the step at which a parting path is checked against the neighbours."""
+NARROWER = (2.0, 1.0, 0.0)
+"""The σ multiples a neighbour's margin narrows to, in turn, before a tip backs off along x
+that cannot leave the sphere (``release_path``)."""
 MAX_STEPS = 5000
 """At most this many checks of a path (100 µm at ``PART_STEP``): bounded planning time."""
 LET_GO_SHARE = 0.1
@@ -94,6 +97,14 @@ def release_path(run: RunContext, tip: str, t: float,
     bend relaxes, then the apex goes ``R − ρ`` plus ``PART_MARGIN`` (then it is off the
     sphere at any height) or to a neighbour's margin, whichever comes first: sliding out
     along y there would sweep the tip through the neighbour's flank.
+
+    A back-off that a neighbour's margin stops before the tip is off the sphere leaves it
+    pressed whenever the bend is larger than its geometric estimate (the contacts'
+    compliance: bench pyramid seed 26, Tip II still at +156 nN at the end of a 0.61 µm
+    back-off that sphere 2's margin cut short). Before that, the way along y is looked for
+    again with the neighbours' margins narrowed a σ at a time (``NARROWER``, down to
+    ``PART_MARGIN`` alone): a sphere resolved into its true pocket sits between neighbours
+    whose 3σ margins close both sides.
     """
     task, scene = run.task, run.scene
     default = 1.0 if tip == "II" else -1.0
@@ -108,21 +119,34 @@ def release_path(run: RunContext, tip: str, t: float,
     offset = min(pressed, rho)
     x -= APPROACH[tip] * offset
     z -= below
-    others = [(centre, other, PART_MARGIN + PART_SIGMAS * scene.horizontal_sigma(name, t))
-              for name, (centre, other) in scene.resting(exclude=sphere).items()]
+    resting = scene.resting(exclude=sphere).items()
     distance = run.config.pick_place.release_distance
-    runs = {side: _free_run(lambda along, side=side: clearance(
-        x, y + side * along, y + side * along, z, others), distance)
-        for side in (default, -default)}
-    direction = -default if runs[-default] > runs[default] else default
-    free = runs[direction]
     least = rho + PART_MARGIN
+
+    def margins(sigmas: float) -> list:
+        return [(centre, other, PART_MARGIN + sigmas * scene.horizontal_sigma(name, t))
+                for name, (centre, other) in resting]
+
+    def along_y(others) -> tuple[float, float]:
+        runs = {side: _free_run(lambda along, side=side: clearance(
+            x, y + side * along, y + side * along, z, others), distance)
+            for side in (default, -default)}
+        direction = -default if runs[-default] > runs[default] else default
+        return direction, runs[direction]
+
+    others = margins(PART_SIGMAS)
+    direction, free = along_y(others)
     if free >= least or not others:
         return 1, direction, max(least, min(distance, free))
     back, bend = -APPROACH[tip], rho - offset
     apex = x + back * bend
     out = radius - rho + PART_MARGIN
     free_x = _free_run(lambda along: clearance(apex + back * along, y, y, z, others), out)
+    if free_x < out:
+        for sigmas in NARROWER:
+            direction, free = along_y(margins(sigmas))
+            if free >= least:
+                return 1, direction, max(least, min(distance, free))
     return 0, back, bend + max(min(out, free_x), PART_STEP)
 
 
