@@ -17,7 +17,8 @@ from rig.yaml (Tip II's creep σ 1.15 → 1.155 nm/s per axis), the pull-off als
 the force stops following the lift, issue 14's adhering sphere–sphere contact (the
 pyramid's s4 stays where it is set down instead of sliding into its true pocket), and the
 radius fit's posterior replacing the scene's radius instead of being fused again with the
-prior it already used."""
+prior it already used; then the survey of the pocket's tops before sphere 4 is aligned (the
+pyramid 9.3 s longer, s4 37.5 nm off instead of 49.2, s1–s3 placed as before)."""
 
 from __future__ import annotations
 
