@@ -16,6 +16,8 @@ from pathlib import Path
 
 import pytest
 from dualtip.supervisor.estimation.layout import pocket
+from dualtip.supervisor.inputs.protocol import PickPlace
+from dualtip.supervisor.machine.groups import task_groups
 from dualtip.supervisor.run import RunOptions, prepare, summarise
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -98,3 +100,17 @@ def test_a_support_missing_from_where_the_estimate_has_it_fails_the_survey(tmp_p
     assert sup.state == "fault"
     assert "Tip I found no top of sphere s3" in sup.fault_reason
     assert "not where the scene estimate has it" in sup.fault_reason
+
+
+@pytest.mark.parametrize(("target", "place_on", "surveyed"), [
+    ({"pocket": ["s1", "s2", "s3"]}, "spheres", True),
+    ([0.0, 0.0], "spheres", False),
+    ({"pocket": ["s1", "s2", "s3"]}, "substrate", False),
+], ids=["into-a-pocket", "onto-spheres-at-a-point", "pocket-on-the-substrate"])
+def test_only_a_sphere_stacked_into_a_pocket_surveys_it_first(target, place_on, surveyed):
+    task = PickPlace(kind="pick_place", sphere="s4", target=target, place_on=place_on)
+    groups = task_groups(task)
+    assert ("survey" in groups) is surveyed
+    assert groups[0] == "coarse" and groups[-1] == "release"
+    if surveyed:
+        assert groups[1] == "survey"

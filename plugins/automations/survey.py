@@ -4,9 +4,10 @@ A sphere set down into the pocket of three others stays where it first touches t
 contact adheres), so its error is the error of the pocket the supervisor resolves from
 their estimates, and the pocket is most sensitive to their radii: each support's height
 is its radius, and its reach ``r + r₄``. An alignment fits a radius from the contour of
-one height (``sphere_size``), whose error a few tens of nm of tip height or gap reading
-triple (bench pyramid seeds 15, 20: supports 55 and 106 nm small, 2.5–3.2 σ). The top of a
-sphere on the substrate is twice its radius above it, and lies flat: a tip 100 nm off its
+one height (``sphere_size``), into which an error of the tip's height or of the gap enters
+three- to fourfold (``∂R/∂h = (h − R)/(h + g)``, ``∂R/∂g = −(R + g)/(h + g)``; bench
+pyramid seeds 15, 20: supports 55 and 106 nm small, 2.5–3.2 σ of the fit's σ). The top of
+a sphere on the substrate is twice its radius above it, and lies flat: a tip 100 nm off its
 axis reads it 2 nm low. So, after coarse positioning found the substrate under Tip I
 (``task.notes["touch_z_I"]``, the motorized z of the touch) and identified its amplitude
 curve, Tip I (the motorized stage, closed loop) backs off ``survey.back_off`` along −x,
@@ -21,7 +22,7 @@ rises again; after the last it returns the way it came and fires ``surveyed``.
 
 Fails with a ``RigFault`` naming the sphere when a descent goes ``survey.reach`` below the
 estimated top's 3σ without the touch, when Tip I meets a surface while it travels, or, on
-first tick, when the task has no touch or amplitude curve for Tip I.
+its first tick, when the task has no touch or amplitude curve for Tip I.
 """
 
 from __future__ import annotations
