@@ -101,6 +101,11 @@ push:                      # push task: Tip I rolls the sphere along +x
                            # a sphere pushed on in a notch slides out of it
   touch_drop: 3 nm         # the amplitude this far below its rolling level (4.7 σ of a 10-sample
                            # window's mean): the sphere met another, the push stops (the touch)
+  slide_drop: 1 nm         # a 30-sample window's mean this far below the rolling level (2.7 σ):
+                           # the sphere slides round one it met obliquely (the press deepens 1.2-2 nm)
+  overtravel: 4            # past a target relative to others, seek the touch for 4 σ of the target
+                           # (sphere 3's radius errors run 1.2-1.4 × its σ: 4 σ covers ≈ 3 true σ)
+  overtravel_limit: 0.5 um # ... at most this far; no touch felt by then: outcome "untouched"
 
 timeouts:                  # a phase group lasting longer fails the task (a fault: reset retries it)
   phase: 300 s             # any group not named below (a whole sphere by hand: < 5 min)

@@ -14,7 +14,8 @@ __all__ = ["BackOff"]
 class BackOff:
     """Withdraw the tip by ``push.back_off`` against its approach, at the approach speed
     (the nanostage moves the sample, so its set-point moves along the approach), settle,
-    mark the task ``pushed`` and report ``backed``."""
+    mark the task ``pushed`` (``untouched`` when the push ran out its overtravel without
+    feeling the touch it sought: ``notes["push_untouched"]``) and report ``backed``."""
 
     def __init__(self, spec: LeafSpec, run: RunContext, reading: Reading):
         self.run = run
@@ -27,5 +28,6 @@ class BackOff:
     def __call__(self, reading: Reading, sig: Signals, cmd: Command, dt: float) -> str | None:
         if not self.motion.advance(cmd, dt):
             return None
-        self.run.task.outcome = "pushed"
+        task = self.run.task
+        task.outcome = "untouched" if "push_untouched" in task.notes else "pushed"
         return "backed"

@@ -5,12 +5,15 @@ from __future__ import annotations
 import math
 
 from dualtip.supervisor.estimation import measurements
+from dualtip.supervisor.estimation.target_spread import target_sigma
+from dualtip.supervisor.estimation.targets import references
 from dualtip.supervisor.machine.groups import LeafSpec
 from dualtip.supervisor.rig import Reading
 from dualtip.supervisor.tick.context import RunContext
 from dualtip.supervisor.tick.signals import Signals
 
-__all__ = ["LATCH", "LEVEL_GAIN", "LEVEL_WINDOWS", "ROLLING", "TOUCH_WINDOWS", "pushed"]
+__all__ = ["LATCH", "LEVEL_GAIN", "LEVEL_WINDOWS", "ROLLING", "SLIDE_LATCHES", "TOUCH_WINDOWS",
+           "pushed"]
 
 LATCH = 10
 """Samples averaged per centre estimate (2 nm amplitude noise → < 1 nm)."""
@@ -24,6 +27,9 @@ LEVEL_GAIN = 0.1
 changes of the press over ≈ 10 windows, 0.1 s)."""
 TOUCH_WINDOWS = 3
 """Windows ``push.touch_drop`` below the rolling level that make a touch."""
+SLIDE_LATCHES = 3
+"""Windows of ``LATCH`` samples that make one long window, ``push.slide_drop`` below its own
+rolling level (30 samples: 0.37 nm rms of its mean at 2 nm a sample)."""
 
 
 def pushed(spec: LeafSpec, run: RunContext):
@@ -48,10 +54,23 @@ def pushed(spec: LeafSpec, run: RunContext):
     with ``touched``): the target, resolved from estimates good to 40–90 nm (each radius
     fitted at one height, the neighbours' positions), may lie past the true touch, and a
     sphere pushed on past it slides along the sphere it met (bench pyramid seeds 18 and 29:
-    66 and 30 nm past, 219 and 287 nm sideways). Without a touch the push stops at the
-    target, and the scene estimate slides the sphere along the estimated spheres it meets.
+    66 and 30 nm past, 219 and 287 nm sideways). Two touches are felt: met head-on (within
+    the friction cone) the sphere jams and the amplitude falls fast, ``push.touch_drop`` in
+    windows of ``LATCH``; met obliquely it slides round the other with the tip pressed only
+    1.2–2 nm deeper (45°–76° from head-on), ``push.slide_drop`` in windows of
+    ``SLIDE_LATCHES`` × ``LATCH`` samples.
+
+    **The target may lie short of the touch.** A relative target is as good as the estimate
+    it is resolved from (bench pyramid seeds 21 and 39: 147 and 192 nm short, the radii and
+    a neighbour's x off by 20–40 nm each), so a push not touching at its target goes on
+    seeking the touch, up to ``push.overtravel`` of the target's σ
+    (``target_spread.target_sigma``) past it, at most ``push.overtravel_limit``. Reaching
+    that bound untouched it stops there, the scene estimate slides the sphere along the
+    estimated spheres it meets, and the task's outcome is ``untouched``
+    (``notes["push_untouched"]`` says how far it went). An absolute target is a point of the
+    sample: the push stops there.
     Noted: ``push_distance`` (m, the displacement from the estimate at the start),
-    ``push_touched`` (bool).
+    ``push_touched`` (bool), ``push_past_target`` (m, how far past the target it ended).
     """
     task, scene = run.task, run.scene
     sphere = task.task.sphere
@@ -62,12 +81,17 @@ def pushed(spec: LeafSpec, run: RunContext):
     measurements.resolve_again(run, "pushing to")
     config = run.config.push
     goal = task.target[0] + config.overshoot
+    relative = bool(references(task.task.target))
     origin = task.frames["I"][0]
     touching = task.free_amplitude["I"] - run.config.alignment.detect_drop
     sigma = measurements.beyond_sigma(radius, scene.radius_sigma(sphere), height, 0.0)
     window = [0.0, 0.0, 0]
     """Sums of the centre estimates and amplitudes in the current window, their count."""
     follow = {"first": math.nan, "level": math.nan, "levels": 0, "low": 0}
+    slide = {"first": math.nan, "level": math.nan, "levels": 0, "low": 0, "sum": 0.0, "n": 0}
+    bound = [math.nan]
+    """The x (m) where the push stops untouched: resolved at the first window (the target's σ
+    aged to then), once."""
 
     def check(reading: Reading, sig: Signals) -> str | None:
         amplitude = sig.amplitude
@@ -83,12 +107,21 @@ def pushed(spec: LeafSpec, run: RunContext):
         centre, mean = window[0] / window[2], window[1] / window[2]
         window[0], window[1], window[2] = 0.0, 0.0, 0
         if follow["first"] != follow["first"]:
-            follow["first"] = centre
-        touched = _felt(follow, centre, mean, config.touch_drop)
-        if not touched and centre < goal:
+            follow["first"] = slide["first"] = centre
+            bound[0] = goal + (min(config.overtravel * target_sigma(task.task, scene, sig.t),
+                                   config.overtravel_limit) if relative else 0.0)
+        touched = _felt(follow, centre, mean, config.touch_drop) or _slid(
+            slide, centre, mean, config.slide_drop)
+        if not touched and centre < bound[0]:
             return None
         task.notes["push_distance"] = float(centre - start_x)
         task.notes["push_touched"] = touched
+        task.notes["push_past_target"] = float(centre - task.target[0])
+        if not touched and bound[0] > goal:
+            task.notes["push_untouched"] = (
+                f"no touch felt {(bound[0] - task.target[0]) * 1e9:.0f} nm past the target "
+                f"({config.overtravel:g} σ of it, at most "
+                f"{config.overtravel_limit * 1e9:.0f} nm)")
         measurements.pushed(run, start_x, centre, sig.t, sigma, touched=touched)
         return "pushed"
 
@@ -113,3 +146,15 @@ def _felt(follow: dict, centre: float, mean: float, drop: float) -> bool:
     follow["level"] = mean if level != level else level + LEVEL_GAIN * (mean - level)
     follow["levels"] += 1
     return False
+
+
+def _slid(slide: dict, centre: float, mean: float, drop: float) -> bool:
+    """One window of ``LATCH`` samples into the long windows of ``slide`` (``SLIDE_LATCHES``
+    of them make one, its mean into ``_felt`` with ``drop``, m): the oblique touch."""
+    slide["sum"] += mean
+    slide["n"] += 1
+    if slide["n"] < SLIDE_LATCHES:
+        return False
+    long_mean = slide["sum"] / slide["n"]
+    slide["sum"], slide["n"] = 0.0, 0
+    return _felt(slide, centre, long_mean, drop)

@@ -299,6 +299,13 @@ class Push(Model):
     overshoot: Length = Field(0.0, ge=0, description="push this far past the target, m")
     touch_drop: Length = Field(3e-9, gt=0, description="a window's mean amplitude this far "
                                "below its rolling level is the pushed sphere touching another, m")
+    slide_drop: Length = Field(1e-9, gt=0, description="a long window's mean amplitude this "
+                               "far below its rolling level is the pushed sphere sliding round "
+                               "one it met obliquely, m")
+    overtravel: float = Field(4.0, ge=0, description="a push towards a target relative to other "
+                              "spheres seeks the touch up to this many of the target's σ past "
+                              "it (the scene estimate's σ propagated through the target)")
+    overtravel_limit: Length = Field(0.5e-6, ge=0, description="the overtravel's cap, m")
 
 
 class SceneEstimate(Model):
