@@ -17,7 +17,9 @@ from rig.yaml (Tip II's creep σ 1.15 → 1.155 nm/s per axis), the pull-off als
 the force stops following the lift, issue 14's adhering sphere–sphere contact (the
 pyramid's s4 stays where it is set down instead of sliding into its true pocket), and the
 radius fit's posterior replacing the scene's radius instead of being fused again with the
-prior it already used."""
+prior it already used; then a push towards a relative target seeking its touch past the
+target (the pyramid's s3 69.6 → 22.7 nm, now touching sphere 2; s4 49.2 → 52.4 nm; 0.33 s
+longer)."""
 
 from __future__ import annotations
 
