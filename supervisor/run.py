@@ -42,6 +42,7 @@ from dualtip.supervisor.tick.signals import Signals
 from dualtip.supervisor.tick.threads import import_fits
 
 __all__ = [
+    "UNFINISHED",
     "Checked",
     "Run",
     "RunOptions",
@@ -52,6 +53,11 @@ __all__ = [
     "setup_request",
     "summarise",
 ]
+
+UNFINISHED = ("misplaced", "untouched")
+"""Outcomes of a task that ended without doing what it was to: beyond its tolerance (the
+evaluator's verdict), or a push that felt no touch within its overtravel (the supervisor's
+own)."""
 
 
 @dataclass(slots=True)
@@ -254,6 +260,15 @@ def _estimate(run: Run, context) -> dict[str, Any]:
     }
 
 
+def _unfinished(tasks: list[dict], outcome: str) -> str:
+    """``"misplaced: s1 (212 nm from its target, tolerance 150 nm), …"`` for the tasks of
+    ``outcome``; an ``untouched`` push says what it felt first (its ``reason``)."""
+    return f"{outcome}: " + ", ".join(
+        f"{t['sphere']} ({t['reason'] + '; ' if 'reason' in t else ''}"
+        f"{_nm(t.get('error_nm'))} from its target, tolerance {t['tolerance_nm']:.0f} nm)"
+        for t in tasks if t["outcome"] == outcome)
+
+
 def _nm(value: float | None) -> str:
     return "no true target" if value is None else f"{value:.0f} nm"
 
@@ -275,11 +290,13 @@ def summarise(run: Run) -> dict[str, Any]:
         }
         if hasattr(context.task, "feedback"):
             entry["feedback"] = context.task.feedback
+        if "push_untouched" in context.notes:
+            entry["reason"] = context.notes["push_untouched"]
         if evaluator is not None:
             entry.update(evaluator.report(context))
         tasks.append(entry)
     summary: dict[str, Any] = {
-        "ok": final == "done" and all(t["outcome"] != "misplaced" for t in tasks),
+        "ok": final == "done" and all(t["outcome"] not in UNFINISHED for t in tasks),
         "final_state": final,
         "protocol": run.loaded.protocol.name,
         "seed": run.seed,
@@ -298,7 +315,7 @@ def summarise(run: Run) -> dict[str, Any]:
         summary["calibration"] = sup.run.calibration
     if sup.faults:
         summary["faults"] = [{"t_s": round(t, 6), "reason": why} for t, why in sup.faults]
-    misplaced = [t for t in tasks if t["outcome"] == "misplaced"]
+    unfinished = [t for t in tasks if t["outcome"] in UNFINISHED]
     if final == "fault":
         summary["fault"] = sup.fault_reason or "fault"
     ending = run.loop.ending
@@ -306,8 +323,7 @@ def summarise(run: Run) -> dict[str, Any]:
         summary["reason"] = ending
     elif final == "failed":
         summary["reason"] = "aborted by the operator"
-    elif final == "done" and misplaced:
-        summary["reason"] = "misplaced: " + ", ".join(
-            f"{t['sphere']} ({_nm(t.get('error_nm'))} from its target, tolerance "
-            f"{t['tolerance_nm']:.0f} nm)" for t in misplaced)
+    elif final == "done" and unfinished:
+        summary["reason"] = "; ".join(_unfinished(unfinished, outcome) for outcome in UNFINISHED
+                                      if any(t["outcome"] == outcome for t in unfinished))
     return summary

@@ -25,6 +25,7 @@ from dualtip.supervisor.machine.groups import LeafSpec
 from dualtip.supervisor.machine.hierarchy import new_task_contexts
 from dualtip.supervisor.registry import build_registry
 from dualtip.supervisor.rig import Reading
+from dualtip.supervisor.run import RunOptions, prepare, summarise
 from dualtip.supervisor.tick.context import Command, RunContext
 from dualtip.supervisor.tick.signals import Signals
 
@@ -155,3 +156,39 @@ def test_an_absolute_target_is_not_pushed_past():
     stopped = push(run, None, None)
     assert stopped == pytest.approx(1.5e-6, abs=20e-9)
     assert "push_untouched" not in run.task.notes
+
+
+UNTOUCHED = """\
+name: push short of a touch
+rig: {root}/config/rig.yaml
+sim: {root}/config/sim.yaml
+seed: 1
+# The truth on the map, the target 200 nm short of touching s2 (its gap), and an overtravel
+# of 10 nm: the push ends untouched.
+sim_overrides: {{map_error: {{position: 0 um, radius: 0 um}}}}
+rig_overrides: {{push: {{overtravel_limit: 10 nm}}}}
+scene:
+  spheres:
+    - {{id: s1, position: [0 um, 0 um], radius: 2.5 um}}
+    - {{id: s2, position: [6 um, 0 um], radius: 2.5 um}}
+tasks:
+  - kind: push
+    sphere: s1
+    target: {{touching: s2, gap: 200 nm}}
+"""
+
+
+def test_a_run_whose_push_feels_no_touch_is_not_ok_and_says_why(tmp_path):
+    path = tmp_path / "untouched.yaml"
+    path.write_text(UNTOUCHED.format(root=ROOT))
+    run = prepare(RunOptions(protocol=path, max_time=60.0))
+    run.loop.run()
+    summary = summarise(run)
+    assert summary["final_state"] == "done"
+    (task,) = summary["tasks"]
+    assert task["outcome"] == "untouched"
+    assert task["reason"] == "no touch felt 10 nm past the target (4 σ of it, at most 10 nm)"
+    assert task["error_nm"] < 60.0, "it stopped at its bound, by its gap target"
+    assert summary["ok"] is False
+    assert summary["reason"].startswith(
+        "untouched: s1 (no touch felt 10 nm past the target (4 σ of it, at most 10 nm); ")
