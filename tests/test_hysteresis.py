@@ -159,3 +159,80 @@ def test_an_update_keeps_the_tube_where_the_new_model_believes_it():
     belief = [inverse.position(axis) for axis in range(3)]
     inverse.command(*belief, out)
     assert out == pytest.approx(sent, abs=1e-15)
+
+
+# -- the unrolled tick against the per-axis form the module docstring writes ------------------
+
+
+def _reference(inverse: PlayInverse, target: float, axis: int) -> float:
+    """One axis of the compensation as the module docstring states it, with ``min``/``max``
+    on the model's parameters (the code before it was unrolled); updates ``inverse``'s
+    state on ``axis`` as `PlayInverse.command` does."""
+    width, half, play = inverse._width, inverse._half, inverse._play[axis]
+    target /= inverse._gain
+    command = (target - width * play) / (1.0 - width)
+    if command > play + half:
+        command = target + width * half
+    elif command < play - half:
+        command = target - width * half
+    last, step, bound = inverse._last[axis], inverse._max_step, inverse._travel[axis]
+    command = min(max(command, last - step, -bound), last + step, bound)
+    inverse._last[axis] = command
+    inverse._play[axis] = min(max(play, command - half), command + half)
+    return command
+
+
+MODELS = [(0.0, 0.0, 1.0), (WIDTH, SPAN, 1.0), (0.13, 1.2e-6, 1.04), (0.37, 0.3e-6, 0.93)]
+"""``(width, span, gain)``: no hysteresis, the tests' tube, an identified one, a wide play."""
+
+
+@pytest.mark.parametrize(("width", "span", "gain"), MODELS)
+def test_the_unrolled_command_is_the_per_axis_form_bit_for_bit(width, span, gain):
+    """Every state (play inside, on either edge; last command near either travel end) and
+    every target (inside the play, beyond it, beyond the step, beyond the travel, ±0.0):
+    the same command, the same play state, to the bit."""
+    travel, max_step = (5e-6, 4e-6, 3e-6), 50e-9
+    unrolled = PlayInverse(width=width, span=span, gain=gain, travel=travel,
+                           max_step=max_step)
+    reference = PlayInverse(width=width, span=span, gain=gain, travel=travel,
+                            max_step=max_step)
+    rng = np.random.default_rng(17)
+    offsets = [0.0, -0.0, 1e-12, 20e-9, 49.9e-9, 50e-9, 0.3e-6, 0.6e-6, 2e-6, 9e-6]
+    out, compared = [0.0, 0.0, 0.0], 0
+    for last in (0.0, 1.3e-6, -2.9e-6, 4.99e-6):
+        for state in (last - span / 2, last, last + span / 2, last + 0.3 * span):
+            for offset in offsets:
+                for sign in (1.0, -1.0):
+                    targets = [last + sign * offset,
+                               last - sign * offset * 0.7,
+                               last + sign * offset * float(rng.uniform(0.0, 1.0))]
+                    for inverse in (unrolled, reference):
+                        inverse._last[:] = [last] * 3
+                        inverse._play[:] = [state] * 3
+                    unrolled.command(*targets, out)
+                    expected = [_reference(reference, target, axis)
+                                for axis, target in enumerate(targets)]
+                    assert [v.hex() for v in out] == [v.hex() for v in expected]
+                    assert [v.hex() for v in unrolled._play] == [v.hex() for v in
+                                                                 reference._play]
+                    assert unrolled._last == reference._last
+                    compared += 3
+    assert compared == 4 * 4 * len(offsets) * 2 * 3
+
+
+def test_the_unrolled_command_follows_a_history_bit_for_bit():
+    """Through the three histories and a model update half-way, as the calibration does."""
+    for kind in ("triangle", "small_reversals", "random_walk"):
+        intended = _history(kind, ticks=3000)
+        unrolled = PlayInverse(width=WIDTH, span=SPAN, travel=TRAVEL, max_step=MAX_STEP)
+        reference = PlayInverse(width=WIDTH, span=SPAN, travel=TRAVEL, max_step=MAX_STEP)
+        out = [0.0, 0.0, 0.0]
+        for tick, (x, y, z) in enumerate(intended):
+            if tick == 1500:
+                for inverse in (unrolled, reference):
+                    inverse.update(width=0.13, span=1.2e-6, gain=1.04, play={2: -0.1e-6})
+            unrolled.command(float(x), float(y), float(z), out)
+            expected = [_reference(reference, float(v), axis) for axis, v in
+                        enumerate((x, y, z))]
+            assert [v.hex() for v in out] == [v.hex() for v in expected], (kind, tick)
+        assert [v.hex() for v in unrolled._play] == [v.hex() for v in reference._play]

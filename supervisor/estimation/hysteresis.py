@@ -28,6 +28,8 @@ at zero, as the tube is powered up; an excursion over one span settles it whatev
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from dualtip.supervisor.inputs.rig_config import PiezotubeModel, RigConfig, Stage
 from dualtip.supervisor.rig import Reading, Rig
 
@@ -41,23 +43,38 @@ class PlayInverse:
     the tube's metres per commanded metre; ``travel`` the per-axis half-range (m) and
     ``max_step`` the largest command change per call (m) the result is kept within.
     `command` fills ``out`` with the command (m) that puts the tube at the intended
-    ``(x, y, z)`` (m); plain floats, no allocation.
+    ``(x, y, z)`` (m).
+
+    `command` runs every tick of a piezotube leaf, so it is the inverse unrolled: the three
+    axes written out in plain float comparisons (no ``min``/``max`` calls, no per-axis
+    call, no allocation), from the model's constants computed once in `update` —
+    ``1 − w`` and the edge offset ``w·r`` (m). Each expression is the one the module
+    docstring states, evaluated in the same order, and the clamps compare as
+    ``min``/``max`` compare (an argument replaces the running value only if strictly
+    beyond it), so the commands are bit for bit those of the per-axis form
+    (``tests/test_hysteresis.py`` checks it on a grid of states and targets).
     """
 
-    __slots__ = ("_gain", "_half", "_last", "_max_step", "_play", "_travel", "_width")
+    __slots__ = ("_edge", "_gain", "_half", "_inside", "_last", "_max_step", "_play",
+                 "_travel", "_width")
 
     def __init__(self, *, width: float, span: float, travel: tuple[float, float, float],
                  max_step: float, gain: float = 1.0):
         _check(width, span, gain)
         if max_step <= 0.0:
             raise ValueError(f"need max_step > 0, got {max_step=}")
-        self._width = width
-        self._half = span / 2.0
-        self._gain = gain
         self._travel = tuple(travel)
         self._max_step = max_step
         self._play = [0.0, 0.0, 0.0]
         self._last = [0.0, 0.0, 0.0]
+        self._use(width, span, gain)
+
+    def _use(self, width: float, span: float, gain: float) -> None:
+        """The model's constants: ``w``, ``r = span/2`` (m), ``gain``, ``1 − w`` (the slope
+        inside the play) and ``w·r`` (m, the command's offset on the play's edges)."""
+        self._width, self._half, self._gain = width, span / 2.0, gain
+        self._inside = 1.0 - width
+        self._edge = width * self._half
 
     @property
     def model(self) -> tuple[float, float, float]:
@@ -77,31 +94,98 @@ class PlayInverse:
         """Use the model ``(width, span, gain)`` from now on; ``play`` gives the play state
         (m) of the axes it was identified on, the others keep theirs within the new play."""
         _check(width, span, gain)
-        self._width, self._half, self._gain = width, span / 2.0, gain
+        self._use(width, span, gain)
         for axis in range(3):
             last, half = self._last[axis], self._half
             state = (play or {}).get(axis, self._play[axis])
             self._play[axis] = min(max(state, last - half), last + half)
 
     def command(self, x: float, y: float, z: float, out: list[float]) -> None:
-        """The command (m) for the intended tube position ``(x, y, z)`` (m), into ``out``."""
-        out[0] = self._axis(0, x)
-        out[1] = self._axis(1, y)
-        out[2] = self._axis(2, z)
+        """The command (m) for the intended tube position ``(x, y, z)`` (m), into ``out``;
+        the play's state follows the command sent."""
+        width, half, gain, inside, edge = (self._width, self._half, self._gain, self._inside,
+                                           self._edge)
+        step = self._max_step
+        play, last = self._play, self._last
+        bound_x, bound_y, bound_z = self._travel
 
-    def _axis(self, axis: int, target: float) -> float:
-        width, half, play = self._width, self._half, self._play[axis]
-        target /= self._gain
-        command = (target - width * play) / (1.0 - width)
-        if command > play + half:
-            command = target + width * half
-        elif command < play - half:
-            command = target - width * half
-        last, step, bound = self._last[axis], self._max_step, self._travel[axis]
-        command = min(max(command, last - step, -bound), last + step, bound)
-        self._last[axis] = command
-        self._play[axis] = min(max(play, command - half), command + half)
-        return command
+        # x: the inverse inside the play, or on its edge; then the step and the travel
+        u = x / gain
+        p = play[0]
+        c = (u - width * p) / inside
+        if c > p + half:
+            c = u + edge
+        elif c < p - half:
+            c = u - edge
+        previous = last[0]
+        low, high = previous - step, previous + step
+        if low > c:
+            c = low
+        if -bound_x > c:
+            c = -bound_x
+        if high < c:
+            c = high
+        if bound_x < c:
+            c = bound_x
+        low, high = c - half, c + half
+        if low > p:
+            p = low
+        if high < p:
+            p = high
+        last[0] = out[0] = c
+        play[0] = p
+
+        # y, the same
+        u = y / gain
+        p = play[1]
+        c = (u - width * p) / inside
+        if c > p + half:
+            c = u + edge
+        elif c < p - half:
+            c = u - edge
+        previous = last[1]
+        low, high = previous - step, previous + step
+        if low > c:
+            c = low
+        if -bound_y > c:
+            c = -bound_y
+        if high < c:
+            c = high
+        if bound_y < c:
+            c = bound_y
+        low, high = c - half, c + half
+        if low > p:
+            p = low
+        if high < p:
+            p = high
+        last[1] = out[1] = c
+        play[1] = p
+
+        # z, the same
+        u = z / gain
+        p = play[2]
+        c = (u - width * p) / inside
+        if c > p + half:
+            c = u + edge
+        elif c < p - half:
+            c = u - edge
+        previous = last[2]
+        low, high = previous - step, previous + step
+        if low > c:
+            c = low
+        if -bound_z > c:
+            c = -bound_z
+        if high < c:
+            c = high
+        if bound_z < c:
+            c = bound_z
+        low, high = c - half, c + half
+        if low > p:
+            p = low
+        if high < p:
+            p = high
+        last[2] = out[2] = c
+        play[2] = p
 
     def position(self, axis: int) -> float:
         """Where the model puts the tube on ``axis`` after the last command, m."""
@@ -118,29 +202,30 @@ def _check(width: float, span: float, gain: float) -> None:
 class CompensatedRig:
     """A rig adapter whose piezotube commands go through a `PlayInverse`.
 
-    Every other call, and any adapter-specific attribute, is the wrapped adapter's
-    (``adapter``).
+    ``read`` and ``stop`` are the wrapped adapter's own bound methods (the tick's read goes
+    through no extra call); ``move`` passes the piezotube's commands through ``inverse``
+    and every other actuator's straight on. Any adapter-specific attribute is the wrapped
+    adapter's (``adapter``).
     """
 
-    __slots__ = ("_out", "adapter", "inverse")
+    __slots__ = ("_command", "_move", "_out", "adapter", "inverse", "read", "stop")
 
     def __init__(self, adapter: Rig, inverse: PlayInverse):
         self.adapter = adapter
         self.inverse = inverse
+        self.read: Callable[[], Reading] = adapter.read
+        self.stop: Callable[[], None] = adapter.stop
+        self._move = adapter.move
+        self._command = inverse.command
         self._out = [0.0, 0.0, 0.0]
-
-    def read(self) -> Reading:
-        return self.adapter.read()
 
     def move(self, actuator: str, x: float, y: float, z: float) -> None:
         if actuator == "piezotube":
             out = self._out
-            self.inverse.command(x, y, z, out)
-            x, y, z = out[0], out[1], out[2]
-        self.adapter.move(actuator, x, y, z)
-
-    def stop(self) -> None:
-        self.adapter.stop()
+            self._command(x, y, z, out)
+            self._move(actuator, out[0], out[1], out[2])
+        else:
+            self._move(actuator, x, y, z)
 
     def __getattr__(self, name: str):
         return getattr(self.adapter, name)
