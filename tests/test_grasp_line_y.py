@@ -43,3 +43,25 @@ def test_engages_from_far_off_the_line_at_a_bounded_rate(offset):
 
 def test_null_on_the_grasp_line():
     assert GraspLineY(Params, "y")(Signals(tip_y=0.2e-6, grasp_line=0.2e-6), 1e-3) == 0.0
+
+
+def test_the_anchor_steps_as_the_min_max_form_bit_for_bit():
+    """The anchor's clamp is written out in comparisons (a tick's ``min``/``max`` calls
+    saved): the force and the anchor are those of ``min(max(y0, a − step), a + step)`` to
+    the bit, with the line inside the step, beyond it either way, and at ±0."""
+    dt = 0.25e-3
+    step = 10.0 * dt / Params.k_y
+    rng = np.random.default_rng(5)
+    cases = 0
+    for anchor in (0.0, -0.0, 0.3e-6, -1.7e-6):
+        for line in (anchor, -anchor, anchor + 0.4 * step, anchor - step, anchor + step,
+                     anchor + 3.0 * step, anchor - 1e-6, 0.0, -0.0):
+            y = anchor + float(rng.normal(0.0, 50e-9))
+            guide = GraspLineY(Params, "y")
+            guide._anchor = anchor
+            force = guide(Signals(tip_y=y, grasp_line=line), dt)
+            expected_anchor = min(max(line, anchor - step), anchor + step)
+            assert guide._anchor.hex() == expected_anchor.hex()
+            assert force.hex() == (-Params.k_y * (y - expected_anchor)).hex()
+            cases += 1
+    assert cases == 36

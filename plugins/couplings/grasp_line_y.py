@@ -41,11 +41,17 @@ class GraspLineY:
         y, anchor = signals.tip_y, self._anchor
         if anchor != anchor:
             anchor = y
-        if self.k_y > 0.0:
-            step = ENGAGE_RATE * dt / self.k_y
-            anchor = min(max(line, anchor - step), anchor + step)
+        k_y = self.k_y
+        if k_y > 0.0:  # the anchor steps towards the line, at most ``step`` (m) a tick
+            step = ENGAGE_RATE * dt / k_y
+            low, high = anchor - step, anchor + step
+            anchor = line
+            if low > anchor:  # min(max(line, low), high), compared as they compare
+                anchor = low
+            if high < anchor:
+                anchor = high
         self._anchor = anchor
-        return -self.k_y * (y - anchor)
+        return -k_y * (y - anchor)
 
     def reset(self) -> None:
         """Forget the anchor: the guide engages from the tip's position again."""

@@ -78,7 +78,8 @@ class Interlock:
         limit = self._max_force
         if not (-limit <= sig.force_I <= limit and -limit <= sig.force_II <= limit):
             return self._force_fault(sig)
-        free = self._run.task.free_amplitude
+        run = self._run
+        free = run.tasks[run.current].free_amplitude  # ``run.task``, without its call
         if free:
             excess = self._excess
             a0 = free.get("I")

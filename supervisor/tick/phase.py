@@ -63,6 +63,16 @@ class Phase:
         self._ref_handle = handle
         self._ref_setpoint = list(run.setpoints[spec.actuator]) if spec.actuator else None
         self._tip_from = spec.actuator
+        """Where ``step`` takes the driven point ``tip_*`` from (m, the sample frame: the point
+        the couplings render against). For the nanostage it is minus the stage's set-point
+        (the tip moves by minus the stage's motion, relative to ``pickup`` once a sphere is
+        grasped): the closed-loop stage follows its set-point within ≈ 1 ms, but a spring
+        rendered on the readback would carry that lag plus a tick, and at ``k_y·α_d`` =
+        5000 N/m on the handle the delay's negative damping (``k·T`` ≈ 14 N·s/m) exceeds the
+        device's and the hand's (≈ 10 N·s/m): Eq. 4 and Eq. 3's contact spring would
+        oscillate. Measurements that need the true position (the guide's contact points)
+        read the readback themselves. The open-loop piezotube has no readback: its point is
+        the command being sent. The motorized stage's is its readback."""
         self._origin = task.pickup or (0.0, 0.0, 0.0)
         feedback = getattr(task.task, "feedback", "")
         registry = run.registry
@@ -137,7 +147,16 @@ class Phase:
             sp[0], sp[1], sp[2] = ref_s[0], ref_s[1], ref_s[2]
             for axis in self._axes:
                 sp[axis] = ref_s[axis] + gain * (handle[axis] - ref_h[axis])
-        self._tip(reading, sig, cmd)
+        source = self._tip_from  # the driven point, m (``_tip_from``'s docstring)
+        if source == "nanostage":
+            n, o = cmd.setpoint, self._origin
+            sig.tip_x, sig.tip_y, sig.tip_z = o[0] - n[0], o[1] - n[1], o[2] - n[2]
+        elif source == "piezotube":
+            sp = cmd.setpoint
+            sig.tip_x, sig.tip_y, sig.tip_z = sp[0], sp[1], sp[2]
+        elif source == "motorized":
+            m = reading.motorized
+            sig.tip_x, sig.tip_y, sig.tip_z = m[0], m[1], m[2]
         force, view = cmd.force, self._view
         force[0] = force[1] = force[2] = 0.0
         for axis, coupling in self.couplings:
@@ -216,29 +235,6 @@ class Phase:
         names = {"couplings": couplings, "detectors": spec.detectors,
                  "automations": [spec.automation]}[kind]
         return _who(registry, kind, names[which])
-
-    def _tip(self, reading: Reading, sig: Signals, cmd: Command) -> None:
-        """The driven point in the sample frame (m), the point the couplings render against.
-
-        For the nanostage it is minus the stage's set-point (the tip moves by minus the
-        stage's motion, relative to ``pickup`` once a sphere is grasped): the closed-loop
-        stage follows its set-point within ≈ 1 ms, but a spring rendered on the readback
-        would carry that lag plus a tick, and at ``k_y·α_d`` = 5000 N/m on the handle the
-        delay's negative damping (``k·T`` ≈ 14 N·s/m) exceeds the device's and the hand's
-        (≈ 10 N·s/m): Eq. 4 and Eq. 3's contact spring would oscillate. Measurements that
-        need the true position (the guide's contact points) read the readback themselves.
-        The open-loop piezotube has no readback: its point is the command being sent.
-        """
-        source = self._tip_from
-        if source == "nanostage":
-            n, o = cmd.setpoint, self._origin
-            sig.tip_x, sig.tip_y, sig.tip_z = o[0] - n[0], o[1] - n[1], o[2] - n[2]
-        elif source == "piezotube":
-            sp = cmd.setpoint
-            sig.tip_x, sig.tip_y, sig.tip_z = sp[0], sp[1], sp[2]
-        elif source == "motorized":
-            m = reading.motorized
-            sig.tip_x, sig.tip_y, sig.tip_z = m[0], m[1], m[2]
 
 
 def _who(registry, kind: str, name: str) -> str:

@@ -48,7 +48,7 @@ def _describe(value: object) -> str:
 class Safety:
     """Clamps a ``Command`` in place; ``reports`` holds one message per kind of clamp."""
 
-    __slots__ = ("_bounds", "_kinds", "_limit", "_steps", "clamps", "reports")
+    __slots__ = ("_bounds", "_kinds", "_limit", "_limits", "_steps", "clamps", "reports")
 
     def __init__(self, config: RigConfig):
         self._limit = min(config.safety.force_limit, config.haptic.force_limit, HARD_FORCE_LIMIT)
@@ -58,6 +58,9 @@ class Safety:
         }
         self._steps = {name: getattr(stages, name).max_step for name in self._bounds}
         self._kinds = {name: (f"{name}_travel", f"{name}_step") for name in self._bounds}
+        self._limits = {name: (*self._bounds[name], self._steps[name]) for name in self._bounds}
+        """Per actuator: the travel's half-ranges in x, y, z and the step per tick (m), what
+        ``apply`` checks the usual tick against in one expression."""
         self.clamps: Counter[str] = Counter()
         self.reports: dict[str, str] = {}
 
@@ -71,28 +74,40 @@ class Safety:
         Returns True when a set-point had to be clamped to the stage's travel (an
         automation that runs into its travel cannot finish: the loop faults on it).
         """
-        self._clamp_force(cmd.force)
+        force, limit = cmd.force, self._limit
+        fx, fy, fz = force[0], force[1], force[2]
+        # the usual tick: three finite floats within the limit (NaN fails), nothing to clamp
+        if not (type(fx) is float and type(fy) is float and type(fz) is float
+                and -limit <= fx <= limit and -limit <= fy <= limit and -limit <= fz <= limit):
+            self._clamp_force(force)
         actuator = cmd.actuator
         if actuator is None:
             return False
-        if actuator not in self._bounds:
+        limits = self._limits.get(actuator)
+        if limits is None:
             cmd.actuator = None
             self._report("unknown_actuator", "set-point for unknown actuator {!r}: refused",
                          actuator)
             return False
         previous = last[actuator]
-        if not math.isfinite(previous[0] + previous[1] + previous[2]):
+        px, py, pz = previous[0], previous[1], previous[2]
+        if not math.isfinite(px + py + pz):
             cmd.actuator = None
             self._report(f"{actuator}_unknown", "{} last set-point not finite: refused", actuator)
             return False
-        return self._clamp_setpoint(actuator, cmd.setpoint, previous)
+        sp = cmd.setpoint
+        x, y, z = sp[0], sp[1], sp[2]
+        bx, by, bz, step = limits
+        if (type(x) is float and type(y) is float and type(z) is float
+                and -bx <= x <= bx and -by <= y <= by and -bz <= z <= bz
+                and -step <= x - px <= step and -step <= y - py <= step
+                and -step <= z - pz <= step):
+            return False  # the usual tick: within travel and step, nothing to clamp
+        return self._clamp_setpoint(actuator, sp, previous)
 
     def _clamp_force(self, force: list) -> None:
+        """Zero what is not a finite number, clamp the rest to ±limit (N), per axis."""
         limit = self._limit
-        fx, fy, fz = force[0], force[1], force[2]
-        if (type(fx) is float and type(fy) is float and type(fz) is float
-                and -limit <= fx <= limit and -limit <= fy <= limit and -limit <= fz <= limit):
-            return  # the usual tick: three finite floats within the limit (NaN fails)
         for axis in range(3):
             raw = force[axis]
             f = _real(raw)
@@ -108,14 +123,9 @@ class Safety:
             force[axis] = f
 
     def _clamp_setpoint(self, actuator: str, sp: list, previous: list[float]) -> bool:
+        """Hold what is not a finite number, clamp the rest to the travel and the step (m),
+        per axis; True when the travel clamped."""
         bounds, step = self._bounds[actuator], self._steps[actuator]
-        x, y, z = sp[0], sp[1], sp[2]
-        if (type(x) is float and type(y) is float and type(z) is float
-                and -bounds[0] <= x <= bounds[0] and -bounds[1] <= y <= bounds[1]
-                and -bounds[2] <= z <= bounds[2]
-                and -step <= x - previous[0] <= step and -step <= y - previous[1] <= step
-                and -step <= z - previous[2] <= step):
-            return False  # the usual tick: within travel and step, nothing to clamp
         at_travel = False
         kinds = self._kinds[actuator]
         for axis in range(3):
