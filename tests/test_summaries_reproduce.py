@@ -19,7 +19,8 @@ pyramid's s4 stays where it is set down instead of sliding into its true pocket)
 radius fit's posterior replacing the scene's radius instead of being fused again with the
 prior it already used; then the survey of the pocket's tops before sphere 4 is aligned, and
 a push towards a relative target seeking its touch past the target (both on the merged
-tree: FIGURES)."""
+tree: the pyramid 9.4 s longer, s3 69.6 → 22.7 nm, now touching sphere 2; s4 49.2 → 32.9 nm;
+s1, s2 and the pick-and-place summaries unchanged)."""
 
 from __future__ import annotations
 
