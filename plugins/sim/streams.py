@@ -39,11 +39,16 @@ class BlockNormals:
     fraction of the cost of many small ``rng.normal`` calls per tick. Nothing may draw
     from ``rng`` directly once the first block is taken (it would draw past the block);
     the first block is taken on the first draw.
+
+    A block is drawn on the tick (the rig's ``read``) or in the world's step that runs out,
+    so it is kept small: ``BLOCK`` normals cost ≈ 6 µs to draw and list (one rig read takes
+    10 a tick, a world step 3), where 4 096 cost 90–250 µs — a 4 kHz tick's whole period
+    once every ≈ 300 ticks (issue 17). The per-normal cost is the same from 256 up.
     """
 
     __slots__ = ("_block", "_next", "_rng")
 
-    BLOCK = 4096
+    BLOCK = 256
 
     def __init__(self, rng: np.random.Generator):
         self._rng = rng
