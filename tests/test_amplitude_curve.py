@@ -34,7 +34,7 @@ def descent(z_noise: float, seed: int = 0, slope_error: float = 0.0) -> Approach
     gap = z - 40 * NM
     amplitude = response(gap) + rng.normal(0.0, 2 * NM, len(z))
     force = K_N * (1 + slope_error) * np.maximum(0.0, -gap) + rng.normal(0.0, 1e-9, len(z))
-    approach = Approach(free_force=0.0, capacity=16)
+    approach = Approach(free_force=0.0, block=16)
     for row in zip(z + rng.normal(0.0, z_noise, len(z)), amplitude, force, strict=True):
         approach.add(*row)
     return approach

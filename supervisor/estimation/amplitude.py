@@ -166,46 +166,73 @@ class AmplitudeCurve:
 
 
 class Approach:
-    """Samples ``(z, A, F)`` (m, m, N) of one descent, in growing preallocated arrays.
+    """Samples ``(z, A, F)`` (m, m, N) of one descent, in preallocated blocks of ``block``
+    rows.
 
-    `add` is called every tick of the descent: three float stores, no allocation except
-    when the capacity doubles.
+    `add` is called every tick of the descent: three float stores into the current block;
+    a full block is never copied or grown — the next sample starts a new one (an
+    allocation of ``block`` rows, 24 KiB by default, once every ``block`` ticks). Growing
+    one array by doubling copied all the samples so far on the tick it doubled (a
+    9 000-sample descent: 0.2–0.4 ms, three times, at 4 kHz more than a period). The
+    blocks are joined only when the samples are read (`samples`, off the tick: the fit);
+    pickled (sent to the offload's helper) they go as the blocks, views of their own memory.
     """
 
-    __slots__ = ("_count", "_data", "free_force")
+    __slots__ = ("_block", "_blocks", "_count", "_row", "free_force")
 
-    def __init__(self, free_force: float = 0.0, capacity: int = 2048):
+    BLOCK = 1024
+    """Rows of a block (≈ 0.25 s of descent at 4 kHz)."""
+
+    def __init__(self, free_force: float = 0.0, block: int = BLOCK):
         self.free_force = free_force
-        self._data = np.empty((capacity, 3))
+        self._block = np.empty((block, 3))
+        self._blocks = [self._block]
+        self._row = 0
         self._count = 0
 
     def add(self, z: float, amplitude: float, force: float) -> None:
-        count = self._count
-        if count == len(self._data):
-            self._data = np.concatenate([self._data, np.empty_like(self._data)])
-        row = self._data[count]
-        row[0], row[1], row[2] = z, amplitude, force
-        self._count = count + 1
+        block, row = self._block, self._row
+        if row == len(block):
+            block = self._block = np.empty_like(block)
+            self._blocks.append(block)
+            row = 0
+        store = block[row]
+        store[0], store[1], store[2] = z, amplitude, force
+        self._row = row + 1
+        self._count += 1
 
     def __len__(self) -> int:
         return self._count
 
+    @property
+    def capacity(self) -> int:
+        """Samples the allocated blocks hold."""
+        return len(self._blocks) * len(self._block)
+
+    def _filled(self) -> list[np.ndarray]:
+        """The blocks, the last one cut to its samples (views)."""
+        return [*self._blocks[:-1], self._block[: self._row]]
+
     def __reduce__(self):
-        """Pickled with its samples only, not the spare capacity (sent to the offload's
-        helper: ≈ 0.24 MB rather than 0.39 MB for a 9 000-sample descent)."""
-        return _restored, (self.free_force, self.samples)
+        """Pickled with its samples only, block by block (no join, no spare capacity: the
+        offload's helper joins them, ≈ 0.22 MB for a 9 000-sample descent)."""
+        return _restored, (self.free_force, self._filled())
 
     @property
     def samples(self) -> np.ndarray:
-        """The samples so far, shape (k, 3): z, A, F (a view)."""
-        return self._data[: self._count]
+        """The samples so far, shape (k, 3): z, A, F (a view while they fit one block, else
+        a joined copy)."""
+        if len(self._blocks) == 1:
+            return self._block[: self._row]
+        return np.concatenate(self._filled())
 
 
-def _restored(free_force: float, samples: np.ndarray) -> Approach:
-    """An `Approach` holding ``samples`` (k, 3), as pickled."""
-    approach = Approach(free_force, capacity=max(len(samples), 1))
-    approach._data[: len(samples)] = samples
-    approach._count = len(samples)
+def _restored(free_force: float, blocks: list[np.ndarray]) -> Approach:
+    """An `Approach` holding ``blocks`` (each (k, 3)) joined, as pickled."""
+    samples = np.concatenate(blocks) if len(blocks) > 1 else np.array(blocks[0])
+    approach = Approach(free_force, block=max(len(samples), 1))
+    approach._block[: len(samples)] = samples
+    approach._row = approach._count = len(samples)
     return approach
 
 
