@@ -169,7 +169,8 @@ class Loop:
         is told the period first, on this thread, so it paces for the scheduling the thread
         has (``dualtip.supervisor.tick.pacing``). Between ticks the run's offload sends or
         computes what the tick submitted (``dualtip.supervisor.tick.offload``: a helper
-        process on the wall clock, this thread on a virtual one). The process's BLAS runs
+        process on the wall clock, told the time left before the next deadline so that it
+        sends only where there is room, this thread on a virtual one). The process's BLAS runs
         single-threaded meanwhile, and on the wall clock the interpreter's switch interval is
         0.1 ms, so no thread beside the loop keeps it waiting for the interpreter's lock
         (``dualtip.supervisor.tick.threads``; ``prepare`` imported the fits' SciPy, so that
@@ -198,12 +199,13 @@ class Loop:
                         self.tick()
                         stats.ticks += 1
                         deadline += self.dt
-                        offload.idle()
                         if clock.realtime:
+                            offload.idle(deadline - clock.now())
                             spare = deadline - clock.now()
                             self._count_overrun(-spare)
                             collector.idle(spare)
                         else:
+                            offload.idle()
                             collector.idle(math.inf)
                         self._between = True
                         clock.wait_until(deadline)

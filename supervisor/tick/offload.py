@@ -16,11 +16,15 @@ job is computed depends on the clock the loop runs on (``Loop.run`` says, ``serv
   ``sys.getswitchinterval()`` at a time, ≈ 5 ms, delaying the tick); under ``--realtime`` an
   ordinary process, off the loop's core. The job is sent between ticks (``idle``: the
   pickling is not on a tick), at most ``CHUNK`` bytes an idle (a retract's approach is ≈
-  0.24 MB: sent whole through the 64 KiB pipe it held the loop 0.2–0.9 ms); it is ``ready``
-  on the first tick at or after the due one on which it has arrived (the loop never waits
-  for it; ``late`` counts the ticks it was awaited past its due one). A function that cannot
-  be sent (not importable by name) is computed in the loop's thread between ticks, as on a
-  virtual clock; a helper that died is replaced by the same.
+  0.24 MB: sent whole through the 64 KiB pipe it held the loop 0.2–0.9 ms), and only in an
+  idle that leaves ``SEND_SPARE`` s before the next deadline (``idle(spare)``: not after a
+  phase entry's tick, which alone takes most of a 4 kHz period), unless ``MAX_DEFER`` idles
+  in a row did not; it is ``ready`` on the first tick at or after the due one on which it
+  has arrived (the loop never waits for it; ``late`` counts the ticks it was awaited past
+  its due one). A function that cannot be sent (not importable by name) is computed in the
+  loop's thread between ticks, as on a virtual clock; a helper that died is replaced by
+  the same. What is sent copies nothing in the loop's process: the arrays go out of band
+  as views of their own memory (`_wire`), each piece its own message.
 
 Either way a job's exception is raised by ``result()``, as a direct call would have raised
 it.
@@ -29,6 +33,7 @@ it.
 from __future__ import annotations
 
 import contextlib
+import io
 import math
 import multiprocessing
 import os
@@ -37,9 +42,10 @@ import struct
 from collections import deque
 from collections.abc import Callable
 
+import numpy as np
 from dualtip.supervisor.tick.realtime import other_cores
 
-__all__ = ["CHUNK", "LATENCY", "Job", "Offload", "ticks_for"]
+__all__ = ["CHUNK", "LATENCY", "MAX_DEFER", "SEND_SPARE", "Job", "Offload", "ticks_for"]
 
 LATENCY = 0.02
 """s of rig time from a fit's submission to the tick its result is used on (20 ticks at
@@ -50,6 +56,12 @@ machine still delivers it in time."""
 CHUNK = 32 * 1024
 """Bytes sent to the helper between two ticks at most (half the pipe's buffer, so a write
 does not wait for the helper to read)."""
+SEND_SPARE = 150e-6
+"""s left before the next deadline below which an idle sends nothing (a 32 KiB part costs
+10–50 µs, a job's first, with its pickling, 30–100 µs on this machine class)."""
+MAX_DEFER = 8
+"""Idles in a row an idle short of ``SEND_SPARE`` may put a send off (then it sends: a job
+must not wait for a quiet period that never comes)."""
 
 ONE_THREAD = {name: "1" for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS",
                                      "MKL_NUM_THREADS")}
@@ -96,7 +108,7 @@ class Job:
 class Offload:
     """The run's lane for computations off the tick (module docstring)."""
 
-    __slots__ = ("_conn", "_inflight", "_partial", "_process", "_queue", "late")
+    __slots__ = ("_conn", "_deferred", "_inflight", "_partial", "_process", "_queue", "late")
 
     def __init__(self):
         self._queue: deque[Job] = deque()
@@ -105,6 +117,8 @@ class Offload:
         """The job being sent, its pickled call and the bytes of it sent so far."""
         self._process = None
         self._conn = None
+        self._deferred = 0
+        """Consecutive idles that put a send off (``SEND_SPARE``)."""
         self.late = 0
         """Ticks on which a due job's result had not yet arrived from the helper."""
 
@@ -132,13 +146,18 @@ class Offload:
             self._compute_through(job)
         return True
 
-    def idle(self) -> None:
-        """Between ticks: with a helper, send what was submitted and collect what arrived;
-        without, compute what was submitted."""
+    def idle(self, spare: float = math.inf) -> None:
+        """Between ticks, ``spare`` s before the next deadline: with a helper, send what was
+        submitted (if ``spare`` leaves ``SEND_SPARE``, or ``MAX_DEFER`` idles put it off)
+        and collect what arrived; without, compute what was submitted."""
         if not self._queue and not self._inflight and self._partial is None:
             return
         if self.helper:
-            self._send()
+            if spare >= SEND_SPARE or self._deferred >= MAX_DEFER:
+                self._deferred = 0
+                self._send()
+            elif self._queue or self._partial is not None:
+                self._deferred += 1
             self._collect()
         else:
             while self._queue:
@@ -177,22 +196,20 @@ class Offload:
                     continue
                 self._partial = [job, segments, 0, 0]
             job, segments, index, offset = self._partial
-            pieces = []
-            while budget > 0 and index < len(segments):
-                piece = segments[index][offset:offset + budget]
-                pieces.append(piece)
-                budget -= len(piece)
-                offset += len(piece)
-                if offset == len(segments[index]):
-                    index, offset = index + 1, 0
-            last = index == len(segments)
             try:
-                conn.send_bytes(b"".join([b"." if last else b"+", *pieces]))
+                while budget > 0 and index < len(segments):
+                    piece = segments[index][offset:offset + budget]
+                    if piece:  # an empty array's buffer: nothing to send
+                        conn.send_bytes(piece)  # a view: the kernel's copy is the only one
+                    budget -= len(piece)
+                    offset += len(piece)
+                    if offset == len(segments[index]):
+                        index, offset = index + 1, 0
             except OSError:
                 self._lost()
                 return
             self._partial[2:] = [index, offset]
-            if last:
+            if index == len(segments):
                 self._partial = None
                 job.sent = True
                 self._inflight.append(job)
@@ -277,16 +294,41 @@ def _environment(values: dict[str, str]):
                 os.environ[name] = value
 
 
+class _Pickler(pickle.Pickler):
+    """Protocol 5, a contiguous NumPy array of plain numbers as its raw buffer out of band
+    (`_array` rebuilds it): NumPy's own reduction pickles an array's first export in
+    60–90 µs on this machine class, a ``PickleBuffer`` of it in 2–6 µs."""
+
+    def reducer_override(self, obj):
+        if (type(obj) is np.ndarray and not obj.dtype.hasobject
+                and obj.dtype.names is None and obj.flags.c_contiguous):
+            return _array, (pickle.PickleBuffer(obj), obj.dtype.str, obj.shape)
+        return NotImplemented
+
+
+def _array(buffer, dtype: str, shape: tuple[int, ...]) -> np.ndarray:
+    """The array `_Pickler` sent: ``buffer``'s bytes as ``dtype`` of ``shape`` (writable
+    where the buffer is)."""
+    return np.frombuffer(buffer, dtype=dtype).reshape(shape)
+
+
 def _wire(call) -> list[memoryview]:
     """A call as the segments sent for it: the lengths (``<I`` count, ``<Q`` each), the
     pickle (protocol 5) and the arrays' buffers out of band — views, not copies, so that
-    an idle copies only the ``CHUNK`` it sends."""
+    an idle copies nothing (the kernel copies the ``CHUNK`` it sends)."""
     buffers: list[pickle.PickleBuffer] = []
-    head = pickle.dumps(call, protocol=5, buffer_callback=buffers.append)
-    segments = [memoryview(head)] + [buffer.raw() for buffer in buffers]
+    out = io.BytesIO()
+    _Pickler(out, protocol=5, buffer_callback=buffers.append).dump(call)
+    segments = [out.getbuffer()] + [buffer.raw() for buffer in buffers]
     lengths = struct.pack(f"<I{len(segments)}Q", len(segments),
                           *(len(segment) for segment in segments))
     return [memoryview(lengths), *segments]
+
+
+def _expected(first: bytes) -> int:
+    """Bytes of the whole call `_wire` sent, from its first message (its lengths)."""
+    (count,) = struct.unpack_from("<I", first)
+    return 4 + 8 * count + sum(struct.unpack_from(f"<{count}Q", first, 4))
 
 
 def _unwire(payload: bytearray):
@@ -303,25 +345,29 @@ def _unwire(payload: bytearray):
 
 def _serve(conn, cores: set[int] | None = None) -> None:
     """The helper process: off the loop's core (``cores``), compute each job received (in
-    parts: each message's first byte is ``+`` if more of the job follows, else ``.``; the
-    whole as `_wire` made it), send back ``(ok, value)``."""
+    parts, the whole as `_wire` made it: the first part is its lengths, so the bytes that
+    follow are known), send back ``(ok, value)``."""
     if cores is not None:
         with contextlib.suppress(OSError):
             os.sched_setaffinity(0, cores)
+    batch = getattr(os, "SCHED_BATCH", None)
+    if batch is not None:
+        with contextlib.suppress(OSError):
+            os.sched_setscheduler(0, batch, os.sched_param(0))
     from dualtip.supervisor.tick.threads import import_fits
 
     import_fits()
 
-    parts: list[bytes] = []
     while True:
         try:
-            message = conn.recv_bytes()
+            parts = [conn.recv_bytes()]
+            expected, received = _expected(parts[0]), len(parts[0])
+            while received < expected:
+                parts.append(conn.recv_bytes())
+                received += len(parts[-1])
         except (EOFError, OSError):
             return
-        parts.append(message[1:])
-        if message[:1] == b"+":  # a part: the rest follows
-            continue
-        payload, parts = bytearray().join(parts), []
+        payload = bytearray().join(parts)
         fn, args, kwargs = _unwire(payload)
         try:
             reply = (True, fn(*args, **kwargs))
