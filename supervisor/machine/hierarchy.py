@@ -250,6 +250,26 @@ class Supervisor:
             model_attribute="state",
         )
         self._leaf_transitions = leaf_transitions(states, transitions)
+        self._specs = self._leaf_specs(states)
+
+    def _leaf_specs(self, states: list) -> dict[str, LeafSpec]:
+        """Each task leaf's spec with its task's overrides, by state name, resolved once
+        when the machine is built (a phase entry, ≈ 0.2 ms of a 4 kHz tick's 0.25 ms, then
+        looks it up). A leaf whose spec cannot be resolved here is left to its entry, which
+        resolves it (and fails) as it always did."""
+        run, specs = self.run, {}
+        for index, task_state in enumerate(states[: len(run.tasks)]):
+            task = run.tasks[index].task
+            for group_state in task_state["children"]:
+                group = group_state["name"]
+                for leaf in group_state["children"]:
+                    try:
+                        spec = run.registry.get("phase_groups", group).leaf(leaf)
+                        specs[f"{task_state['name']}.{group}.{leaf}"] = with_overrides(
+                            spec, group, task)
+                    except Exception:  # resolved (and reported) on entry
+                        continue
+        return specs
 
     # -- events -----------------------------------------------------------------------------
 
@@ -411,9 +431,11 @@ class Supervisor:
             index = int(head[4:]) - 1
             run.current = index
             self._start_task(index)
-            group, _, leaf = rest.partition(".")
-            spec = with_overrides(run.registry.get("phase_groups", group).leaf(leaf), group,
-                                  run.task.task)
+            spec = self._specs.get(state)
+            if spec is None:
+                group, _, leaf = rest.partition(".")
+                spec = with_overrides(run.registry.get("phase_groups", group).leaf(leaf),
+                                      group, run.task.task)
         elif state in HOLDS:
             self.phase = Hold(state, self._hold_prompt(state), run.config.safety.fault_ramp)
             self._show(state, self.phase.spec.prompt)
@@ -430,7 +452,9 @@ class Supervisor:
             self.phase = Hold(state, "", run.config.safety.fault_ramp)
             return
         self.phase.latch(run, self.signals)
-        prompt = spec.prompt.format(**self._prompt_fields()) if spec.prompt else state
+        prompt = spec.prompt or state
+        if "{" in prompt:  # the fields are formatted only for a prompt that has some
+            prompt = prompt.format(**self._prompt_fields())
         self._show(state, prompt)
 
     def _show(self, state: str, prompt: str) -> None:
