@@ -228,7 +228,9 @@ def test_the_three_fits_go_to_the_wall_clocks_helper_and_come_back_intact():
         jobs = [offload.submit(height.fit_approach, approach, high=0.85 * A0, stiffness=K_N),
                 offload.submit(calibrate.fit_play, sweep_samples(), 0, IDENTITY, 0.9 * LEG),
                 offload.submit(sphere_size, *inputs)]
-        for _ in range(10):  # a chunk an idle (offload.CHUNK)
+        for _ in range(10**7):  # a chunk an idle (offload.CHUNK), as the helper reads them
+            if all(job.sent for job in jobs):
+                break
             offload.idle()
         assert all(job.sent for job in jobs)
         while not all(offload.ready(job) for job in jobs):

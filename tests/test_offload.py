@@ -92,6 +92,36 @@ def test_the_helper_runs_off_the_pinned_loops_core(monkeypatch, mine, cores, hel
     assert other_cores() == helper
 
 
+class Recorded:
+    """The loop's end of the helper's socket, recording what each send is handed."""
+
+    def __init__(self, conn):
+        self.conn, self.sent = conn, []
+
+    def send_bytes(self, data):
+        self.sent.append(data)
+        self.conn.send_bytes(data)
+
+    def __getattr__(self, name):
+        return getattr(self.conn, name)
+
+
+def sent_per_idle(offload: Offload, job, spare: float = float("inf")) -> list[list]:
+    """Idle until ``job`` is sent; what each idle that sent something handed the socket."""
+    recorded = offload._conn = Recorded(offload._conn)
+    idles = []
+    for _ in range(10**7):  # the helper reads once it has imported the fits
+        if job.sent:
+            break
+        before = len(recorded.sent)
+        offload.idle(spare)
+        if not job.sent:
+            assert not offload.ready(job), "due while still being sent: late"
+        if len(recorded.sent) > before:
+            idles.append(recorded.sent[before:])
+    return idles
+
+
 def test_a_large_job_goes_to_the_helper_a_chunk_an_idle_and_comes_back_intact():
     import numpy as np
     from dualtip.supervisor.tick.offload import CHUNK
@@ -100,14 +130,63 @@ def test_a_large_job_goes_to_the_helper_a_chunk_an_idle_and_comes_back_intact():
     offload = Offload()
     with offload.serving(helper=True):
         job = offload.submit(np.sum, samples)
-        idles = 0
-        while not job.sent:
-            offload.idle()
-            idles += 1
-            if not job.sent:
-                assert not offload.ready(job), "due while still being sent: late"
-        assert idles == 4 and offload.late == 3
+        idles = sent_per_idle(offload, job)
+        assert len(idles) == 4 and all(sum(map(len, idle)) <= CHUNK for idle in idles)
+        assert offload.late >= 3, "due on each idle it was still being sent"
         assert taken(offload, job) == samples.sum()
+
+
+def test_a_send_copies_no_more_than_the_sample():
+    """The array goes as views of its own memory, and the rest is the call's few bytes."""
+    import numpy as np
+
+    samples = np.random.default_rng(1).normal(size=(9000, 3))
+    offload = Offload()
+    with offload.serving(helper=True):
+        job = offload.submit(np.sum, samples)
+        pieces = [piece for idle in sent_per_idle(offload, job) for piece in idle]
+        assert all(isinstance(piece, memoryview) for piece in pieces)
+        of_samples = [piece for piece in pieces
+                      if np.shares_memory(np.frombuffer(piece, dtype=np.uint8), samples)]
+        assert sum(map(len, of_samples)) == samples.nbytes
+        assert sum(map(len, pieces)) - samples.nbytes < 512
+        assert taken(offload, job) == samples.sum()
+
+
+def test_an_idle_without_time_left_puts_the_send_off_a_few_times_at_most():
+    from dualtip.supervisor.tick.offload import MAX_DEFER, SEND_MARGIN
+
+    offload = Offload()
+    with offload.serving(helper=True):
+        job = offload.submit(divmod, 7, 2)
+        recorded = offload._conn = Recorded(offload._conn)
+        for _ in range(MAX_DEFER):
+            offload.idle(0.5 * SEND_MARGIN)  # after a phase entry's tick: no time left
+        assert offload._partial is None and not recorded.sent, "not even pickled"
+        offload.idle(0.5 * SEND_MARGIN)
+        assert offload._partial is not None, "put off enough: one step (the pickling)"
+        for _ in range(10**7):
+            if job.sent:
+                break
+            offload.idle(0.5 * SEND_MARGIN)
+        assert job.sent and taken(offload, job) == (3, 1)
+
+
+def test_a_send_waits_for_room_in_the_helpers_socket():
+    class Full:
+        def poll(self, timeout):
+            return []
+
+    offload = Offload()
+    with offload.serving(helper=True):
+        job = offload.submit(divmod, 7, 2)
+        poller, offload._poller = offload._poller, Full()
+        recorded = offload._conn = Recorded(offload._conn)
+        offload.idle()
+        offload.idle()
+        assert not recorded.sent and not job.sent, "nothing sent, the loop not held"
+        offload._poller = poller
+        assert taken(offload, job) == (3, 1)
 
 
 def test_a_job_half_sent_to_a_helper_that_died_is_computed_here():

@@ -16,15 +16,16 @@ job is computed depends on the clock the loop runs on (``Loop.run`` says, ``serv
   ``sys.getswitchinterval()`` at a time, ≈ 5 ms, delaying the tick); under ``--realtime`` an
   ordinary process, off the loop's core. The job is sent between ticks (``idle``: the
   pickling is not on a tick), at most ``CHUNK`` bytes an idle (a retract's approach is ≈
-  0.24 MB: sent whole through the 64 KiB pipe it held the loop 0.2–0.9 ms), and only in an
-  idle that leaves ``SEND_SPARE`` s before the next deadline (``idle(spare)``: not after a
-  phase entry's tick, which alone takes most of a 4 kHz period), unless ``MAX_DEFER`` idles
-  in a row did not; it is ``ready`` on the first tick at or after the due one on which it
-  has arrived (the loop never waits for it; ``late`` counts the ticks it was awaited past
-  its due one). A function that cannot be sent (not importable by name) is computed in the
-  loop's thread between ticks, as on a virtual clock; a helper that died is replaced by
-  the same. What is sent copies nothing in the loop's process: the arrays go out of band
-  as views of their own memory (`_wire`), each piece its own message.
+  0.24 MB: sent whole through the 64 KiB pipe it held the loop 0.2–0.9 ms), only in the time
+  the period has left (``idle(spare)``, less ``SEND_MARGIN``: not after a phase entry's
+  tick, which alone takes most of a 4 kHz period; at most ``MAX_DEFER`` idles in a row put
+  off) and only while the helper's socket has room; it is ``ready`` on the first tick at
+  or after the due one on which it has arrived (the loop never waits for it; ``late``
+  counts the ticks it was awaited past its due one). A function that cannot be sent (not
+  importable by name) is computed in the loop's thread between ticks, as on a virtual
+  clock; a helper that died is replaced by the same. What is sent copies nothing in the
+  loop's process: the arrays go out of band as views of their own memory (`_wire`), each
+  piece its own message.
 
 Either way a job's exception is raised by ``result()``, as a direct call would have raised
 it.
@@ -38,14 +39,16 @@ import math
 import multiprocessing
 import os
 import pickle
+import select
 import struct
+import time
 from collections import deque
 from collections.abc import Callable
 
 import numpy as np
 from dualtip.supervisor.tick.realtime import other_cores
 
-__all__ = ["CHUNK", "LATENCY", "MAX_DEFER", "SEND_SPARE", "Job", "Offload", "ticks_for"]
+__all__ = ["CHUNK", "LATENCY", "MAX_DEFER", "SEND_MARGIN", "Job", "Offload", "ticks_for"]
 
 LATENCY = 0.02
 """s of rig time from a fit's submission to the tick its result is used on (20 ticks at
@@ -56,11 +59,12 @@ machine still delivers it in time."""
 CHUNK = 32 * 1024
 """Bytes sent to the helper between two ticks at most (half the pipe's buffer, so a write
 does not wait for the helper to read)."""
-SEND_SPARE = 150e-6
-"""s left before the next deadline below which an idle sends nothing (a 32 KiB part costs
-10–50 µs, a job's first, with its pickling, 30–100 µs on this machine class)."""
+SEND_MARGIN = 100e-6
+"""s of the time left before the next deadline that the sends leave unused: the simulator's
+step and the clock's wake-up come after them (a 32 KiB part costs 10–50 µs, a job's
+pickling 30–170 µs on this machine class)."""
 MAX_DEFER = 8
-"""Idles in a row an idle short of ``SEND_SPARE`` may put a send off (then it sends: a job
+"""Idles in a row that may put a send off for want of time (then one step is sent: a job
 must not wait for a quiet period that never comes)."""
 
 ONE_THREAD = {name: "1" for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS",
@@ -108,7 +112,8 @@ class Job:
 class Offload:
     """The run's lane for computations off the tick (module docstring)."""
 
-    __slots__ = ("_conn", "_deferred", "_inflight", "_partial", "_process", "_queue", "late")
+    __slots__ = ("_conn", "_deferred", "_inflight", "_partial", "_poller", "_process", "_queue",
+                 "late")
 
     def __init__(self):
         self._queue: deque[Job] = deque()
@@ -117,8 +122,10 @@ class Offload:
         """The job being sent, its pickled call and the bytes of it sent so far."""
         self._process = None
         self._conn = None
+        self._poller = None
+        """Whether the helper's socket has room (``POLLOUT``), while it runs."""
         self._deferred = 0
-        """Consecutive idles that put a send off (``SEND_SPARE``)."""
+        """Consecutive idles that put a send off (``SEND_MARGIN``)."""
         self.late = 0
         """Ticks on which a due job's result had not yet arrived from the helper."""
 
@@ -148,14 +155,17 @@ class Offload:
 
     def idle(self, spare: float = math.inf) -> None:
         """Between ticks, ``spare`` s before the next deadline: with a helper, send what was
-        submitted (if ``spare`` leaves ``SEND_SPARE``, or ``MAX_DEFER`` idles put it off)
-        and collect what arrived; without, compute what was submitted."""
+        submitted for at most ``spare − SEND_MARGIN`` s (none left: put off, up to
+        ``MAX_DEFER`` idles in a row) and collect what arrived; without, compute what was
+        submitted."""
         if not self._queue and not self._inflight and self._partial is None:
             return
         if self.helper:
-            if spare >= SEND_SPARE or self._deferred >= MAX_DEFER:
+            now = time.perf_counter()
+            until = now + spare - SEND_MARGIN
+            if until > now or self._deferred >= MAX_DEFER:
                 self._deferred = 0
-                self._send()
+                self._send(until)
             elif self._queue or self._partial is not None:
                 self._deferred += 1
             self._collect()
@@ -180,34 +190,41 @@ class Offload:
     def _sending(self, job: Job) -> bool:
         return self._partial is not None and self._partial[0] is job
 
-    def _send(self) -> None:
-        """Send the queued jobs to the helper, ``CHUNK`` bytes at most (a larger job goes
-        on in the next idle); one that cannot be pickled is computed here."""
-        conn, budget = self._conn, CHUNK
-        while budget > 0:
+    def _send(self, until: float) -> None:
+        """Send the queued jobs to the helper: ``CHUNK`` bytes at most, until the wall clock
+        (``time.perf_counter``) passes ``until`` (s; one step at least: a job's pickling or
+        one piece of it), and only while the helper's socket takes them without waiting (a
+        helper still importing, or not scheduled, reads nothing: a blocking send held the
+        loop until it did). The rest goes on in the next idle; a job that cannot be pickled
+        is computed here."""
+        conn, budget, clock = self._conn, CHUNK, time.perf_counter
+        moved = False
+        while budget > 0 and not (moved and clock() > until):
             if self._partial is None:
                 if not self._queue:
                     return
                 job = self._queue.popleft()
                 try:
-                    segments = _wire(job._call)
+                    self._partial = [job, _wire(job._call), 0, 0]
                 except (pickle.PicklingError, AttributeError, TypeError):
                     job.compute()
-                    continue
-                self._partial = [job, segments, 0, 0]
+                moved = True
+                continue
             job, segments, index, offset = self._partial
-            try:
-                while budget > 0 and index < len(segments):
-                    piece = segments[index][offset:offset + budget]
-                    if piece:  # an empty array's buffer: nothing to send
-                        conn.send_bytes(piece)  # a view: the kernel's copy is the only one
-                    budget -= len(piece)
-                    offset += len(piece)
-                    if offset == len(segments[index]):
-                        index, offset = index + 1, 0
-            except OSError:
-                self._lost()
-                return
+            piece = segments[index][offset:offset + budget]
+            if piece:  # an empty array's buffer: nothing to send
+                if not self._poller.poll(0):
+                    return
+                try:
+                    conn.send_bytes(piece)  # a view: the kernel's copy is the only one
+                except OSError:
+                    self._lost()
+                    return
+            moved = True
+            budget -= len(piece)
+            offset += len(piece)
+            if offset == len(segments[index]):
+                index, offset = index + 1, 0
             self._partial[2:] = [index, offset]
             if index == len(segments):
                 self._partial = None
@@ -249,11 +266,14 @@ class Offload:
         with _environment(ONE_THREAD):  # the helper's BLAS: one thread, as the loop's
             process.start()
         there.close()
+        _wire((_array, (np.zeros((2, 3)), "<f8", (2, 3)), {}))  # warm: a first pickling is slow
+        self._poller = select.poll()
+        self._poller.register(here.fileno(), select.POLLOUT)
         self._process, self._conn = process, here
 
     def _stop(self) -> None:
         conn, process = self._conn, self._process
-        self._conn = self._process = None
+        self._conn = self._process = self._poller = None
         if conn is not None:
             conn.close()
         if process is not None:  # what it computes is no longer wanted: no need to wait
