@@ -157,3 +157,27 @@ def test_a_fitted_curve_knows_its_own_gap_errors():
     expected = np.sqrt(covariance[2, 2] + covariance[1, 1] - 2 * covariance[1, 2])
     assert 0.7 < difference / expected < 1.4
     assert AmplitudeCurve(curve.amplitudes, curve.gaps).gap_factor(amplitudes) is None
+
+
+def test_an_approach_stores_in_place_within_a_block_and_never_copies_a_full_one():
+    approach = Approach(free_force=1e-9, block=4)
+    first = approach._block
+    rows = [(1e-6 - k * 1e-9, 3e-7 - k * 1e-10, k * 1e-9) for k in range(10)]
+    for row in rows[:4]:
+        approach.add(*row)
+    assert approach._block is first and approach.capacity == 4, "within capacity: no new block"
+    for row in rows[4:]:
+        approach.add(*row)
+    assert approach._blocks[0] is first and approach.capacity == 12, "full blocks kept as they are"
+    assert np.array_equal(first, np.array(rows[:4]))
+    assert len(approach) == 10 and np.array_equal(approach.samples, np.array(rows))
+
+
+def test_a_pickled_approach_has_the_same_samples():
+    import pickle
+
+    approach = descent(12.5 * NM)
+    restored = pickle.loads(pickle.dumps(approach, protocol=5))
+    assert restored.free_force == approach.free_force
+    assert np.array_equal(restored.samples, approach.samples)
+    assert len(restored) == len(approach) > Approach.BLOCK

@@ -63,3 +63,26 @@ def test_a_run_through_the_table_records_the_machines_events():
     assert sources == dests[:-1], "each change leaves the leaf the last one entered"
     assert ("surface", "task1.coarse.lowerII", "task1.coarse.retractII") in [
         (event, source, dest) for _, event, source, dest in events]
+
+
+def test_each_leafs_spec_is_resolved_when_the_machine_is_built(monkeypatch):
+    """A phase entry looks its leaf's spec up: the overrides are applied before the first
+    tick, and no entry applies them again."""
+    from dualtip.supervisor.machine import hierarchy
+
+    run = prepare(RunOptions(protocol=PROTOCOLS / "pick_place.yaml", max_time=3.6))
+    sup = run.supervisor
+    leaves = {leaf for leaf, _ in sup._leaf_transitions} | {
+        dest for dest in sup._leaf_transitions.values() if dest.startswith("task")}
+    assert leaves <= set(sup._specs) and len(sup._specs) >= len(leaves) > 20
+    assert sup._specs["task1.coarse.lowerII"].automation == "lower"
+
+    def applied_on_entry(*args):
+        raise AssertionError("overrides applied on a tick")
+
+    monkeypatch.setattr(hierarchy, "with_overrides", applied_on_entry)
+    run.loop.run()
+    entered = [dest for _, _, _, dest in run.events]
+    assert entered[:5] == ["task1.coarse.place", "task1.coarse.level", "task1.coarse.lowerII",
+                           "task1.coarse.retractII", "task1.coarse.calibrate"]
+    assert not sup.faults

@@ -123,3 +123,18 @@ def test_the_nearest_surfaces_are_those_of_every_distance_bit_for_bit(rig_config
         assert (world.nearest_surface("I"), world.nearest_surface("II")) == expected
         found.update(s.id if s else None for _, s in expected)
     assert found == {None, "s0", "s1", "s2", "s3"}, "every sphere nearest somewhere"
+
+
+def test_block_normals_hand_out_one_calls_draws_across_small_blocks():
+    """The physics noise drawn a small block at a time (so that no tick draws 4 096 of them)
+    is, value for value, what one call draws."""
+    import numpy as np
+    from dualtip.plugins.sim.streams import BlockNormals
+
+    normals = BlockNormals(np.random.default_rng(7))
+    taken = []
+    for n in [10, 3] * (3 * BlockNormals.BLOCK // 13 + 1):
+        block, start = normals.span(n)
+        taken.extend(block[start:start + n])
+    assert len(taken) > 3 * BlockNormals.BLOCK
+    assert taken == np.random.default_rng(7).standard_normal(len(taken)).tolist()
