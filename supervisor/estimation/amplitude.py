@@ -65,7 +65,7 @@ class AmplitudeCurve:
     gives the covariance of its gap errors at any amplitudes; a tabled curve has none.
     """
 
-    __slots__ = ("amplitudes", "coefficient_factor", "gaps", "knots", "samples")
+    __slots__ = ("_rising", "amplitudes", "coefficient_factor", "gaps", "knots", "samples")
 
     def __init__(self, amplitudes: np.ndarray, gaps: np.ndarray, samples: int = 0,
                  knots: np.ndarray | None = None, coefficient_factor: np.ndarray | None = None):
@@ -76,6 +76,10 @@ class AmplitudeCurve:
             raise ValueError("amplitudes must increase and gaps must not decrease")
         self.amplitudes, self.gaps, self.samples = amplitudes, gaps, samples
         self.knots, self.coefficient_factor = knots, coefficient_factor
+        rising = np.concatenate([[True], np.diff(gaps) > 0])
+        self._rising = (gaps[rising], amplitudes[rising])
+        """The table where the gap rises (`amplitude`'s inverse), built with the curve:
+        off the tick for a fitted one (a calibration's entry read it: ≈ 0.1 ms a call)."""
 
     @classmethod
     def fit(cls, gaps, amplitudes, *, high: float, intervals: int = INTERVALS) -> AmplitudeCurve:
@@ -132,14 +136,13 @@ class AmplitudeCurve:
 
     def amplitude(self, gap):
         """Amplitude (m) at ``gap`` (m): the smallest table amplitude reaching it."""
-        gaps, amplitudes = self.gaps, self.amplitudes
-        keep = np.concatenate([[True], np.diff(gaps) > 0])
-        result = np.interp(gap, gaps[keep], amplitudes[keep])
+        gaps, amplitudes = self._rising
+        result = np.interp(gap, gaps, amplitudes)
         return float(result) if np.ndim(result) == 0 else result
 
     def slope(self, amplitude: float) -> float:
         """``dA/dgap`` at ``amplitude`` (dimensionless), from the table's neighbours."""
-        k = int(np.clip(np.searchsorted(self.amplitudes, amplitude), 1, len(self.gaps) - 1))
+        k = min(max(int(np.searchsorted(self.amplitudes, amplitude)), 1), len(self.gaps) - 1)
         dg = self.gaps[k] - self.gaps[k - 1]
         return math.inf if dg <= 0 else float((self.amplitudes[k] - self.amplitudes[k - 1]) / dg)
 
