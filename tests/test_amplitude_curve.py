@@ -181,3 +181,20 @@ def test_a_pickled_approach_has_the_same_samples():
     assert restored.free_force == approach.free_force
     assert np.array_equal(restored.samples, approach.samples)
     assert len(restored) == len(approach) > Approach.BLOCK
+
+
+@pytest.mark.parametrize("factor", [0.97, 1.0, 1.25])
+def test_a_scaled_curve_converts_as_a_curve_built_from_its_tables(factor):
+    curve = fit_approach(descent(0.0), high=0.85 * A0, stiffness=K_N)[1]
+    scaled = curve.scaled(factor)
+    built = AmplitudeCurve(curve.amplitudes, curve.gaps * factor)
+    gaps = np.linspace(-20 * NM, 300 * NM, 41)
+    assert np.array_equal(scaled.amplitude(gaps), built.amplitude(gaps))
+    assert scaled.touch_amplitude == built.touch_amplitude
+    assert np.array_equal(scaled.gap(curve.amplitudes), curve.gaps * factor)
+
+
+def test_a_curve_scaled_by_a_negative_factor_is_refused():
+    curve = fit_approach(descent(0.0), high=0.85 * A0, stiffness=K_N)[1]
+    with pytest.raises(ValueError, match="must not decrease"):
+        curve.scaled(-1.0)

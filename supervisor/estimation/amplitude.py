@@ -76,8 +76,7 @@ class AmplitudeCurve:
             raise ValueError("amplitudes must increase and gaps must not decrease")
         self.amplitudes, self.gaps, self.samples = amplitudes, gaps, samples
         self.knots, self.coefficient_factor = knots, coefficient_factor
-        rising = np.concatenate([[True], np.diff(gaps) > 0])
-        self._rising = (gaps[rising], amplitudes[rising])
+        self._rising = _rising(gaps, amplitudes)
         """The table where the gap rises (`amplitude`'s inverse), built with the curve:
         off the tick for a fitted one (a calibration's entry read it: ≈ 0.1 ms a call)."""
 
@@ -152,10 +151,22 @@ class AmplitudeCurve:
         return self.amplitude(0.0)
 
     def scaled(self, factor: float) -> AmplitudeCurve:
-        """The curve with its gaps multiplied by ``factor`` (a corrected length scale)."""
+        """The curve with its gaps multiplied by ``factor`` (a corrected length scale).
+
+        Called on the tick that applies a calibration: for ``factor > 0`` the tables are
+        valid by construction (the amplitudes unchanged, the gaps still non-decreasing), so
+        they are not checked again (≈ 0.1 ms of that tick); any other factor is checked
+        (and refused) as a new curve is."""
         covariance = None if self.coefficient_factor is None else self.coefficient_factor * factor
-        return AmplitudeCurve(self.amplitudes, self.gaps * factor, self.samples, self.knots,
-                              covariance)
+        if not factor > 0.0:
+            return AmplitudeCurve(self.amplitudes, self.gaps * factor, self.samples,
+                                  self.knots, covariance)
+        curve = object.__new__(AmplitudeCurve)
+        gaps = self.gaps * factor
+        curve.amplitudes, curve.gaps, curve.samples = self.amplitudes, gaps, self.samples
+        curve.knots, curve.coefficient_factor = self.knots, covariance
+        curve._rising = _rising(gaps, self.amplitudes)
+        return curve
 
     def summary(self) -> dict:
         """What a run summary keeps of the curve: fitted range, touch amplitude, samples."""
@@ -166,6 +177,13 @@ class AmplitudeCurve:
     def __repr__(self) -> str:
         return (f"AmplitudeCurve(A {self.amplitudes[0]:.3g}–{self.amplitudes[-1]:.3g} m, "
                 f"gap {self.gaps[0]:.3g}–{self.gaps[-1]:.3g} m, {self.samples} samples)")
+
+
+def _rising(gaps: np.ndarray, amplitudes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(gaps, amplitudes)`` (m) where the gap rises: the first point and each one whose gap
+    exceeds the one before (the table `AmplitudeCurve.amplitude` interpolates)."""
+    rising = np.concatenate([[True], np.diff(gaps) > 0])
+    return gaps[rising], amplitudes[rising]
 
 
 class Approach:
