@@ -126,10 +126,10 @@ class Calibrate:
         self.on_level = 0
         self.waited = 0.0
         self.skip = self._skip_reason()
-        if self.curve is not None:
-            level = self.config.level
-            self.level_amplitude = self.curve.amplitude(level)
-            self.per_amplitude = 1.0 / max(self.curve.slope(self.level_amplitude), 1e-3)
+        self.level_amplitude = self.per_amplitude = math.nan
+        """Tip II's amplitude at the level (m) and the gap per amplitude there, read off the
+        curve on the first tick (`_read_level`), not on the entry's: a 4 kHz entry tick has
+        no room left for them (≈ 0.1 ms)."""
         self.legs = [self.tube_start - self.config.leg, self.tube_start,
                      self.tube_start - self.config.leg]
         self.leg = 0
@@ -170,6 +170,8 @@ class Calibrate:
         self.ticks += 1
         if self.free_I != self.free_I:
             self.free_I = sig.amplitude_I
+        if self.level_amplitude != self.level_amplitude:
+            self._read_level()
         error = (sig.amplitude - self.level_amplitude) * self.per_amplitude
         if self.stage in ("acquire", "sweep", "fit") and self._guard(sig):
             self._begin_return(sig)
@@ -192,6 +194,11 @@ class Calibrate:
             self._servo(error, dt)
         self._write(tube_tick, cmd)
         return None
+
+    def _read_level(self) -> None:
+        """The level's amplitude and the gap per amplitude there, from Tip II's curve."""
+        self.level_amplitude = self.curve.amplitude(self.config.level)
+        self.per_amplitude = 1.0 / max(self.curve.slope(self.level_amplitude), 1e-3)
 
     def _write(self, tube_tick: bool, cmd: Command) -> None:
         if tube_tick:
