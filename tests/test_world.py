@@ -126,15 +126,23 @@ def test_the_nearest_surfaces_are_those_of_every_distance_bit_for_bit(rig_config
 
 
 def test_block_normals_hand_out_one_calls_draws_across_small_blocks():
-    """The physics noise drawn a small block at a time (so that no tick draws 4 096 of them)
-    is, value for value, what one call draws."""
+    """The physics noise drawn a small block at a time, ahead between ticks (so that no
+    tick draws 4 096 of them), is, value for value, what one call draws; a read after a
+    top-up draws nothing."""
     import numpy as np
     from dualtip.plugins.sim.streams import BlockNormals
 
     normals = BlockNormals(np.random.default_rng(7))
     taken = []
-    for n in [10, 3] * (3 * BlockNormals.BLOCK // 13 + 1):
+    for n in [10, 3] * (6 * BlockNormals.BLOCK // 13 + 1):
         block, start = normals.span(n)
         taken.extend(block[start:start + n])
-    assert len(taken) > 3 * BlockNormals.BLOCK
+        if n == 3:
+            normals.top_up()
+            assert len(normals._block) - normals._next >= BlockNormals.AHEAD
+            drawn = normals._block
+            block, start = normals.span(10)
+            assert block is drawn, "the read found its normals drawn"
+            taken.extend(block[start:start + 10])
+    assert len(taken) > 6 * BlockNormals.BLOCK
     assert taken == np.random.default_rng(7).standard_normal(len(taken)).tolist()

@@ -111,7 +111,8 @@ class VirtualClock:
     Waiting steps the operator (and so the handle) and the world, so the simulation runs
     as fast as the computer allows. Between the two, the console commands the operator
     pressed in its step go to the world's scorer (``World.witness``): the operator reports
-    nothing else and holds nothing of the world.
+    nothing else and holds nothing of the world. Last, the world's noise is drawn ahead
+    (`BlockNormals.top_up`), so the next tick's read draws none.
     """
 
     realtime = False
@@ -131,3 +132,4 @@ class VirtualClock:
                 world.witness(*pressed)
             world.step(dt)
             self._t += dt
+        world.noise.top_up()  # the next tick's read finds its normals drawn

@@ -40,15 +40,18 @@ class BlockNormals:
     from ``rng`` directly once the first block is taken (it would draw past the block);
     the first block is taken on the first draw.
 
-    A block is drawn on the tick (the rig's ``read``) or in the world's step that runs out,
-    so it is kept small: ``BLOCK`` normals cost ≈ 6 µs to draw and list (one rig read takes
-    10 a tick, a world step 3), where 4 096 cost 90–250 µs — a 4 kHz tick's whole period
-    once every ≈ 300 ticks (issue 17). The per-normal cost is the same from 256 up.
+    The blocks are drawn between ticks (`top_up`, after the world's step, when fewer than
+    ``AHEAD`` are left), so the rig's read on the tick (10 a tick) finds its normals drawn:
+    a block of 4 096 drawn on the tick that ran out cost 90–250 µs, a 4 kHz tick's whole
+    period once every ≈ 300 ticks (issue 17). A block of ``BLOCK`` costs ≈ 2–3 µs.
     """
 
     __slots__ = ("_block", "_next", "_rng")
 
-    BLOCK = 256
+    BLOCK = 64
+    AHEAD = 32
+    """Normals left below which `top_up` draws a block (a tick takes 13: the read's 10,
+    the world's step's 3)."""
 
     def __init__(self, rng: np.random.Generator):
         self._rng = rng
@@ -56,13 +59,24 @@ class BlockNormals:
         self._next = 0
 
     def span(self, n: int) -> tuple[list[float], int]:
-        """The next ``n`` standard normal values as ``block[start:start + n]`` of the
-        returned ``(block, start)``, without copying them (the hot path indexes ``block``).
-        ``block`` is never changed afterwards: a new block is a new list."""
+        """The next ``n`` (≤ ``BLOCK``) standard normal values as ``block[start:start + n]``
+        of the returned ``(block, start)``, without copying them (the hot path indexes
+        ``block``). ``block`` is never changed afterwards: a new block is a new list."""
         start = self._next
         end = start + n
         if end > len(self._block):
-            self._block = self._block[start:] + self._rng.standard_normal(self.BLOCK).tolist()
+            self._draw()
             start, end = 0, n
         self._next = end
         return self._block, start
+
+    def top_up(self) -> None:
+        """Between ticks: draw the next block if fewer than ``AHEAD`` normals are left
+        (none before the first draw: the first block is taken by it)."""
+        if self._block and len(self._block) - self._next < self.AHEAD:
+            self._draw()
+
+    def _draw(self) -> None:
+        """The normals not yet handed out, then a new block of ``BLOCK``, as a new list."""
+        self._block = self._block[self._next:] + self._rng.standard_normal(self.BLOCK).tolist()
+        self._next = 0
