@@ -370,10 +370,6 @@ def _serve(conn, cores: set[int] | None = None) -> None:
     if cores is not None:
         with contextlib.suppress(OSError):
             os.sched_setaffinity(0, cores)
-    batch = getattr(os, "SCHED_BATCH", None)
-    if batch is not None:
-        with contextlib.suppress(OSError):
-            os.sched_setscheduler(0, batch, os.sched_param(0))
     from dualtip.supervisor.tick.threads import import_fits
 
     import_fits()
