@@ -172,6 +172,19 @@ def test_an_idle_without_time_left_puts_the_send_off_a_few_times_at_most():
         assert job.sent and taken(offload, job) == (3, 1)
 
 
+def test_a_job_not_yet_sent_is_late_not_computed_on_the_tick():
+    """With a helper, a job its idles put off is awaited like one being sent: computing it
+    on the tick that asks would hold that tick for the whole fit."""
+    from dualtip.supervisor.tick.offload import SEND_MARGIN
+
+    offload = Offload()
+    with offload.serving(helper=True):
+        job = offload.submit(divmod, 7, 2)
+        offload.idle(0.5 * SEND_MARGIN)  # no time left: put off
+        assert not offload.ready(job) and not job.done and offload.late == 1
+        assert taken(offload, job) == (3, 1) and job.sent
+
+
 def test_a_send_waits_for_room_in_the_helpers_socket():
     class Full:
         def poll(self, timeout):

@@ -143,11 +143,13 @@ class Offload:
     def ready(self, job: Job) -> bool:
         """On a tick the job is due (or after): whether its outcome can be used now — on a
         virtual clock always (computing it if need be), with a helper once it has arrived
-        (else the tick counts as ``late``). Then ``job.result()`` gives it."""
+        (else the tick counts as ``late``: also while it still waits to be sent, which an
+        idle short of time puts off — computing it here would hold the tick for the whole
+        fit, 8–25 ms for the calibration's). Then ``job.result()`` gives it."""
         if not job.done:
             self._collect()
         if not job.done:
-            if self.helper and (job.sent or self._sending(job)):
+            if self.helper:
                 self.late += 1
                 return False
             self._compute_through(job)
@@ -186,9 +188,6 @@ class Offload:
             queued.compute()
             if queued is job:
                 return
-
-    def _sending(self, job: Job) -> bool:
-        return self._partial is not None and self._partial[0] is job
 
     def _send(self, until: float) -> None:
         """Send the queued jobs to the helper: ``CHUNK`` bytes at most, until the wall clock
