@@ -34,7 +34,7 @@ def descent(z_noise: float, seed: int = 0, slope_error: float = 0.0) -> Approach
     gap = z - 40 * NM
     amplitude = response(gap) + rng.normal(0.0, 2 * NM, len(z))
     force = K_N * (1 + slope_error) * np.maximum(0.0, -gap) + rng.normal(0.0, 1e-9, len(z))
-    approach = Approach(free_force=0.0, capacity=16)
+    approach = Approach(free_force=0.0, block=16)
     for row in zip(z + rng.normal(0.0, z_noise, len(z)), amplitude, force, strict=True):
         approach.add(*row)
     return approach
@@ -157,3 +157,44 @@ def test_a_fitted_curve_knows_its_own_gap_errors():
     expected = np.sqrt(covariance[2, 2] + covariance[1, 1] - 2 * covariance[1, 2])
     assert 0.7 < difference / expected < 1.4
     assert AmplitudeCurve(curve.amplitudes, curve.gaps).gap_factor(amplitudes) is None
+
+
+def test_an_approach_stores_in_place_within_a_block_and_never_copies_a_full_one():
+    approach = Approach(free_force=1e-9, block=4)
+    first = approach._block
+    rows = [(1e-6 - k * 1e-9, 3e-7 - k * 1e-10, k * 1e-9) for k in range(10)]
+    for row in rows[:4]:
+        approach.add(*row)
+    assert approach._block is first and approach.capacity == 4, "within capacity: no new block"
+    for row in rows[4:]:
+        approach.add(*row)
+    assert approach._blocks[0] is first and approach.capacity == 12, "full blocks kept as they are"
+    assert np.array_equal(first, np.array(rows[:4]))
+    assert len(approach) == 10 and np.array_equal(approach.samples, np.array(rows))
+
+
+def test_a_pickled_approach_has_the_same_samples():
+    import pickle
+
+    approach = descent(12.5 * NM)
+    restored = pickle.loads(pickle.dumps(approach, protocol=5))
+    assert restored.free_force == approach.free_force
+    assert np.array_equal(restored.samples, approach.samples)
+    assert len(restored) == len(approach) > Approach.BLOCK
+
+
+@pytest.mark.parametrize("factor", [0.97, 1.0, 1.25])
+def test_a_scaled_curve_converts_as_a_curve_built_from_its_tables(factor):
+    curve = fit_approach(descent(0.0), high=0.85 * A0, stiffness=K_N)[1]
+    scaled = curve.scaled(factor)
+    built = AmplitudeCurve(curve.amplitudes, curve.gaps * factor)
+    gaps = np.linspace(-20 * NM, 300 * NM, 41)
+    assert np.array_equal(scaled.amplitude(gaps), built.amplitude(gaps))
+    assert scaled.touch_amplitude == built.touch_amplitude
+    assert np.array_equal(scaled.gap(curve.amplitudes), curve.gaps * factor)
+
+
+def test_a_curve_scaled_by_a_negative_factor_is_refused():
+    curve = fit_approach(descent(0.0), high=0.85 * A0, stiffness=K_N)[1]
+    with pytest.raises(ValueError, match="must not decrease"):
+        curve.scaled(-1.0)

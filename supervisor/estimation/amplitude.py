@@ -65,7 +65,7 @@ class AmplitudeCurve:
     gives the covariance of its gap errors at any amplitudes; a tabled curve has none.
     """
 
-    __slots__ = ("amplitudes", "coefficient_factor", "gaps", "knots", "samples")
+    __slots__ = ("_rising", "amplitudes", "coefficient_factor", "gaps", "knots", "samples")
 
     def __init__(self, amplitudes: np.ndarray, gaps: np.ndarray, samples: int = 0,
                  knots: np.ndarray | None = None, coefficient_factor: np.ndarray | None = None):
@@ -76,6 +76,9 @@ class AmplitudeCurve:
             raise ValueError("amplitudes must increase and gaps must not decrease")
         self.amplitudes, self.gaps, self.samples = amplitudes, gaps, samples
         self.knots, self.coefficient_factor = knots, coefficient_factor
+        self._rising = _rising(gaps, amplitudes)
+        """The table where the gap rises (`amplitude`'s inverse), built with the curve:
+        off the tick for a fitted one (a calibration's entry read it: ≈ 0.1 ms a call)."""
 
     @classmethod
     def fit(cls, gaps, amplitudes, *, high: float, intervals: int = INTERVALS) -> AmplitudeCurve:
@@ -132,14 +135,13 @@ class AmplitudeCurve:
 
     def amplitude(self, gap):
         """Amplitude (m) at ``gap`` (m): the smallest table amplitude reaching it."""
-        gaps, amplitudes = self.gaps, self.amplitudes
-        keep = np.concatenate([[True], np.diff(gaps) > 0])
-        result = np.interp(gap, gaps[keep], amplitudes[keep])
+        gaps, amplitudes = self._rising
+        result = np.interp(gap, gaps, amplitudes)
         return float(result) if np.ndim(result) == 0 else result
 
     def slope(self, amplitude: float) -> float:
         """``dA/dgap`` at ``amplitude`` (dimensionless), from the table's neighbours."""
-        k = int(np.clip(np.searchsorted(self.amplitudes, amplitude), 1, len(self.gaps) - 1))
+        k = min(max(int(np.searchsorted(self.amplitudes, amplitude)), 1), len(self.gaps) - 1)
         dg = self.gaps[k] - self.gaps[k - 1]
         return math.inf if dg <= 0 else float((self.amplitudes[k] - self.amplitudes[k - 1]) / dg)
 
@@ -149,10 +151,22 @@ class AmplitudeCurve:
         return self.amplitude(0.0)
 
     def scaled(self, factor: float) -> AmplitudeCurve:
-        """The curve with its gaps multiplied by ``factor`` (a corrected length scale)."""
+        """The curve with its gaps multiplied by ``factor`` (a corrected length scale).
+
+        Called on the tick that applies a calibration: for ``factor > 0`` the tables are
+        valid by construction (the amplitudes unchanged, the gaps still non-decreasing), so
+        they are not checked again (≈ 0.1 ms of that tick); any other factor is checked
+        (and refused) as a new curve is."""
         covariance = None if self.coefficient_factor is None else self.coefficient_factor * factor
-        return AmplitudeCurve(self.amplitudes, self.gaps * factor, self.samples, self.knots,
-                              covariance)
+        if not factor > 0.0:
+            return AmplitudeCurve(self.amplitudes, self.gaps * factor, self.samples,
+                                  self.knots, covariance)
+        curve = object.__new__(AmplitudeCurve)
+        gaps = self.gaps * factor
+        curve.amplitudes, curve.gaps, curve.samples = self.amplitudes, gaps, self.samples
+        curve.knots, curve.coefficient_factor = self.knots, covariance
+        curve._rising = _rising(gaps, self.amplitudes)
+        return curve
 
     def summary(self) -> dict:
         """What a run summary keeps of the curve: fitted range, touch amplitude, samples."""
@@ -165,47 +179,81 @@ class AmplitudeCurve:
                 f"gap {self.gaps[0]:.3g}–{self.gaps[-1]:.3g} m, {self.samples} samples)")
 
 
-class Approach:
-    """Samples ``(z, A, F)`` (m, m, N) of one descent, in growing preallocated arrays.
+def _rising(gaps: np.ndarray, amplitudes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(gaps, amplitudes)`` (m) where the gap rises: the first point and each one whose gap
+    exceeds the one before (the table `AmplitudeCurve.amplitude` interpolates)."""
+    rising = np.concatenate([[True], np.diff(gaps) > 0])
+    return gaps[rising], amplitudes[rising]
 
-    `add` is called every tick of the descent: three float stores, no allocation except
-    when the capacity doubles.
+
+class Approach:
+    """Samples ``(z, A, F)`` (m, m, N) of one descent, in preallocated blocks of ``block``
+    rows.
+
+    `add` is called every tick of the descent: three float stores into the current block;
+    a full block is never copied or grown — the next sample starts a new one (an
+    allocation of ``block`` rows, 24 KiB by default, once every ``block`` ticks). Growing
+    one array by doubling copied all the samples so far on the tick it doubled (a
+    9 000-sample descent: 0.2–0.4 ms, three times, at 4 kHz more than a period). The
+    blocks are joined only when the samples are read (`samples`, off the tick: the fit);
+    pickled (sent to the offload's helper) they go as the blocks, views of their own memory.
     """
 
-    __slots__ = ("_count", "_data", "free_force")
+    __slots__ = ("_block", "_blocks", "_count", "_row", "free_force")
 
-    def __init__(self, free_force: float = 0.0, capacity: int = 2048):
+    BLOCK = 1024
+    """Rows of a block (≈ 0.25 s of descent at 4 kHz)."""
+
+    def __init__(self, free_force: float = 0.0, block: int = BLOCK):
         self.free_force = free_force
-        self._data = np.empty((capacity, 3))
+        self._block = np.empty((block, 3))
+        self._blocks = [self._block]
+        self._row = 0
         self._count = 0
 
     def add(self, z: float, amplitude: float, force: float) -> None:
-        count = self._count
-        if count == len(self._data):
-            self._data = np.concatenate([self._data, np.empty_like(self._data)])
-        row = self._data[count]
-        row[0], row[1], row[2] = z, amplitude, force
-        self._count = count + 1
+        block, row = self._block, self._row
+        if row == len(block):
+            block = self._block = np.empty_like(block)
+            self._blocks.append(block)
+            row = 0
+        store = block[row]
+        store[0], store[1], store[2] = z, amplitude, force
+        self._row = row + 1
+        self._count += 1
 
     def __len__(self) -> int:
         return self._count
 
+    @property
+    def capacity(self) -> int:
+        """Samples the allocated blocks hold."""
+        return len(self._blocks) * len(self._block)
+
+    def _filled(self) -> list[np.ndarray]:
+        """The blocks, the last one cut to its samples (views)."""
+        return [*self._blocks[:-1], self._block[: self._row]]
+
     def __reduce__(self):
-        """Pickled with its samples only, not the spare capacity (sent to the offload's
-        helper: ≈ 0.24 MB rather than 0.39 MB for a 9 000-sample descent)."""
-        return _restored, (self.free_force, self.samples)
+        """Pickled with its samples only, block by block (no join, no spare capacity: the
+        offload's helper joins them, ≈ 0.22 MB for a 9 000-sample descent)."""
+        return _restored, (self.free_force, self._filled())
 
     @property
     def samples(self) -> np.ndarray:
-        """The samples so far, shape (k, 3): z, A, F (a view)."""
-        return self._data[: self._count]
+        """The samples so far, shape (k, 3): z, A, F (a view while they fit one block, else
+        a joined copy)."""
+        if len(self._blocks) == 1:
+            return self._block[: self._row]
+        return np.concatenate(self._filled())
 
 
-def _restored(free_force: float, samples: np.ndarray) -> Approach:
-    """An `Approach` holding ``samples`` (k, 3), as pickled."""
-    approach = Approach(free_force, capacity=max(len(samples), 1))
-    approach._data[: len(samples)] = samples
-    approach._count = len(samples)
+def _restored(free_force: float, blocks: list[np.ndarray]) -> Approach:
+    """An `Approach` holding ``blocks`` (each (k, 3)) joined, as pickled."""
+    samples = np.concatenate(blocks) if len(blocks) > 1 else np.array(blocks[0])
+    approach = Approach(free_force, block=max(len(samples), 1))
+    approach._block[: len(samples)] = samples
+    approach._row = approach._count = len(samples)
     return approach
 
 
