@@ -1,133 +1,168 @@
-"""The recorder's writer thread: the loop never waits on HDF5 while its ring has room, a
-write error reaches the loop, and nothing appended during a flush is lost.
+"""The recorder's writer process: the loop never waits on HDF5 while its ring has room, a
+write error reaches the loop, nothing appended while the process writes is lost, and the
+file is the one the loop's own thread would have written, row for row.
 
-A gate stands in for a slow disk: the writer's ``_open`` blocks on it until the test lets
-it through, so what the loop does meanwhile is decided by the test, not by the machine's
-speed. The joins' timeouts only turn a hang (the defect) into a failure.
+A stopped process (``SIGSTOP``) stands in for a slow disk: what the loop does meanwhile is
+decided by the test, not by the machine's speed. The deadlines only turn a hang (the
+defect) into a failure.
 """
 
 from __future__ import annotations
 
+import contextlib
+import os
+import signal
 import threading
+import time
 
+import h5py
 import numpy as np
 import pytest
-from dualtip.supervisor.records import hdf5
 from dualtip.supervisor.records.hdf5 import TICK_COLUMNS, Recorder, load
 from test_recording import FakeClock as Clock
 
 HANG_S = 30.0
 
 
-class Gate:
-    """Blocks the writer thread's file sessions until opened; the loop's are let through."""
-
-    def __init__(self, monkeypatch) -> None:
-        self.entered = threading.Event()
-        self.opened = threading.Event()
-        self.fail: OSError | None = None
-        real_open = hdf5.Recorder._open
-
-        def gated(recorder):
-            if threading.current_thread().name == "dualtip-recorder":
-                self.entered.set()
-                assert self.opened.wait(HANG_S), "the test never opened the gate"
-                if self.fail is not None:
-                    raise self.fail
-            return real_open(recorder)
-
-        monkeypatch.setattr(hdf5.Recorder, "_open", gated)
-
-
 def values(i: int) -> np.ndarray:
     return i + np.arange(len(TICK_COLUMNS)) / 100.0
 
 
-def on_thread(work) -> None:
-    """Run ``work`` on a thread and fail if it does not return (it waited on the writer)."""
-    worker = threading.Thread(target=work)
-    worker.start()
-    worker.join(HANG_S)
-    assert not worker.is_alive(), "the loop waited on the writer"
+@contextlib.contextmanager
+def stopped(rec: Recorder):
+    """The recorder's writer process stopped while the block runs."""
+    pid = rec._writer._process.pid
+    os.kill(pid, signal.SIGSTOP)
+    try:
+        yield pid
+    finally:
+        os.kill(pid, signal.SIGCONT)
 
 
-def test_the_loop_keeps_appending_while_the_writer_is_stuck_in_hdf5(tmp_path, monkeypatch):
-    gate, clock = Gate(monkeypatch), Clock()
+def test_the_loop_keeps_appending_while_the_writer_is_stopped(tmp_path):
+    clock = Clock()
     rec = Recorder(tmp_path / "r.h5", metadata={}, clock=clock, chunk_ticks=16,
                    buffer_ticks=16, background=True)
     state = rec.code("task1.alignI.explore")
-    rec.append_tick(values(0), state, state)
-    clock.now = 1.0
-    rec.maybe_flush()
-    assert gate.entered.wait(HANG_S)
-
-    def loop():
-        # the ring holds twice 16 + 16 ticks: all of these fit while the writer is stuck
-        for i in range(1, 64):
+    with stopped(rec):
+        # the ring holds twice 16 + 16 ticks: all of these fit while the writer is stopped
+        for i in range(64):
             rec.append_tick(values(i), state, state)
+            clock.now = i / 8
             rec.maybe_flush()
-
-    on_thread(loop)
-    assert (rec.ticks, rec.flushed_ticks, rec.waits) == (64, 0, 0)
-    gate.opened.set()
+        assert (rec.ticks, rec.flushed_ticks, rec.waits) == (64, 0, 0)
     rec.close({"ok": True})
     recording = load(tmp_path / "r.h5")
     np.testing.assert_array_equal(recording.ticks["t_s"], np.arange(64))
     assert recording.summary == {"ok": True}
 
 
-def test_a_full_ring_waits_for_the_writer_and_loses_no_tick(tmp_path, monkeypatch):
-    gate = Gate(monkeypatch)
-    rec = Recorder(tmp_path / "r.h5", metadata={}, chunk_ticks=8, buffer_ticks=8,
+@pytest.mark.parametrize("early_flush", [False, True])
+def test_a_full_ring_waits_for_the_writer_and_loses_no_tick(tmp_path, early_flush):
+    clock = Clock()
+    rec = Recorder(tmp_path / "r.h5", metadata={}, clock=clock, chunk_ticks=8, buffer_ticks=8,
                    background=True)
     state = rec.code("s")
     n = 8 * 4 + 8 * 5 + 3  # beyond the ring of 32: the loop must wait, then go on
+    pid = rec._writer._process.pid
+    os.kill(pid, signal.SIGSTOP)
+    if early_flush:  # a message asking for one tick is still out when the ring fills
+        rec.append_tick(values(0), state, state)
+        clock.now = 1.0
+        rec.maybe_flush()
 
-    def loop():
-        for i in range(n):
+    def go_on_once_waiting():
+        deadline = time.monotonic() + HANG_S
+        while rec.waits == 0 and time.monotonic() < deadline:
+            time.sleep(0.001)
+        os.kill(pid, signal.SIGCONT)
+
+    waker = threading.Thread(target=go_on_once_waiting)
+    waker.start()
+    try:
+        for i in range(rec.ticks, n):
             rec.append_tick(values(i), state, state)
-
-    worker = threading.Thread(target=loop)
-    worker.start()
-    assert gate.entered.wait(HANG_S)
-    gate.opened.set()
-    worker.join(HANG_S)
-    assert not worker.is_alive()
+    finally:
+        waker.join(HANG_S)
     assert rec.waits >= 1
     rec.close({})
     np.testing.assert_array_equal(load(tmp_path / "r.h5").ticks["t_s"], np.arange(n))
 
 
-def test_a_write_error_in_the_writer_reaches_the_loop(tmp_path, monkeypatch):
-    gate, clock = Gate(monkeypatch), Clock()
-    rec = Recorder(tmp_path / "r.h5", metadata={}, clock=clock, chunk_ticks=16,
-                   background=True)
+def test_a_write_error_in_the_writer_reaches_the_loop(tmp_path):
+    clock = Clock()
+    path = tmp_path / "r.h5"
+    rec = Recorder(path, metadata={}, clock=clock, chunk_ticks=16, background=True)
     state = rec.code("s")
     rec.append_tick(values(0), state, state)
+    path.unlink()  # the process's next session cannot open the file
     clock.now = 1.0
     rec.maybe_flush()
-    assert gate.entered.wait(HANG_S)
-    gate.fail = OSError(28, "No space left on device")
-    gate.opened.set()
-    with pytest.raises(OSError, match="No space left"):
+    with pytest.raises(OSError, match="No such file"):
         rec.close({})
     clock.now = 2.0
-    with pytest.raises(OSError, match="No space left"):
+    with pytest.raises(OSError, match="No such file"):
         rec.maybe_flush()
+    assert not rec._writer._process.is_alive()
 
 
-def test_events_appended_during_a_flush_are_kept(tmp_path, monkeypatch):
-    gate, clock = Gate(monkeypatch), Clock()
+def test_events_recorded_while_the_writer_is_stopped_are_kept(tmp_path):
+    clock = Clock()
     rec = Recorder(tmp_path / "r.h5", metadata={}, clock=clock, chunk_ticks=16,
                    background=True)
     state = rec.code("s")
     rec.event(0.0, "start", "initial", "task1.coarse.place")
     rec.append_tick(values(0), state, state)
-    clock.now = 1.0
-    rec.maybe_flush()
-    assert gate.entered.wait(HANG_S)  # the writer took the first event and is writing it
-    rec.event(0.5, "confirm", "task1.coarse.place", "task1.alignI.lower")
-    gate.opened.set()
+    with stopped(rec):
+        clock.now = 1.0
+        rec.maybe_flush()  # the first event is on its way
+        rec.event(0.5, "confirm", "task1.coarse.place", "task1.alignI.lower")
     rec.close({})
     events = load(tmp_path / "r.h5").events
     assert [e["event"] for e in events] == ["start", "confirm"]
+
+
+def record(path, background: bool) -> None:
+    """A run's worth of everything a recorder takes, flushed at fixed ticks."""
+    clock = Clock()
+    rec = Recorder(path, metadata={"seed": 7, "protocol": {"tasks": [1, 2]}}, clock=clock,
+                   chunk_ticks=16, buffer_ticks=400, background=background)
+    for i in range(300):
+        label = f"task{i // 50}.explore"
+        state, couplings = rec.code(label), rec.code("I:z" if i % 70 < 35 else "II:z")
+        rec.append_tick(values(i), state, couplings)
+        if i % 50 == 0:
+            rec.event(i * 1e-3, "next", "a", label)
+            rec.keyframe(i * 1e-3, {"task": i // 50, "sphere": [1.0, 2.0 + i]})
+        if i % 60 == 5:
+            rec.guide("I", i * 1e-3, np.full((i % 7 + 1, 3), i * 1e-9), np.ones(i % 7 + 1),
+                      {"radius_m": 2e-6, "estimator": "drifting"} if i % 120 else None)
+            rec.contact(i * 1e-3, i // 50, "II", i % 3, (1e-6, 2e-6, i * 1e-9))
+        if i % 23 == 0:
+            clock.now = float(i)
+            rec.maybe_flush()
+    rec.close({"ok": True, "ticks": 300})
+
+
+def datasets(path) -> dict:
+    found = {}
+    with h5py.File(path, "r") as f:
+        f.visititems(lambda name, item: found.__setitem__(name, item[()])
+                     if isinstance(item, h5py.Dataset) else None)
+        found["attrs"] = dict(f.attrs)
+    return found
+
+
+def test_the_writer_process_writes_the_file_the_loop_would(tmp_path):
+    record(tmp_path / "process.h5", background=True)
+    record(tmp_path / "thread.h5", background=False)
+    written, expected = datasets(tmp_path / "process.h5"), datasets(tmp_path / "thread.h5")
+    assert sorted(written) == sorted(expected)
+    assert len(written["ticks"]) == 300 and len(written["guides/tip"]) == 5
+    for name, value in expected.items():
+        if name == "attrs":
+            assert written[name].keys() == value.keys()
+            for key in value:
+                np.testing.assert_array_equal(written[name][key], value[key], err_msg=key)
+        else:
+            np.testing.assert_array_equal(written[name], value, err_msg=name)

@@ -176,18 +176,31 @@ class PacedClock:
             self.phases.append(phase.name)
 
     def watch_writer(self, recorder) -> None:
-        """Note when ``recorder``'s writer thread writes (``writes``): its Python holds the
-        interpreter's lock, which the loop then waits for (up to the switch interval)."""
-        write, now = recorder._write_upto, self._wall.now
+        """Note when the loop's thread works for ``recorder`` beyond the copy into its ring
+        (``writes``): each message to its writer process (taking its answers, pickling and
+        sending the new table rows), and each wait for the ring's room. The process's own
+        writes hold no lock of the loop's; what they take of the machine's cores shows as
+        preemption."""
+        post, now = recorder._post, self._wall.now
 
-        def timed(upto: int) -> None:
+        def timed(*args, **kwargs) -> bool:
             began = now()
             try:
-                write(upto)
+                return post(*args, **kwargs)
             finally:
                 self.writes.append((began, now()))
 
-        recorder._write_upto = timed
+        recorder._post = timed
+        wait = recorder._wait_for_room
+
+        def waited() -> None:
+            began = now()
+            try:
+                wait()
+            finally:
+                self.writes.append((began, now()))
+
+        recorder._wait_for_room = waited
 
     def _writing(self, n: int) -> np.ndarray:
         """Whether the writer wrote during each of the first ``n`` periods."""
@@ -445,7 +458,7 @@ def wall_clock(protocol: Path, rig: str, rate: float, seconds: float,
                viewing: _Viewing | None = None, record: Path | None = None) -> dict:
     """``Loop.run`` paced by the wall clock for ``seconds``: period error (µs), overruns;
     with ``viewing``, the view watching the run. With ``record`` the run is recorded there
-    as ``dualtip run --record`` records it (the writer thread flushing once a wall second);
+    as ``dualtip run --record`` records it (the writer process flushing once a wall second);
     ``recorder_waits`` counts the ticks that waited on the writer (its ring full)."""
     viewing = viewing or _Viewing(None)
     run = _prepare(protocol, rig, max_time=900.0)
@@ -455,7 +468,7 @@ def wall_clock(protocol: Path, rig: str, rate: float, seconds: float,
     if record is not None:
         from dualtip.supervisor.records.run_recorder import RunRecorder
 
-        recorder = RunRecorder(run, record, argv=["dualtip", "bench", "loop"])
+        recorder = RunRecorder(run, record, argv=["dualtip", "bench", "loop"], background=True)
     capacity = int(seconds * rate) + 16
     collections = _GcCount()
     clock = PacedClock(run.setup.clock, capacity, run.supervisor, collections)

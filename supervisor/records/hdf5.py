@@ -57,13 +57,18 @@ from __future__ import annotations
 import contextlib
 import json
 import math
+import multiprocessing
 import os
+import pickle
 import platform
+import select
+import struct
 import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from importlib import metadata as importlib_metadata
+from multiprocessing import shared_memory
 from pathlib import Path
 from typing import Any
 
@@ -195,11 +200,15 @@ class Recorder:
     row of ``/ticks_tail`` is ``n % chunk_ticks``. A slot is reused only once its tick is in
     a whole chunk on disk.
 
-    With ``background=True`` a writer thread does the flushing: :meth:`maybe_flush` and a
-    full buffer only wake it, and the loop waits on it only when the ring (twice
-    ``chunk_ticks + buffer_ticks``) is full, counted in :attr:`waits`. h5py releases the
-    GIL inside HDF5's dataset writes (the LZF compression included), so the loop keeps
-    ticking while a chunk is written. A write error in the writer (``OSError``) is raised
+    With ``background=True`` (a run on the wall clock) a writer *process* does the
+    flushing, so h5py never holds the loop's interpreter lock (a writer thread did, 0.3–4 ms
+    a call: longer than a 1 kHz period). The ring lives in shared memory; the loop's work
+    per tick stays the copy into it. :meth:`maybe_flush` and a full buffer send the process
+    a small message (how many ticks to write, the new labels, events, guides, keyframes and
+    contacts), without waiting: while the pipe has no room the message is put off to a later
+    call. The process writes exactly as :meth:`flush` does and answers how far the file
+    reaches; the loop waits on it only when the ring (twice ``chunk_ticks + buffer_ticks``)
+    is full, counted in :attr:`waits`. A write error in the process (``OSError``) is raised
     on the loop's next :meth:`append_tick` or :meth:`maybe_flush`; the file stays as after
     its last complete flush. Without it (the default) every flush runs on the caller's
     thread.
@@ -238,7 +247,13 @@ class Recorder:
         """Ticks beyond the last whole chunk on disk at which ``append_tick`` flushes."""
         held = 2 * self._spill if background else self._spill
         capacity = chunk_ticks * -(-held // chunk_ticks)
-        self._buffer = np.zeros(capacity, dtype=TICK_DTYPE)
+        self._shared: shared_memory.SharedMemory | None = None
+        if background:
+            self._shared = shared_memory.SharedMemory(create=True,
+                                                      size=capacity * TICK_DTYPE.itemsize)
+            self._buffer = np.ndarray(capacity, dtype=TICK_DTYPE, buffer=self._shared.buf)
+        else:
+            self._buffer = np.zeros(capacity, dtype=TICK_DTYPE)
         raw = self._buffer.view(np.uint8).reshape(capacity, TICK_DTYPE.itemsize)
         self._values = raw[:, _VALUES_OFFSET : _VALUES_OFFSET + 8 * _N_COLUMNS].view(np.float64)
         self._states = self._buffer["state"]
@@ -258,14 +273,19 @@ class Recorder:
         self._cache_bytes = max(_MIN_CHUNK_CACHE_BYTES, 2 * chunk_ticks * TICK_DTYPE.itemsize)
         self._closed = False
         self._lock = threading.Lock()
-        self._writer: _Writer | None = None
+        self._writer: _WriterProcess | None = None
+        self._labels_sent = 0
         self.waits = 0
-        """Times ``append_tick`` waited for the writer thread: its ring was full."""
+        """Times ``append_tick`` waited for the writer process: its ring was full."""
         self.row = np.zeros(_N_COLUMNS, dtype=np.float64)
-        self._create(metadata, force)
+        try:
+            self._create(metadata, force)
+        except BaseException:
+            self._release()
+            raise
         self._last_flush = clock()
         if background:
-            self._writer = _Writer(self)
+            self._writer = _WriterProcess(self)
 
     def __repr__(self) -> str:
         return f"Recorder({str(self.path)!r}, ticks={self.ticks}, flushed={self.flushed_ticks})"
@@ -301,11 +321,13 @@ class Recorder:
             if writer is None:
                 self.flush()
             else:
-                writer.raise_error()
-                writer.wake()
-                if waiting >= self._capacity:
+                if writer.pending == 0:
+                    self._post()
+                else:
+                    writer.collect(self)
+                if n - self._in_chunks >= self._capacity:
                     self.waits += 1
-                    writer.wait_for_room()
+                    self._wait_for_room()
         i = n % self._capacity
         self._values[i] = values
         self._states[i] = state
@@ -350,35 +372,88 @@ class Recorder:
         now = self._clock()
         if now - self._last_flush < self._flush_interval_s:
             return
-        writer = self._writer
-        if writer is None:
+        if self._writer is None:
             self.flush()
-        else:
-            writer.raise_error()
+        elif self._post():
             self._last_flush = now
-            writer.wake()
 
     def flush(self) -> None:
         """Write every tick appended so far, and the tables, to the file, closing it after
-        each step (see module docstring for the order and why). Safe from any thread."""
+        each step (see module docstring for the order and why). Without the writer process
+        safe from any thread; with it, from the loop's, and waits until it has written them."""
         if self._closed:
             raise RuntimeError(f"{self!r} is closed")
         self._last_flush = self._clock()
+        if self._writer is not None:
+            self._post(wait=True)
+            self._writer.drain(self)
+            return
         with self._lock:
             self._write_upto(self._appended)
 
     def close(self, summary: Mapping[str, Any]) -> None:
-        """Stop the writer, flush, move the last ticks into ``/ticks``, store the run
-        summary (JSON root attribute ``summary``) and finish."""
-        if self._writer is not None:
-            self._writer.stop()
+        """Flush, move the last ticks into ``/ticks``, store the run summary (JSON root
+        attribute ``summary``), stop the writer process and finish."""
+        writer = self._writer
+        if writer is not None:
+            try:
+                self._post(wait=True, summary=summary)
+                writer.drain(self)
+            finally:
+                writer.stop()
+                self._release()
+            self._closed = True
+            return
         self.flush()
         with self._lock:
-            if self._appended > self._in_chunks:
-                self._write_chunk(self._in_chunks, self._appended)
-            with self._open() as f:
-                f.attrs["summary"] = _to_json(summary)
+            self._finish(summary)
         self._closed = True
+
+    def abandon(self) -> None:
+        """Stop the writer process without writing more (a recording stopped by a write
+        error, or closed already)."""
+        if self._writer is not None:
+            self._writer.stop()
+            self._release()
+
+    def _finish(self, summary: Mapping[str, Any]) -> None:
+        """After the last flush: the last ticks into ``/ticks``, the summary."""
+        if self._in_tail > self._in_chunks:
+            self._write_chunk(self._in_chunks, self._in_tail)
+        with self._open() as f:
+            f.attrs["summary"] = _to_json(summary)
+
+    def _post(self, wait: bool = False, summary: Mapping[str, Any] | None = None) -> bool:
+        """Send the writer process what to write now (ticks up to the last appended, the
+        table rows since the last message; with ``summary``, the end). Without ``wait`` only
+        if its pipe has room: returns whether it was sent. Raises the process's error."""
+        writer = self._writer
+        writer.collect(self)
+        if not wait and not writer.room():
+            return False
+        labels = self._labels[self._labels_sent :]
+        writer.send((self._appended, labels, self._events, self._guides, self._keyframes,
+                     self._contacts, None if summary is None else dict(summary)))
+        self._labels_sent += len(labels)
+        self._events, self._guides, self._keyframes, self._contacts = [], [], [], []
+        return True
+
+    def _wait_for_room(self) -> None:
+        """Block until the writer process has freed a slot of the ring (or has failed):
+        one message asking for every tick appended frees all but the last chunk's."""
+        writer = self._writer
+        while self._appended - self._in_chunks >= self._capacity:
+            if writer.pending == 0:
+                self._post(wait=True)
+            writer.collect(self, block=True)
+
+    def _release(self) -> None:
+        """Give back the ring's shared memory (the writer process is done with it)."""
+        shared, self._shared = self._shared, None
+        if shared is not None:  # no view of it may outlive it
+            self._buffer = self._values = self._states = self._couplings = None
+            shared.close()
+            shared.unlink()
 
     def _write_upto(self, upto: int) -> None:
         """Ticks ``< upto`` to the file: tables, whole chunks, then the tail (the lock held)."""
@@ -505,62 +580,164 @@ class Recorder:
         del self._keyframes[: len(keyframes)]
         del self._contacts[: len(contacts)]
 
-class _Writer:
-    """The recorder's writer thread: flushes when woken, until stopped."""
+class _WriterProcess:
+    """The recorder's writer process (spawned: the loop's process may hold threads) and the
+    loop's end of its pipe: each message sent is answered once written, in order."""
 
     def __init__(self, recorder: Recorder) -> None:
-        self._recorder = recorder
-        self._woken = threading.Event()
-        self._room = threading.Condition()
-        self._stopping = False
+        context = multiprocessing.get_context("spawn")
+        here, there = context.Pipe()
+        spec = (str(recorder.path), recorder._chunk, recorder._capacity,
+                recorder._shared.name, recorder._cache_bytes)
+        self._process = context.Process(target=_serve_writes, args=(there, spec, other_cores()),
+                                        name="dualtip-recorder", daemon=True)
+        self._process.start()
+        there.close()
+        self._conn = here
+        self._poller = select.poll()
+        self._poller.register(here.fileno(), select.POLLOUT)
+        self._answers = select.poll()  # ≈ 1 µs a look; ``Connection.poll`` 20–55 µs
+        self._answers.register(here.fileno(), select.POLLIN)
+        self.pending = 0
+        """Messages sent and not yet answered."""
         self.error: Exception | None = None
-        self._cores = other_cores()
-        self._thread = threading.Thread(target=self._run, name="dualtip-recorder", daemon=True)
-        self._thread.start()
+        self.intervals: list[tuple[float, float]] = []
+        """``time.perf_counter`` times (s) the process spent writing, one per message."""
+        self._started()
 
-    def wake(self) -> None:
-        self._woken.set()
+    def _started(self) -> None:
+        """Wait for the process's first answer (its imports done, the file opened once):
+        before the loop starts, so that its start-up (≈ 0.5 s of CPU) does not compete with
+        the run's first second (measured: 138 of 320 overruns in ``bench loop``'s first
+        phase when it did). A process that did not start fails the first write."""
+        try:
+            if not self._conn.poll(HANG_S):
+                raise OSError("no answer")
+            answer = self._conn.recv_bytes()
+        except (EOFError, OSError) as exc:
+            self.error = OSError(f"the recorder's writer process did not start: {exc!r}")
+            return
+        if len(answer) > _ANSWER.size:
+            self.error = pickle.loads(answer[_ANSWER.size :])
+
+    def room(self) -> bool:
+        """Whether the pipe takes a message now."""
+        return bool(self._poller.poll(0))
+
+    def send(self, message: tuple) -> None:
+        self._conn.send(message)
+        self.pending += 1
+
+    def collect(self, recorder: Recorder, block: bool = False) -> None:
+        """Take the answers that arrived (with ``block``, at least one while any is due);
+        raise the process's error."""
+        self.raise_error()
+        conn = self._conn
+        while self.pending and (block or self._answers.poll(0)):
+            try:
+                answer = conn.recv_bytes()
+            except (EOFError, OSError) as exc:
+                self.error = OSError(f"the recorder's writer process ended: {exc!r}")
+                break
+            self.pending -= 1
+            block = False
+            in_chunks, in_tail, began, ended = _ANSWER.unpack_from(answer)
+            recorder._in_chunks, recorder._in_tail = in_chunks, in_tail
+            self.intervals.append((began, ended))
+            if len(answer) > _ANSWER.size:
+                self.error = pickle.loads(answer[_ANSWER.size :])
+        self.raise_error()
+
+    def drain(self, recorder: Recorder) -> None:
+        """Block until every message sent is answered."""
+        while self.pending:
+            self.collect(recorder, block=True)
 
     def raise_error(self) -> None:
         """Raise, on the caller's thread, the write error that stopped the writer."""
         if self.error is not None:
             raise self.error
 
-    def wait_for_room(self) -> None:
-        """Block until the writer has freed a slot of the ring (or has failed)."""
-        recorder = self._recorder
-        with self._room:
-            self._room.wait_for(lambda: self.error is not None
-                                or recorder._appended - recorder._in_chunks
-                                < recorder._capacity)
-        self.raise_error()
-
     def stop(self) -> None:
-        """Let the writer finish its flush and end; raise its error if it failed."""
-        self._stopping = True
-        self._woken.set()
-        self._thread.join()
-        self.raise_error()
+        """Close the pipe and let the process end (it ends on the pipe's end of file)."""
+        if self._conn.closed:
+            return
+        self._conn.close()
+        self._process.join(HANG_S)
+        if self._process.is_alive():
+            self._process.kill()
+            self._process.join()
 
-    def _run(self) -> None:
-        if self._cores is not None:  # off a pinned loop's core (``--realtime``)
-            with contextlib.suppress(OSError):
-                os.sched_setaffinity(0, self._cores)
-        recorder = self._recorder
-        while not self._stopping:
-            self._woken.wait()
-            self._woken.clear()
-            if self._stopping:
-                break
+
+_ANSWER = struct.Struct("<QQdd")
+"""The writer process's answer: ticks in whole chunks, ticks in the file, the write's start
+and end (``time.perf_counter``, s); a pickled exception follows if the write failed."""
+HANG_S = 30.0
+"""s the writer process is given to end once the pipe is closed."""
+
+
+def _serve_writes(conn, spec: tuple, cores: set[int] | None) -> None:
+    """The writer process: a :class:`Recorder` over the shared ring (``spec``: path, chunk
+    ticks, capacity, shared memory's name, chunk cache bytes) that writes what each message
+    asks and answers (`_ANSWER`, then the error if any); after an error it writes nothing
+    more."""
+    if cores is not None:  # off a pinned loop's core (``--realtime``)
+        with contextlib.suppress(OSError):
+            os.sched_setaffinity(0, cores)
+    path, chunk, capacity, name, cache_bytes = spec
+    shared = shared_memory.SharedMemory(name=name)
+    rec = Recorder.__new__(Recorder)
+    rec.path, rec._chunk, rec._capacity, rec._cache_bytes = Path(path), chunk, capacity, cache_bytes
+    rec._buffer = np.ndarray(capacity, dtype=TICK_DTYPE, buffer=shared.buf)
+    rec._in_chunks = rec._in_tail = rec._labels_on_disk = rec._points_on_disk = 0
+    rec._labels, rec._events, rec._guides, rec._keyframes, rec._contacts = [], [], [], [], []
+    error: Exception | None = None
+    try:
+        try:
+            with rec._open():  # warm: h5py's first open in a process is slower
+                pass
+        except Exception as exc:  # OSError: the run recorder degrades
+            error = exc
+        now = time.perf_counter()
+        conn.send_bytes(_ANSWER.pack(0, 0, now, now) + (b"" if error is None else
+                                                         _pickled(error)))
+        while True:
             try:
-                with recorder._lock:
-                    recorder._write_upto(recorder._appended)
-            except Exception as exc:  # OSError: the run recorder degrades; others are defects
-                self.error = exc
-            with self._room:
-                self._room.notify_all()
-            if self.error is not None:
+                upto, labels, events, guides, keyframes, contacts, summary = conn.recv()
+            except (EOFError, OSError):
                 return
+            began = time.perf_counter()
+            if error is None:
+                rec._labels += labels
+                rec._events += events
+                rec._guides += guides
+                rec._keyframes += keyframes
+                rec._contacts += contacts
+                try:
+                    rec._write_upto(upto)
+                    if summary is not None:
+                        rec._finish(summary)
+                except Exception as exc:  # OSError: the run recorder degrades
+                    error = exc
+            answer = _ANSWER.pack(rec._in_chunks, rec._in_tail, began, time.perf_counter())
+            if error is not None:
+                answer += _pickled(error)
+            try:
+                conn.send_bytes(answer)
+            except OSError:
+                return
+    finally:
+        rec._buffer = None
+        shared.close()
+
+
+def _pickled(error: Exception) -> bytes:
+    """``error`` as the writer process sends it (an ``OSError`` saying what it was, if it
+    cannot be pickled)."""
+    try:
+        return pickle.dumps(error)
+    except (pickle.PicklingError, TypeError, AttributeError):
+        return pickle.dumps(OSError(f"{type(error).__name__}: {error}"))
 
 
 def _growing(group: h5py.Group, name: str, dtype: Any, width: int | None = None) -> None:

@@ -94,7 +94,9 @@ class RunRecorder:
     """Records one prepared run into ``path`` (refuses an existing file unless ``force``)."""
 
     def __init__(self, run, path: str | Path, *, force: bool = False,
-                 argv: list[str] | None = None):
+                 argv: list[str] | None = None, background: bool | None = None):
+        """``background``: write through the recorder's writer process (default: when the
+        run's clock is the wall clock; on a virtual clock the loop's thread writes)."""
         # the supervisor, not the run: this recorder observes the loop, and the run holds its
         # evaluator (the simulator's truth)
         self.supervisor = run.supervisor
@@ -109,7 +111,9 @@ class RunRecorder:
         self._seen = (0, 0)
         """(fits, clamp reports) at the last keyframe."""
         self.recorder = Recorder(path, metadata=run_metadata(run, argv), force=force,
-                                 chunk_ticks=1024, background=True)
+                                 chunk_ticks=1024,
+                                 background=(getattr(run.setup.clock, "realtime", False)
+                                             if background is None else background))
         self.t = 0.0
         self.failure: str | None = None
         """Why the recording stopped early, or None."""
@@ -203,6 +207,7 @@ class RunRecorder:
                 self.recorder.close(summary)
             except OSError as exc:
                 self._stop(exc)
+        self.recorder.abandon()
 
 
 def _fit_dict(fit) -> dict[str, Any] | None:
