@@ -106,6 +106,8 @@ push:                      # push task: Tip I rolls the sphere along +x
   overtravel: 4            # past a target relative to others, seek the touch for 4 σ of the target
                            # (sphere 3's radius errors run 1.2-1.4 × its σ: 4 σ covers ≈ 3 true σ)
   overtravel_limit: 0.5 um # ... at most this far; no touch felt by then: outcome "untouched"
+  seek: 1                  # within 1 σ of such a target the screen asks to push slowly (push.seek):
+                           # an oblique touch's small step takes ≈ 0.2 s to feel, the sphere slides meanwhile
 
 survey:                    # stacking into a pocket: Tip I reads each support's top (= 2r on the substrate)
   speed: 10 um/s           # Tip I's moves between the tops (motorized stage, closed loop)

@@ -69,10 +69,20 @@ def pushed(spec: LeafSpec, run: RunContext):
     estimated spheres it meets, and the task's outcome is ``untouched``
     (``notes["push_untouched"]`` says how far it went). An absolute target is a point of the
     sample: the push stops there.
+
+    **The seek is slow.** Towards a relative target, the first window whose followed centre
+    is within ``push.seek`` of the target's σ of it (or past it) fires ``seek``, once: the
+    leaf ``seek`` asks the operator on the screen to push slowly, and its ``pushed`` is this
+    same check, carried on the task's context (``carried``), its windows and rolling levels
+    going on (bench pyramid --seed 1's 100034: a 0.61 nm step of a 61° oblique touch, felt
+    over ≈ 0.2 s, at 0.5 µm/s only after ≈ 190 nm of slide).
     Noted: ``push_distance`` (m, the displacement from the estimate at the start),
     ``push_touched`` (bool), ``push_past_target`` (m, how far past the target it ended).
     """
     task, scene = run.task, run.scene
+    carried = task.carried.get("pushed")
+    if spec.name == "seek" and carried is not None:
+        return carried
     sphere = task.task.sphere
     radius = scene.radius(sphere)
     height = task.notes.get("tip_height_I", run.config.alignment.h0)
@@ -89,9 +99,9 @@ def pushed(spec: LeafSpec, run: RunContext):
     """Sums of the centre estimates and amplitudes in the current window, their count."""
     follow = {"first": math.nan, "level": math.nan, "levels": 0, "low": 0}
     slide = {"first": math.nan, "level": math.nan, "levels": 0, "low": 0, "sum": 0.0, "n": 0}
-    bound = [math.nan]
-    """The x (m) where the push stops untouched: resolved at the first window (the target's σ
-    aged to then), once."""
+    bound = [math.nan, math.inf]
+    """The x (m) where the push stops untouched, and where it fires ``seek`` (inf: never, or
+    fired): resolved at the first window (the target's σ aged to then), once."""
 
     def check(reading: Reading, sig: Signals) -> str | None:
         amplitude = sig.amplitude
@@ -108,12 +118,19 @@ def pushed(spec: LeafSpec, run: RunContext):
         window[0], window[1], window[2] = 0.0, 0.0, 0
         if follow["first"] != follow["first"]:
             follow["first"] = slide["first"] = centre
-            bound[0] = goal + (min(config.overtravel * target_sigma(task.task, scene, sig.t),
-                                   config.overtravel_limit) if relative else 0.0)
+            if relative:
+                spread = target_sigma(task.task, scene, sig.t)
+                bound[0] = goal + min(config.overtravel * spread, config.overtravel_limit)
+                bound[1] = task.target[0] - config.seek * spread
+            else:
+                bound[0] = goal
         touched = _felt(follow, centre, mean, config.touch_drop) or _slid(
             slide, centre, mean, config.slide_drop)
         if not touched and centre < bound[0]:
-            return None
+            if centre < bound[1]:
+                return None
+            bound[1] = math.inf
+            return "seek"
         task.notes["push_distance"] = float(centre - start_x)
         task.notes["push_touched"] = touched
         task.notes["push_past_target"] = float(centre - task.target[0])
@@ -125,6 +142,7 @@ def pushed(spec: LeafSpec, run: RunContext):
         measurements.pushed(run, start_x, centre, sig.t, sigma, touched=touched)
         return "pushed"
 
+    task.carried["pushed"] = check
     return check
 
 

@@ -307,6 +307,9 @@ class Push(Model):
                               "spheres seeks the touch up to this many of the target's σ past "
                               "it (the scene estimate's σ propagated through the target)")
     overtravel_limit: Length = Field(0.5e-6, ge=0, description="the overtravel's cap, m")
+    seek: float = Field(1.0, ge=0, description="a push towards a target relative to other "
+                        "spheres enters ``push.seek`` (the screen asks to push slowly) once "
+                        "its followed centre is within this many of the target's σ of it")
 
 
 class Survey(Model):

@@ -36,7 +36,9 @@ class TaskContext:
     ``F0`` (N), the pull-off height ``z_PO`` (m), the transport spring ``k_z`` set from the
     residual force at pull-off when the task asks for a transport height (N/m, nan
     otherwise), the nanostage readback at grasp (m), and the vertical stop: the nanostage
-    z (m) at which placing found the force back at ``F0`` (nan until then).
+    z (m) at which placing found the force back at ``F0`` (nan until then). ``carried``:
+    a detector's check carried from one leaf into the next of the same task, by detector
+    name (the push's followed centre and rolling level from ``push`` into ``seek``).
     """
 
     index: int
@@ -61,6 +63,7 @@ class TaskContext:
     vertical_stop: float = math.nan
     outcome: str | None = None
     notes: dict[str, Any] = field(default_factory=dict)
+    carried: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass(slots=True)
