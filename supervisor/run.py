@@ -295,8 +295,9 @@ def summarise(run: Run) -> dict[str, Any]:
         if evaluator is not None:
             entry.update(evaluator.report(context))
         tasks.append(entry)
+    unfinished = [t for t in tasks if t["outcome"] in UNFINISHED]
     summary: dict[str, Any] = {
-        "ok": final == "done" and all(t["outcome"] not in UNFINISHED for t in tasks),
+        "ok": final == "done" and not unfinished,
         "final_state": final,
         "protocol": run.loaded.protocol.name,
         "seed": run.seed,
@@ -315,7 +316,6 @@ def summarise(run: Run) -> dict[str, Any]:
         summary["calibration"] = sup.run.calibration
     if sup.faults:
         summary["faults"] = [{"t_s": round(t, 6), "reason": why} for t, why in sup.faults]
-    unfinished = [t for t in tasks if t["outcome"] in UNFINISHED]
     if final == "fault":
         summary["fault"] = sup.fault_reason or "fault"
     ending = run.loop.ending
