@@ -601,8 +601,6 @@ class _WriterProcess:
         self.pending = 0
         """Messages sent and not yet answered."""
         self.error: Exception | None = None
-        self.intervals: list[tuple[float, float]] = []
-        """``time.perf_counter`` times (s) the process spent writing, one per message."""
         self._started()
 
     def _started(self) -> None:
@@ -641,9 +639,7 @@ class _WriterProcess:
                 break
             self.pending -= 1
             block = False
-            in_chunks, in_tail, began, ended = _ANSWER.unpack_from(answer)
-            recorder._in_chunks, recorder._in_tail = in_chunks, in_tail
-            self.intervals.append((began, ended))
+            recorder._in_chunks, recorder._in_tail = _ANSWER.unpack_from(answer)
             if len(answer) > _ANSWER.size:
                 self.error = pickle.loads(answer[_ANSWER.size :])
         self.raise_error()
@@ -669,9 +665,9 @@ class _WriterProcess:
             self._process.join()
 
 
-_ANSWER = struct.Struct("<QQdd")
-"""The writer process's answer: ticks in whole chunks, ticks in the file, the write's start
-and end (``time.perf_counter``, s); a pickled exception follows if the write failed."""
+_ANSWER = struct.Struct("<QQ")
+"""The writer process's answer: ticks in whole chunks, ticks in the file; a pickled
+exception follows if the write failed."""
 HANG_S = 30.0
 """s the writer process is given to end once the pipe is closed."""
 
@@ -698,15 +694,12 @@ def _serve_writes(conn, spec: tuple, cores: set[int] | None) -> None:
                 pass
         except Exception as exc:  # OSError: the run recorder degrades
             error = exc
-        now = time.perf_counter()
-        conn.send_bytes(_ANSWER.pack(0, 0, now, now) + (b"" if error is None else
-                                                         _pickled(error)))
+        conn.send_bytes(_ANSWER.pack(0, 0) + (b"" if error is None else _pickled(error)))
         while True:
             try:
                 upto, labels, events, guides, keyframes, contacts, summary = conn.recv()
             except (EOFError, OSError):
                 return
-            began = time.perf_counter()
             if error is None:
                 rec._labels += labels
                 rec._events += events
@@ -719,7 +712,7 @@ def _serve_writes(conn, spec: tuple, cores: set[int] | None) -> None:
                         rec._finish(summary)
                 except Exception as exc:  # OSError: the run recorder degrades
                     error = exc
-            answer = _ANSWER.pack(rec._in_chunks, rec._in_tail, began, time.perf_counter())
+            answer = _ANSWER.pack(rec._in_chunks, rec._in_tail)
             if error is not None:
                 answer += _pickled(error)
             try:

@@ -200,14 +200,17 @@ class RunRecorder:
         self.recorder.guide(tip, t, collector.points, collector.amplitudes, _fit_dict(fit))
 
     def close(self, summary: Mapping[str, Any]) -> None:
-        """Write the rest and the summary (with the failure, if the recording stopped)."""
-        if self.failure is None:
-            try:
-                self.recorder.keyframe(self.t, capture(self.supervisor, self._loop))
-                self.recorder.close(summary)
-            except OSError as exc:
-                self._stop(exc)
-        self.recorder.abandon()
+        """Write the rest and the summary (with the failure, if the recording stopped); the
+        writer process is stopped whatever happened."""
+        try:
+            if self.failure is None:
+                try:
+                    self.recorder.keyframe(self.t, capture(self.supervisor, self._loop))
+                    self.recorder.close(summary)
+                except OSError as exc:
+                    self._stop(exc)
+        finally:
+            self.recorder.abandon()
 
 
 def _fit_dict(fit) -> dict[str, Any] | None:
