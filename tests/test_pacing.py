@@ -7,7 +7,7 @@ import pytest
 from dualtip.supervisor.run import RunOptions, prepare
 from dualtip.supervisor.tick.loop import Loop
 from dualtip.supervisor.tick.pacing import (
-    FIFO_SHARE,
+    FIFO_REST,
     FIFO_SPIN,
     OTHER_SPIN,
     Pacing,
@@ -55,26 +55,38 @@ def paced(period: float, fifo: bool, tick: float, periods: int = 200,
     return clock, source, late
 
 
-@pytest.mark.parametrize(("rate", "spin"), [(1000, FIFO_SPIN), (4000, FIFO_SPIN),
-                                            (10_000, FIFO_SHARE * 100 * US)],
-                         ids=["1kHz", "4kHz", "10kHz"])
-def test_under_fifo_the_clock_sleeps_every_period_and_spins_at_most_its_share(rate, spin):
+@pytest.mark.parametrize("rate", [1000, 4000], ids=["1kHz", "4kHz"])
+def test_under_fifo_the_clock_sleeps_to_its_margin_every_period(rate):
     period = 1.0 / rate
-    clock, _source, late = paced(period, fifo=True, tick=20 * US)
-    assert clock.pacing.spin == pytest.approx(spin)
+    clock, source, late = paced(period, fifo=True, tick=20 * US)
+    assert clock.pacing.spin == pytest.approx(FIFO_SPIN)
     assert clock.sleeps == clock.waits == 200, "a sleep in every period: never spins through"
-    spun_per_period = clock.spin_s / clock.waits
-    assert spun_per_period <= FIFO_SHARE * period
-    assert spun_per_period == pytest.approx(spin - 20 * US, abs=2 * US), (
+    assert source.slept[1] == pytest.approx(period - 20 * US - FIFO_SPIN, abs=2 * US)
+    assert clock.spin_s / clock.waits == pytest.approx(FIFO_SPIN - 20 * US, abs=2 * US), (
         "woken 20 µs late, it spins the rest of its margin")
     assert all(0.0 <= x <= 1 * US for x in late), "on time to the spin's resolution"
 
 
-def test_under_fifo_at_4khz_the_kernel_keeps_more_than_rt_throttling_would_take():
+@pytest.mark.parametrize(("rate", "tick"), [(4000, 60 * US), (10_000, 20 * US)],
+                         ids=["4kHz-sim", "10kHz"])
+def test_under_fifo_a_period_shorter_than_tick_and_margin_still_rests(rate, tick):
+    """Where the margin does not fit after the tick, the clock sleeps its rest anyway: a
+    FIFO loop that spun through would be throttled 50 ms a second."""
+    period = 1.0 / rate
+    clock, source, late = paced(period, fifo=True, tick=tick)
+    assert clock.pacing.rest == pytest.approx(FIFO_REST * period)
+    assert clock.pacing.spin <= period - clock.pacing.rest
+    assert clock.sleeps == clock.waits == 200
+    assert source.slept[1:] == pytest.approx([FIFO_REST * period] * 199, abs=2 * US)
+    assert all(0.0 <= x <= 1 * US for x in late)
+
+
+def test_under_fifo_the_kernel_keeps_more_than_rt_throttling_would_take():
     period = 250 * US
-    clock, _source, _ = paced(period, fifo=True, tick=30 * US)
-    busy = 30 * US * clock.waits + clock.spin_s
-    assert busy / (period * clock.waits) < 0.5, "over half of each period asleep"
+    clock, source, _ = paced(period, fifo=True, tick=30 * US)
+    asleep = sum(source.slept) + source.overshoot * len(source.slept)
+    assert asleep / (period * clock.waits) >= FIFO_REST > 0.05, (
+        "asleep for more of each period than the 5 % the kernel keeps back")
 
 
 def test_under_other_the_clock_sleeps_to_its_margin_at_1khz():
@@ -107,15 +119,17 @@ def test_a_tick_that_ran_past_its_deadline_is_neither_slept_nor_spun_for():
 def test_the_report_says_what_the_clock_does():
     clock, _, _ = paced(250 * US, fifo=True, tick=20 * US, periods=3)
     report = clock.report()
-    assert report["policy"] == "SCHED_FIFO" and report["spin_us"] == pytest.approx(80.0)
+    assert report["policy"] == "SCHED_FIFO" and report["spin_us"] == pytest.approx(200.0)
+    assert report["rest_us"] == pytest.approx(25.0)
     assert (report["period_us"], report["waits"], report["sleeps"]) == (250.0, 3, 3)
-    assert report["describe"] == "SCHED_FIFO: sleeps to 80 µs before each deadline, then spins"
+    assert report["describe"] == ("SCHED_FIFO: sleeps to 200 µs before each deadline, at least "
+                                  "25 µs a period, then spins")
 
 
 def test_pace_reads_the_calling_threads_policy(monkeypatch):
     monkeypatch.setattr(os, "sched_getscheduler", lambda pid: os.SCHED_FIFO)
     assert thread_is_fifo()
-    assert WallClock().pace(1e-3) == Pacing(FIFO_SPIN, "SCHED_FIFO", 1e-3)
+    assert WallClock().pace(1e-3) == Pacing(FIFO_SPIN, "SCHED_FIFO", 1e-3, FIFO_REST * 1e-3)
     monkeypatch.delattr(os, "sched_getscheduler")
     assert not thread_is_fifo(), "unknowable: taken for an ordinary thread"
 

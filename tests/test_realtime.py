@@ -95,7 +95,7 @@ def test_bench_loop_reports_what_it_got(monkeypatch, capsys, permitted):
     assert bool(result["realtime"]["warnings"]) is not permitted
     clock = result["clock"]
     assert clock["policy"] == result["realtime"]["policy"], "paced for what was granted"
-    assert clock["spin_us"] == (80.0 if permitted else 300.0)
+    assert clock["spin_us"] == (200.0 if permitted else 300.0)
     assert clock["waits"] == 10 and clock["sleeps_each_period"]
     assert len(rests) == (1 if permitted else 0), (
         "under FIFO the wall-clock part waits a real-time period after the flat-out part")

@@ -2,18 +2,21 @@
 the scheduling the loop's thread was granted.
 
 A sleep returns late: under ``SCHED_OTHER`` by ≈ 70–120 µs on this machine class (the
-timer slack of 50 µs plus the wake-up), under ``SCHED_FIFO`` by ≈ 25 µs (p99 ≈ 70 µs; a
-real-time thread has no timer slack and preempts every ordinary one). So the clock sleeps to
-``spin`` before the deadline, then spins. ``Pacing.choose`` picks ``spin``:
+timer slack of 50 µs plus the wake-up), under ``SCHED_FIFO`` by ≈ 25 µs, but on a loaded
+VM by more than 80 µs in about 1 % of the sleeps (the hypervisor's wake-up). So the clock
+sleeps to ``spin`` before the deadline, then spins. ``Pacing.choose`` picks ``spin``:
 
 - ``SCHED_OTHER``: ``OTHER_SPIN`` (0.3 ms). At a period shorter than that (above 3.3 kHz) the
   loop never sleeps: it spins through every period, which keeps an ordinary process on its
   core better than a sleep would (a sleeping one is woken late, a busy one only preempted).
-- ``SCHED_FIFO``: ``FIFO_SPIN`` (80 µs, the p99 wake-up), at most ``FIFO_SHARE`` of the
-  period, so that each period the thread sleeps and leaves the core to the kernel: a
+- ``SCHED_FIFO``: ``FIFO_SPIN`` (0.2 ms), and at most the period less its ``rest``: a
   ``SCHED_FIFO`` thread that never sleeps is stopped for the rest of each second once it has
   used ``sched_rt_runtime_us`` (by default 950 ms) of it, a 50 ms stall — hundreds of
-  overruns a second at 4 kHz.
+  overruns a second at 4 kHz. So each period it sleeps at least ``rest`` (``FIFO_REST`` of
+  the period, twice the 5 % the kernel keeps back), even when that leaves less than
+  ``spin`` before the deadline; only a tick that leaves less than ``rest`` sleeps not at all.
+  On the loaded VM of benchmarks/README, a margin of 80 µs left the 4 kHz null rig's period
+  p99 at 63–86 µs, one of 200 µs at 2–37 µs.
 
 ``WallClock`` counts what it did (``waits``, ``sleeps``, ``spin_s``), so a run can report
 how it paced (``describe``).
@@ -26,25 +29,29 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
-__all__ = ["FIFO_SHARE", "FIFO_SPIN", "OTHER_SPIN", "RESET_ON_FORK", "Pacing", "WallClock",
+__all__ = ["FIFO_REST", "FIFO_SPIN", "OTHER_SPIN", "RESET_ON_FORK", "Pacing", "WallClock",
            "describe_report", "thread_is_fifo"]
 
 OTHER_SPIN = 0.3e-3
 """s spun before each deadline under ``SCHED_OTHER`` (a sleep's overshoot there ≈ 0.1–0.2 ms)."""
-FIFO_SPIN = 80e-6
-"""s spun before each deadline under ``SCHED_FIFO`` (the p99 of its wake-up's lateness)."""
-FIFO_SHARE = 0.4
-"""Largest fraction of the period spun under ``SCHED_FIFO``."""
+FIFO_SPIN = 200e-6
+"""s spun before each deadline under ``SCHED_FIFO`` (beyond the lateness of its wake-ups on a
+loaded VM: module docstring)."""
+FIFO_REST = 0.1
+"""Least fraction of each period a ``SCHED_FIFO`` loop sleeps (the kernel's RT throttling
+keeps back 5 % of each second)."""
 
 
 @dataclass(frozen=True, slots=True)
 class Pacing:
-    """How a ``WallClock`` waits: sleep until ``spin`` s before the deadline, then spin;
-    ``policy`` is the scheduling it was chosen for and ``period`` the loop's (s)."""
+    """How a ``WallClock`` waits: sleep until ``spin`` s before the deadline, but at least
+    ``rest`` s where that much is left, then spin; ``policy`` is the scheduling it was
+    chosen for and ``period`` the loop's (s)."""
 
     spin: float
     policy: str
     period: float | None = None
+    rest: float = 0.0
 
     @classmethod
     def choose(cls, period: float | None, fifo: bool) -> Pacing:
@@ -52,22 +59,34 @@ class Pacing:
         (``fifo``) or is not ``SCHED_FIFO`` (module docstring)."""
         if not fifo:
             return cls(OTHER_SPIN, "SCHED_OTHER", period)
-        spin = FIFO_SPIN if period is None else min(FIFO_SPIN, FIFO_SHARE * period)
-        return cls(spin, "SCHED_FIFO", period)
+        if period is None:
+            return cls(FIFO_SPIN, "SCHED_FIFO")
+        rest = FIFO_REST * period
+        return cls(min(FIFO_SPIN, period - rest), "SCHED_FIFO", period, rest)
 
     @property
     def sleeps(self) -> bool:
         """Whether a period leaves room to sleep (a tick of no cost sleeps every period)."""
-        return self.period is None or self.period > self.spin
+        return self.period is None or self.rest > 0.0 or self.period > self.spin
+
+    def nap(self, remaining: float) -> float:
+        """s to sleep with ``remaining`` s left before the deadline (0: spin only)."""
+        nap = remaining - self.spin
+        if nap < self.rest:
+            return self.rest if remaining > self.rest else 0.0
+        return nap
 
     def describe(self) -> str:
         if not self.sleeps:
             return (f"{self.policy}: spins through each {self.period * 1e6:g} µs period "
                     f"(spin margin {self.spin * 1e6:g} µs)")
-        return f"{self.policy}: sleeps to {self.spin * 1e6:g} µs before each deadline, then spins"
+        rest = f", at least {self.rest * 1e6:g} µs a period" if self.rest > 0.0 else ""
+        return (f"{self.policy}: sleeps to {self.spin * 1e6:g} µs before each deadline{rest}, "
+                "then spins")
 
     def as_dict(self) -> dict:
         return {"policy": self.policy, "spin_us": round(self.spin * 1e6, 3),
+                "rest_us": round(self.rest * 1e6, 3),
                 "period_us": None if self.period is None else round(self.period * 1e6, 3),
                 "sleeps_each_period": self.sleeps, "describe": self.describe()}
 
@@ -130,10 +149,9 @@ class WallClock:
     def wait_until(self, t: float) -> None:
         clock, target = self._time, t + self._start
         self.waits += 1
-        remaining = target - clock()
-        spin = self.pacing.spin
-        if remaining > spin:
-            self._sleep(remaining - spin)
+        nap = self.pacing.nap(target - clock())
+        if nap > 0.0:
+            self._sleep(nap)
             self.sleeps += 1
         began = clock()
         now = began
