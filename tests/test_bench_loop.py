@@ -102,6 +102,21 @@ def test_bench_loop_record_records_every_wall_clock_tick(tmp_path):
     assert len(ticks["t_s"]) == 200 and set(ticks["state"]) == {NULL_PHASES[0]}
 
 
+def test_bench_loop_record_closes_the_recording_when_the_run_raises(tmp_path, monkeypatch):
+    from dualtip.supervisor.bench.loop import _protocol, wall_clock
+    from dualtip.supervisor.records.hdf5 import load
+    from dualtip.supervisor.tick.loop import Loop
+
+    def broken(loop):
+        raise RuntimeError("the loop broke")
+
+    monkeypatch.setattr(Loop, "run", broken)
+    path = tmp_path / "loop.h5"
+    with pytest.raises(RuntimeError, match="the loop broke"):
+        wall_clock(_protocol(tmp_path, 1000.0), "null", 1000.0, 0.2, record=path)
+    assert load(path).summary == {"bench": "loop"}  # closed: the writer process wrote it
+
+
 def test_paced_clock_blames_each_overrun_and_late_tick_on_its_cause():
     """Five 1 ms periods: a collection makes tick 1 overrun, the writer's write makes tick
     3 start late (tick 4 then catches up), a phase entry makes tick 4 overrun."""

@@ -177,30 +177,23 @@ class PacedClock:
 
     def watch_writer(self, recorder) -> None:
         """Note when the loop's thread works for ``recorder`` beyond the copy into its ring
-        (``writes``): each message to its writer process (taking its answers, pickling and
-        sending the new table rows), and each wait for the ring's room. The process's own
-        writes hold no lock of the loop's; what they take of the machine's cores shows as
-        preemption."""
-        post, now = recorder._post, self._wall.now
+        (``writes``): each time it takes the writer process's answers, each send (pickling
+        and sending table rows, asking for a write: between ticks, ``Recorder.idle``), and
+        each wait for the ring's room. The process's own writes hold no lock of the loop's;
+        what they take of the machine's cores shows as preemption."""
+        now = self._wall.now
 
-        def timed(*args, **kwargs) -> bool:
-            began = now()
-            try:
-                return post(*args, **kwargs)
-            finally:
-                self.writes.append((began, now()))
+        def timing(work):
+            def timed(*args, **kwargs):
+                began = now()
+                try:
+                    return work(*args, **kwargs)
+                finally:
+                    self.writes.append((began, now()))
+            return timed
 
-        recorder._post = timed
-        wait = recorder._wait_for_room
-
-        def waited() -> None:
-            began = now()
-            try:
-                wait()
-            finally:
-                self.writes.append((began, now()))
-
-        recorder._wait_for_room = waited
+        for name in ("_answers", "_serve", "_wait_for_room"):
+            setattr(recorder, name, timing(getattr(recorder, name)))
 
     def _writing(self, n: int) -> np.ndarray:
         """Whether the writer wrote during each of the first ``n`` periods."""
@@ -477,11 +470,14 @@ def wall_clock(protocol: Path, rig: str, rate: float, seconds: float,
         clock.watch_writer(recorder.recorder)
     run.loop.max_time = seconds
     run.loop.max_overruns = sys.maxsize  # measure the whole run: count overruns, never fault
-    with collections, viewing.watch(run):
-        stats = run.loop.run()
+    try:
+        with collections, viewing.watch(run):
+            stats = run.loop.run()
+    finally:
+        if recorder is not None:
+            recorder.close({"bench": "loop"})
     recorded = {}
     if recorder is not None:
-        recorder.close({"bench": "loop"})
         recorded = {"recorded_ticks": recorder.recorder.flushed_ticks,
                     "recorder_waits": recorder.recorder.waits,
                     "recording_failure": recorder.failure}

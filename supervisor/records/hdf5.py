@@ -55,6 +55,7 @@ non-scalars) and the run summary as the JSON root attribute ``summary``.
 from __future__ import annotations
 
 import contextlib
+import io
 import json
 import math
 import multiprocessing
@@ -239,27 +240,55 @@ class Recorder:
         clashes = _RESERVED_ATTRS.intersection(metadata)
         if clashes:
             raise ValueError(f"metadata keys {sorted(clashes)} are reserved by the recorder")
-        self.path = Path(path)
         self._clock = clock
         self._flush_interval_s = float(flush_interval_s)
-        self._chunk = chunk_ticks
         self._spill = chunk_ticks + waiting
         """Ticks beyond the last whole chunk on disk at which ``append_tick`` flushes."""
         held = 2 * self._spill if background else self._spill
         capacity = chunk_ticks * -(-held // chunk_ticks)
         self._shared: shared_memory.SharedMemory | None = None
+        self._writer: _WriterProcess | None = None
         if background:
             self._shared = shared_memory.SharedMemory(create=True,
                                                       size=capacity * TICK_DTYPE.itemsize)
-            self._buffer = np.ndarray(capacity, dtype=TICK_DTYPE, buffer=self._shared.buf)
-        else:
-            self._buffer = np.zeros(capacity, dtype=TICK_DTYPE)
-        raw = self._buffer.view(np.uint8).reshape(capacity, TICK_DTYPE.itemsize)
+        try:
+            buffer = (np.zeros(capacity, dtype=TICK_DTYPE) if self._shared is None else
+                      np.ndarray(capacity, dtype=TICK_DTYPE, buffer=self._shared.buf))
+            self._init_writing(Path(path), chunk_ticks, buffer,
+                               max(_MIN_CHUNK_CACHE_BYTES, 2 * chunk_ticks * TICK_DTYPE.itemsize))
+            self._appended = 0  # ticks appended (the loop's count)
+            self._labels_sent = 0
+            self._piece: list[bytes] = []
+            """Table rows pickled for the writer process and not yet sent (``_serve``)."""
+            self._piece_rows = [0] * len(_TABLES)
+            """How many rows of each of ``_tables()`` the piece holds (from their front)."""
+            self._piece_bytes = 0
+            self._deferred = 0
+            self._timer = time.perf_counter
+            """s: what ``idle`` budgets its sends by."""
+            self.waits = 0
+            """Times ``append_tick`` waited for the writer process: its ring was full."""
+            self.row = np.zeros(_N_COLUMNS, dtype=np.float64)
+            self._create(metadata, force)
+            self._last_flush = clock()
+            if background:
+                self._writer = _WriterProcess(self)
+        except BaseException:
+            self._release()
+            raise
+
+    def _init_writing(self, path: Path, chunk_ticks: int, buffer: np.ndarray,
+                      cache_bytes: int) -> None:
+        """What writing the file needs, on both sides: this recorder's, and the writer
+        process's (``_writing``) over the same ring ``buffer``."""
+        self.path = path
+        self._chunk = chunk_ticks
+        self._capacity = len(buffer)
+        self._buffer = buffer
+        raw = buffer.view(np.uint8).reshape(len(buffer), TICK_DTYPE.itemsize)
         self._values = raw[:, _VALUES_OFFSET : _VALUES_OFFSET + 8 * _N_COLUMNS].view(np.float64)
-        self._states = self._buffer["state"]
-        self._couplings = self._buffer["couplings"]
-        self._capacity = capacity
-        self._appended = 0  # ticks appended (the loop's count)
+        self._states = buffer["state"]
+        self._couplings = buffer["couplings"]
         self._in_chunks = 0  # ticks in whole chunks of /ticks (the writer's count)
         self._in_tail = 0  # ticks in the file: whole chunks, then /ticks_tail
         self._labels: list[str] = []
@@ -270,22 +299,18 @@ class Recorder:
         self._keyframes: list[tuple[float, Any]] = []
         self._contacts: list[tuple[float, int, str, int, tuple[float, float, float]]] = []
         self._points_on_disk = 0
-        self._cache_bytes = max(_MIN_CHUNK_CACHE_BYTES, 2 * chunk_ticks * TICK_DTYPE.itemsize)
+        self._cache_bytes = cache_bytes
         self._closed = False
         self._lock = threading.Lock()
-        self._writer: _WriterProcess | None = None
-        self._labels_sent = 0
-        self.waits = 0
-        """Times ``append_tick`` waited for the writer process: its ring was full."""
-        self.row = np.zeros(_N_COLUMNS, dtype=np.float64)
-        try:
-            self._create(metadata, force)
-        except BaseException:
-            self._release()
-            raise
-        self._last_flush = clock()
-        if background:
-            self._writer = _WriterProcess(self)
+
+    @classmethod
+    def _writing(cls, path: Path, chunk_ticks: int, buffer: np.ndarray,
+                 cache_bytes: int) -> Recorder:
+        """The writer process's recorder: it writes ``buffer``'s ticks and the tables it is
+        sent, as the loop's own would (``_write_upto``, ``_finish``); it appends nothing."""
+        recorder = cls.__new__(cls)
+        recorder._init_writing(path, chunk_ticks, buffer, cache_bytes)
+        return recorder
 
     def __repr__(self) -> str:
         return f"Recorder({str(self.path)!r}, ticks={self.ticks}, flushed={self.flushed_ticks})"
@@ -322,7 +347,7 @@ class Recorder:
                 self.flush()
             else:
                 if writer.pending == 0:
-                    self._post()
+                    self._serve(math.inf)
                 else:
                     writer.collect(self)
                 if n - self._in_chunks >= self._capacity:
@@ -366,16 +391,47 @@ class Recorder:
         self._contacts.append((float(t_s), int(task), str(tip), int(index),
                                (float(point[0]), float(point[1]), float(point[2]))))
 
+    @property
+    def background(self) -> bool:
+        """Whether a writer process writes the file (then ``idle`` sends it its work)."""
+        return self._writer is not None
+
     def maybe_flush(self) -> None:
-        """Flush (or wake the writer) if ``flush_interval_s`` of the clock has passed since
-        the last flush."""
+        """Flush (or send the writer everything at once, if its pipe has room) if
+        ``flush_interval_s`` of the clock has passed since the last flush."""
         now = self._clock()
         if now - self._last_flush < self._flush_interval_s:
             return
         if self._writer is None:
             self.flush()
-        elif self._post():
+            return
+        self._writer.collect(self)
+        if self._serve(math.inf):
             self._last_flush = now
+
+    def idle(self, spare: float = math.inf) -> None:
+        """Between ticks, ``spare`` s before the next deadline: with the writer process, take
+        its answers, and once ``flush_interval_s`` has passed send it the table rows since
+        the last message, pickled one by one, in pieces of about ``PIECE_BYTES``, then what
+        to write (the ticks appended so far) — each step only while the timer is
+        ``spare − IDLE_MARGIN`` s short of now (none left: put off, up to ``MAX_DEFER`` idles
+        in a row, then one step). What is not sent waits for the next idle; ``flush`` and
+        ``close`` send it all. Without the process it does nothing (``maybe_flush`` flushes
+        on the loop's thread)."""
+        writer = self._writer
+        if writer is None:
+            return
+        if writer.pending and writer.answered():
+            self._answers()
+        if not self._piece and self._clock() - self._last_flush < self._flush_interval_s:
+            return
+        forced = self._deferred >= MAX_DEFER
+        if spare <= IDLE_MARGIN and not forced:
+            self._deferred += 1
+            return
+        self._deferred = 0
+        if self._serve(self._timer() + (spare - IDLE_MARGIN), least=forced):
+            self._last_flush = self._clock()
 
     def flush(self) -> None:
         """Write every tick appended so far, and the tables, to the file, closing it after
@@ -385,7 +441,8 @@ class Recorder:
             raise RuntimeError(f"{self!r} is closed")
         self._last_flush = self._clock()
         if self._writer is not None:
-            self._post(wait=True)
+            self._writer.collect(self)
+            self._serve(math.inf, wait=True)
             self._writer.drain(self)
             return
         with self._lock:
@@ -397,7 +454,8 @@ class Recorder:
         writer = self._writer
         if writer is not None:
             try:
-                self._post(wait=True, summary=summary)
+                writer.collect(self)
+                self._serve(math.inf, wait=True, summary=summary)
                 writer.drain(self)
             finally:
                 writer.stop()
@@ -423,20 +481,68 @@ class Recorder:
         with self._open() as f:
             f.attrs["summary"] = _to_json(summary)
 
-    def _post(self, wait: bool = False, summary: Mapping[str, Any] | None = None) -> bool:
-        """Send the writer process what to write now (ticks up to the last appended, the
-        table rows since the last message; with ``summary``, the end). Without ``wait`` only
-        if its pipe has room: returns whether it was sent. Raises the process's error."""
+    def _tables(self) -> tuple[list, ...]:
+        """The rows still to send, in ``_TABLES`` order (the labels from ``_labels_sent``)."""
+        return (self._labels, self._events, self._guides, self._keyframes, self._contacts)
+
+    def _answers(self) -> None:
+        """Take the writer process's answers that arrived; raise its error."""
+        self._writer.collect(self)
+
+    def _serve(self, until: float, wait: bool = False,
+               summary: Mapping[str, Any] | None = None, least: bool = True) -> bool:
+        """Send the writer process the table rows since the last message, pickled one by one
+        into pieces while the timer is before ``until``, then, once every row is sent, what
+        to write now (ticks up to the last appended; with ``summary``, the end); ``least``:
+        at least one step (a row pickled, the piece sent) whatever the timer says. Without
+        ``wait`` only while its pipe has room. Returns whether the write was asked for;
+        raises the process's error (its answers are taken by the caller)."""
         writer = self._writer
-        writer.collect(self)
-        if not wait and not writer.room():
-            return False
-        labels = self._labels[self._labels_sent :]
-        writer.send((self._appended, labels, self._events, self._guides, self._keyframes,
-                     self._contacts, None if summary is None else dict(summary)))
-        self._labels_sent += len(labels)
-        self._events, self._guides, self._keyframes, self._contacts = [], [], [], []
+        writer.raise_error()
+        while True:
+            if not wait and not writer.room():
+                return False
+            complete = self._fill(until, least)
+            if complete and summary is not None:
+                self._piece.append(pickle.dumps((_SUMMARY, dict(summary)), _PROTOCOL))
+            if complete or self._piece_bytes >= PIECE_BYTES:
+                if not least and self._timer() >= until:
+                    return False  # sent at the next call
+                self._send_piece(self._appended if complete else -1)
+                if complete:
+                    return True
+            least = False
+            if self._timer() >= until:
+                return False
+
+    def _fill(self, until: float, least: bool) -> bool:
+        """Pickle the next rows into the piece until every row is in (returns True), the
+        piece reaches ``PIECE_BYTES`` or the timer ``until`` (with ``least``, after one row
+        at least)."""
+        piece, counts, timer = self._piece, self._piece_rows, self._timer
+        for table, rows in enumerate(self._tables()):
+            i = counts[table] + (self._labels_sent if table == 0 else 0)
+            while i < len(rows):
+                if not least and (self._piece_bytes >= PIECE_BYTES or timer() >= until):
+                    return False
+                least = False
+                row = pickle.dumps((table, rows[i]), _PROTOCOL)
+                piece.append(row)
+                self._piece_bytes += len(row)
+                counts[table] += 1
+                i += 1
         return True
+
+    def _send_piece(self, upto: int) -> None:
+        """Send the piece (``upto`` ≥ 0: then write the ticks before it) and forget its rows."""
+        self._writer.send_bytes(_REQUEST.pack(upto) + b"".join(self._piece))
+        counts = self._piece_rows
+        self._labels_sent += counts[0]
+        for rows, count in zip(self._tables()[1:], counts[1:], strict=True):
+            del rows[:count]
+        self._piece.clear()
+        self._piece_rows = [0] * len(_TABLES)
+        self._piece_bytes = 0
 
     def _wait_for_room(self) -> None:
         """Block until the writer process has freed a slot of the ring (or has failed):
@@ -444,7 +550,7 @@ class Recorder:
         writer = self._writer
         while self._appended - self._in_chunks >= self._capacity:
             if writer.pending == 0:
-                self._post(wait=True)
+                self._serve(math.inf, wait=True)
             writer.collect(self, block=True)
 
     def _release(self) -> None:
@@ -587,8 +693,8 @@ class _WriterProcess:
     def __init__(self, recorder: Recorder) -> None:
         context = multiprocessing.get_context("spawn")
         here, there = context.Pipe()
-        spec = (str(recorder.path), recorder._chunk, recorder._capacity,
-                recorder._shared.name, recorder._cache_bytes)
+        spec = (str(recorder.path), recorder._chunk, recorder._shared.name,
+                recorder._cache_bytes)
         self._process = context.Process(target=_serve_writes, args=(there, spec, other_cores()),
                                         name="dualtip-recorder", daemon=True)
         self._process.start()
@@ -622,8 +728,12 @@ class _WriterProcess:
         """Whether the pipe takes a message now."""
         return bool(self._poller.poll(0))
 
-    def send(self, message: tuple) -> None:
-        self._conn.send(message)
+    def answered(self) -> bool:
+        """Whether an answer waits to be taken (≈ 1 µs)."""
+        return bool(self._answers.poll(0))
+
+    def send_bytes(self, message: bytes) -> None:
+        self._conn.send_bytes(message)
         self.pending += 1
 
     def collect(self, recorder: Recorder, block: bool = False) -> None:
@@ -665,6 +775,21 @@ class _WriterProcess:
             self._process.join()
 
 
+_REQUEST = struct.Struct("<q")
+"""A message's head: how many ticks the writer process is to have in the file once it has
+taken the message's table rows (−1: none yet, more rows follow); pickled ``(table, row)``
+pairs follow (``_TABLES`` indices, ``_SUMMARY`` for the run summary)."""
+_TABLES = ("labels", "events", "guides", "keyframes", "contacts")
+_SUMMARY = len(_TABLES)
+_PROTOCOL = pickle.HIGHEST_PROTOCOL
+IDLE_MARGIN = 150e-6
+"""s of the time left before the next deadline that ``Recorder.idle`` leaves unused: the
+simulator's step, the clock's wake-up, the collector, and the last row's pickling and the
+piece's send, which may overrun the budget (a few to ≈ 130 µs, cold, on this machine class)."""
+MAX_DEFER = 8
+"""Idles in a row that may put the sends off for want of time (then one row is sent)."""
+PIECE_BYTES = 32 * 1024
+"""Bytes of pickled rows after which a piece is sent (it fits the pipe's buffer)."""
 _ANSWER = struct.Struct("<QQ")
 """The writer process's answer: ticks in whole chunks, ticks in the file; a pickled
 exception follows if the write failed."""
@@ -674,19 +799,17 @@ HANG_S = 30.0
 
 def _serve_writes(conn, spec: tuple, cores: set[int] | None) -> None:
     """The writer process: a :class:`Recorder` over the shared ring (``spec``: path, chunk
-    ticks, capacity, shared memory's name, chunk cache bytes) that writes what each message
-    asks and answers (`_ANSWER`, then the error if any); after an error it writes nothing
-    more."""
+    ticks, shared memory's name, chunk cache bytes; ``Recorder._writing``) that takes each
+    message's table rows, writes what it asks (``_REQUEST``) and answers (``_ANSWER``, then
+    the error if any); after an error it writes nothing more."""
     if cores is not None:  # off a pinned loop's core (``--realtime``)
         with contextlib.suppress(OSError):
             os.sched_setaffinity(0, cores)
-    path, chunk, capacity, name, cache_bytes = spec
+    path, chunk, name, cache_bytes = spec
     shared = shared_memory.SharedMemory(name=name)
-    rec = Recorder.__new__(Recorder)
-    rec.path, rec._chunk, rec._capacity, rec._cache_bytes = Path(path), chunk, capacity, cache_bytes
-    rec._buffer = np.ndarray(capacity, dtype=TICK_DTYPE, buffer=shared.buf)
-    rec._in_chunks = rec._in_tail = rec._labels_on_disk = rec._points_on_disk = 0
-    rec._labels, rec._events, rec._guides, rec._keyframes, rec._contacts = [], [], [], [], []
+    ring = np.ndarray(shared.size // TICK_DTYPE.itemsize, dtype=TICK_DTYPE, buffer=shared.buf)
+    rec = Recorder._writing(Path(path), chunk, ring, cache_bytes)
+    del ring
     error: Exception | None = None
     try:
         try:
@@ -697,19 +820,12 @@ def _serve_writes(conn, spec: tuple, cores: set[int] | None) -> None:
         conn.send_bytes(_ANSWER.pack(0, 0) + (b"" if error is None else _pickled(error)))
         while True:
             try:
-                upto, labels, events, guides, keyframes, contacts, summary = conn.recv()
+                message = conn.recv_bytes()
             except (EOFError, OSError):
                 return
             if error is None:
-                rec._labels += labels
-                rec._events += events
-                rec._guides += guides
-                rec._keyframes += keyframes
-                rec._contacts += contacts
                 try:
-                    rec._write_upto(upto)
-                    if summary is not None:
-                        rec._finish(summary)
+                    _take(rec, message)
                 except Exception as exc:  # OSError: the run recorder degrades
                     error = exc
             answer = _ANSWER.pack(rec._in_chunks, rec._in_tail)
@@ -720,8 +836,27 @@ def _serve_writes(conn, spec: tuple, cores: set[int] | None) -> None:
             except OSError:
                 return
     finally:
-        rec._buffer = None
+        rec._buffer = rec._values = rec._states = rec._couplings = None
         shared.close()
+
+
+def _take(rec: Recorder, message: bytes) -> None:
+    """One message in the writer process: its table rows appended to ``rec``'s, then the
+    ticks it asks for written (and the summary, if it carries one)."""
+    (upto,) = _REQUEST.unpack_from(message)
+    stream = io.BytesIO(message)
+    stream.seek(_REQUEST.size)
+    tables, summary = rec._tables(), None
+    while stream.tell() < len(message):
+        table, row = pickle.load(stream)
+        if table == _SUMMARY:
+            summary = row
+        else:
+            tables[table].append(row)
+    if upto >= 0:
+        rec._write_upto(upto)
+        if summary is not None:
+            rec._finish(summary)
 
 
 def _pickled(error: Exception) -> bytes:

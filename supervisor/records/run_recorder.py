@@ -7,7 +7,10 @@ replay adapter feeds back). For the replay's view (``dualtip view``) it also kee
 keyframe of the supervisor's belief (``dualtip.supervisor.records.belief``) at the end of
 each tick in which an event fired, a fit was accepted or a clamp first reported (a few
 ``len`` calls a tick watch for the last two), and each contact point as its collector keeps
-it (a count compared a tick). The file flushes at least once a wall-clock second.
+it (a count compared a tick). The file flushes at least once a wall-clock second: on the
+loop's thread in the tick on a virtual clock; on the wall clock the writer process writes
+it, and what the loop's thread sends it (the new table rows, pickled) is sent between ticks,
+only in the time left before the next deadline (``Loop.idlers``, ``Recorder.idle``).
 
 Recording degrades, it never stops the run: the first ``OSError`` while writing (a full
 disk, ENOSPC; a vanished mount) stops the recording with one warning on stderr naming the
@@ -121,7 +124,10 @@ class RunRecorder:
         self._couplings = 0
         run.setup.console = _RecordingConsole(run.setup.console, self)
         run.supervisor.console = run.setup.console
+        self._flushes = not self.recorder.background
+        """Whether the tick flushes (the loop's thread writes) or the idle sends (``idle``)."""
         run.loop.observers.append(self.tick)
+        run.loop.idlers.append(self.idle)
         run.event_observers.append(self.event)
 
     def _codes(self) -> None:
@@ -150,7 +156,18 @@ class RunRecorder:
                  f[0], f[1], f[2], m[0], m[1], m[2]),
                 self._state, self._couplings)
             self._watch(reading.t)
-            self.recorder.maybe_flush()
+            if self._flushes:
+                self.recorder.maybe_flush()
+        except OSError as exc:
+            self._stop(exc)
+
+    def idle(self, spare: float) -> None:
+        """Between ticks, ``spare`` s before the next deadline: the writer process is sent
+        what to write where there is time (``Recorder.idle``)."""
+        if self.failure is not None:
+            return
+        try:
+            self.recorder.idle(spare)
         except OSError as exc:
             self._stop(exc)
 

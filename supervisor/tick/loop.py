@@ -74,6 +74,9 @@ class Loop:
         self.applied = [0.0, 0.0, 0.0]
         self._first: Reading | None = None
         self.observers = list(observers)
+        self.idlers: list[Callable[[float], None]] = []
+        """Called between ticks with the time left before the next deadline (s; ``inf`` on a
+        virtual clock), after the offload: the recorder's sends (``records.hdf5``)."""
         self.max_time = max_time
         self.max_overruns = max_overruns
         self.stats = LoopStats()
@@ -170,7 +173,8 @@ class Loop:
         has (``dualtip.supervisor.tick.pacing``). Between ticks the run's offload sends or
         computes what the tick submitted (``dualtip.supervisor.tick.offload``: a helper
         process on the wall clock, told the time left before the next deadline so that it
-        sends only where there is room, this thread on a virtual one). The process's BLAS runs
+        sends only where there is room, this thread on a virtual one), then the ``idlers``
+        (the recorder's sends to its writer process, likewise). The process's BLAS runs
         single-threaded meanwhile, and on the wall clock the interpreter's switch interval is
         0.1 ms, so no thread beside the loop keeps it waiting for the interpreter's lock
         (``dualtip.supervisor.tick.threads``; ``prepare`` imported the fits' SciPy, so that
@@ -201,11 +205,15 @@ class Loop:
                         deadline += self.dt
                         if clock.realtime:
                             offload.idle(deadline - clock.now())
+                            for idle in self.idlers:
+                                idle(deadline - clock.now())
                             spare = deadline - clock.now()
                             self._count_overrun(-spare)
                             collector.idle(spare)
                         else:
                             offload.idle()
+                            for idle in self.idlers:
+                                idle(math.inf)
                             collector.idle(math.inf)
                         self._between = True
                         clock.wait_until(deadline)
