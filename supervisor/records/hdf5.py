@@ -204,15 +204,16 @@ class Recorder:
     With ``background=True`` (a run on the wall clock) a writer *process* does the
     flushing, so h5py never holds the loop's interpreter lock (a writer thread did, 0.3–4 ms
     a call: longer than a 1 kHz period). The ring lives in shared memory; the loop's work
-    per tick stays the copy into it. :meth:`maybe_flush` and a full buffer send the process
-    a small message (how many ticks to write, the new labels, events, guides, keyframes and
-    contacts), without waiting: while the pipe has no room the message is put off to a later
-    call. The process writes exactly as :meth:`flush` does and answers how far the file
-    reaches; the loop waits on it only when the ring (twice ``chunk_ticks + buffer_ticks``)
-    is full, counted in :attr:`waits`. A write error in the process (``OSError``) is raised
-    on the loop's next :meth:`append_tick` or :meth:`maybe_flush`; the file stays as after
-    its last complete flush. Without it (the default) every flush runs on the caller's
-    thread.
+    per tick stays the copy into it. :meth:`idle` (between ticks, in the time left before
+    the next deadline: ``Loop.idlers``), :meth:`maybe_flush` and a full buffer send the
+    process the new labels, events, guides, keyframes and contacts, pickled row by row into
+    pieces (``_REQUEST``), then how many ticks to write, without waiting: while the pipe has
+    no room, or ``idle`` no time, the rest is put off to a later call. The process writes
+    exactly as :meth:`flush` does and answers how far the file reaches; the loop waits on it
+    only when the ring (twice ``chunk_ticks + buffer_ticks``) is full, counted in
+    :attr:`waits`. A write error in the process (``OSError``) is raised on the loop's next
+    :meth:`idle`, :meth:`maybe_flush` or send; the file stays as after its last complete
+    flush. Without it (the default) every flush runs on the caller's thread.
 
     Fast path per tick: fill :attr:`row` in place, then ``append_tick(recorder.row, s, c)``
     with codes from :meth:`code` taken once per state, not per tick.
@@ -411,18 +412,19 @@ class Recorder:
 
     def idle(self, spare: float = math.inf) -> None:
         """Between ticks, ``spare`` s before the next deadline: with the writer process, take
-        its answers, and once ``flush_interval_s`` has passed send it the table rows since
-        the last message, pickled one by one, in pieces of about ``PIECE_BYTES``, then what
-        to write (the ticks appended so far) — each step only while the timer is
-        ``spare − IDLE_MARGIN`` s short of now (none left: put off, up to ``MAX_DEFER`` idles
-        in a row, then one step). What is not sent waits for the next idle; ``flush`` and
-        ``close`` send it all. Without the process it does nothing (``maybe_flush`` flushes
-        on the loop's thread)."""
+        its answers if any came (and nothing else this idle), else once ``flush_interval_s``
+        has passed send it the table rows since the last message, pickled one by one, in
+        pieces of about ``PIECE_BYTES`` (one sent an idle), then what to write (the ticks
+        appended so far) — each step begun only within ``spare − IDLE_MARGIN`` s of now
+        (none: put off, up to ``MAX_DEFER`` idles in a row, then one step). What is not sent
+        waits for the next idle; ``flush`` and ``close`` send it all. Without the process it
+        does nothing (``maybe_flush`` flushes on the loop's thread)."""
         writer = self._writer
         if writer is None:
             return
         if writer.pending and writer.answered():
             self._answers()
+            return  # one step an idle: the rest at the next
         if not self._piece and self._clock() - self._last_flush < self._flush_interval_s:
             return
         forced = self._deferred >= MAX_DEFER
@@ -492,15 +494,17 @@ class Recorder:
     def _serve(self, until: float, wait: bool = False,
                summary: Mapping[str, Any] | None = None, least: bool = True) -> bool:
         """Send the writer process the table rows since the last message, pickled one by one
-        into pieces while the timer is before ``until``, then, once every row is sent, what
-        to write now (ticks up to the last appended; with ``summary``, the end); ``least``:
-        at least one step (a row pickled, the piece sent) whatever the timer says. Without
-        ``wait`` only while its pipe has room. Returns whether the write was asked for;
-        raises the process's error (its answers are taken by the caller)."""
+        into pieces while the timer is before ``until`` (one send a call unless ``until`` is
+        infinite), then, once every row is sent, what to write now (ticks up to the last
+        appended; with ``summary``, the end); ``least``: at least one step (a row pickled,
+        the piece sent) whatever the timer says. Without ``wait`` only while its pipe has
+        room. Returns whether the write was asked for; raises the process's error (its
+        answers are taken by the caller)."""
         writer = self._writer
         writer.raise_error()
         while True:
-            if not wait and not writer.room():
+            # nothing unanswered: the pipe is empty, and a piece fits its buffer
+            if not wait and writer.pending and not writer.room():
                 return False
             complete = self._fill(until, least)
             if complete and summary is not None:
@@ -511,6 +515,8 @@ class Recorder:
                 self._send_piece(self._appended if complete else -1)
                 if complete:
                     return True
+                if until < math.inf:
+                    return False  # one send a call between ticks
             least = False
             if self._timer() >= until:
                 return False
