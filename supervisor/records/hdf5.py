@@ -412,7 +412,7 @@ class Recorder:
 
     def idle(self, spare: float = math.inf) -> None:
         """Between ticks, ``spare`` s before the next deadline: with the writer process, take
-        its answers if any came (and nothing else this idle), else once ``flush_interval_s``
+        its answers if any came (nothing else that idle), else once ``flush_interval_s``
         has passed send it the table rows since the last message, pickled one by one, in
         pieces of about ``PIECE_BYTES`` (one sent an idle), then what to write (the ticks
         appended so far) — each step begun only within ``spare − IDLE_MARGIN`` s of now
@@ -422,16 +422,18 @@ class Recorder:
         writer = self._writer
         if writer is None:
             return
-        if writer.pending and writer.answered():
-            self._answers()
-            return  # one step an idle: the rest at the next
-        if not self._piece and self._clock() - self._last_flush < self._flush_interval_s:
+        answered = writer.pending and writer.answered()
+        if not (answered or self._piece
+                or self._clock() - self._last_flush >= self._flush_interval_s):
             return
         forced = self._deferred >= MAX_DEFER
         if spare <= IDLE_MARGIN and not forced:
             self._deferred += 1
             return
         self._deferred = 0
+        if answered:
+            self._answers()
+            return  # one step an idle: the rest at the next
         if self._serve(self._timer() + (spare - IDLE_MARGIN), least=forced):
             self._last_flush = self._clock()
 
@@ -788,12 +790,14 @@ pairs follow (``_TABLES`` indices, ``_SUMMARY`` for the run summary)."""
 _TABLES = ("labels", "events", "guides", "keyframes", "contacts")
 _SUMMARY = len(_TABLES)
 _PROTOCOL = pickle.HIGHEST_PROTOCOL
-IDLE_MARGIN = 150e-6
+IDLE_MARGIN = 300e-6
 """s of the time left before the next deadline that ``Recorder.idle`` leaves unused: the
-simulator's step, the clock's wake-up, the collector, and the last row's pickling and the
-piece's send, which may overrun the budget (a few to ≈ 130 µs, cold, on this machine class)."""
-MAX_DEFER = 8
-"""Idles in a row that may put the sends off for want of time (then one row is sent)."""
+simulator's step, the clock's wake-up, and the step begun last (taking the answers, a row's
+pickling, a piece's send: 25–60 µs typically, up to ≈ 250 µs of CPU once a second's cold
+caches on this machine class), which may overrun the budget."""
+MAX_DEFER = 1000
+"""Idles in a row that may put the sends off for want of time (then one step is taken): a
+second at 1 kHz; the ring holds ≈ 10 s."""
 PIECE_BYTES = 32 * 1024
 """Bytes of pickled rows after which a piece is sent (it fits the pipe's buffer)."""
 _ANSWER = struct.Struct("<QQ")
