@@ -815,6 +815,7 @@ def _serve_writes(conn, spec: tuple, cores: set[int] | None) -> None:
     if cores is not None:  # off a pinned loop's core (``--realtime``)
         with contextlib.suppress(OSError):
             os.sched_setaffinity(0, cores)
+    _never_preempting()
     path, chunk, name, cache_bytes = spec
     shared = shared_memory.SharedMemory(name=name)
     ring = np.ndarray(shared.size // TICK_DTYPE.itemsize, dtype=TICK_DTYPE, buffer=shared.buf)
@@ -848,6 +849,23 @@ def _serve_writes(conn, spec: tuple, cores: set[int] | None) -> None:
     finally:
         rec._buffer = rec._values = rec._states = rec._couplings = None
         shared.close()
+
+
+def _never_preempting() -> None:
+    """Make this process ``SCHED_BATCH`` at nice 19: it never preempts the loop's thread on
+    waking, and yields to it as soon as the loop's thread wakes.
+
+    A message wakes the writer synchronously, which puts it on the sender's core, and a
+    process that slept a second runs before the thread that woke it (CFS, EEVDF): measured
+    in ``bench loop --record`` on 2 loaded cores, 2.9–16 ms of wall time around sends that
+    took 0.1–0.3 ms of CPU, and as default-priority batch task still 1–11 ms late wake-ups
+    of the loop after a send — the process's HDF5 writes ran on the loop's core. At nice 19
+    its share of a contended core is ≈ 1.5 %, its need ≈ 0.3 % (a flush a second). Needs no
+    privilege; what the system refuses stays as it was."""
+    with contextlib.suppress(AttributeError, OSError):
+        os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
+    with contextlib.suppress(OSError):
+        os.nice(19)
 
 
 def _take(rec: Recorder, message: bytes) -> None:
