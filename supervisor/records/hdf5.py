@@ -803,6 +803,11 @@ PIECE_BYTES = 32 * 1024
 _ANSWER = struct.Struct("<QQ")
 """The writer process's answer: ticks in whole chunks, ticks in the file; a pickled
 exception follows if the write failed."""
+POLL_S = 0.01
+"""s between the writer process's looks for a message. Waiting on the pipe instead, each
+message woke it synchronously, which puts the woken process on the waker's core: the loop's
+(``bench loop --record``, 2 loaded cores: the loop woke 0.5–3.6 ms late after a send in 3 of
+10 flushes). A flush waits up to this long to begin."""
 HANG_S = 30.0
 """s the writer process is given to end once the pipe is closed."""
 
@@ -811,7 +816,8 @@ def _serve_writes(conn, spec: tuple, cores: set[int] | None) -> None:
     """The writer process: a :class:`Recorder` over the shared ring (``spec``: path, chunk
     ticks, shared memory's name, chunk cache bytes; ``Recorder._writing``) that takes each
     message's table rows, writes what it asks (``_REQUEST``) and answers (``_ANSWER``, then
-    the error if any); after an error it writes nothing more."""
+    the error if any); after an error it writes nothing more. It looks for messages every
+    ``POLL_S`` rather than waiting on the pipe (``_never_preempting``)."""
     if cores is not None:  # off a pinned loop's core (``--realtime``)
         with contextlib.suppress(OSError):
             os.sched_setaffinity(0, cores)
@@ -831,6 +837,9 @@ def _serve_writes(conn, spec: tuple, cores: set[int] | None) -> None:
         conn.send_bytes(_ANSWER.pack(0, 0) + (b"" if error is None else _pickled(error)))
         while True:
             try:
+                if not conn.poll(0):  # not blocked on the pipe: a message wakes no one
+                    time.sleep(POLL_S)
+                    continue
                 message = conn.recv_bytes()
             except (EOFError, OSError):
                 return
@@ -852,16 +861,15 @@ def _serve_writes(conn, spec: tuple, cores: set[int] | None) -> None:
 
 
 def _never_preempting() -> None:
-    """Make this process ``SCHED_BATCH`` at nice 19: it never preempts the loop's thread on
-    waking, and yields to it as soon as the loop's thread wakes.
+    """Make this process ``SCHED_BATCH`` at nice 19: it does not preempt the loop's thread
+    on waking, and weighs little against it.
 
-    A message wakes the writer synchronously, which puts it on the sender's core, and a
-    process that slept a second runs before the thread that woke it (CFS, EEVDF): measured
-    in ``bench loop --record`` on 2 loaded cores, 2.9–16 ms of wall time around sends that
-    took 0.1–0.3 ms of CPU, and as default-priority batch task still 1–11 ms late wake-ups
-    of the loop after a send — the process's HDF5 writes ran on the loop's core. At nice 19
-    its share of a contended core is ≈ 1.5 %, its need ≈ 0.3 % (a flush a second). Needs no
-    privilege; what the system refuses stays as it was."""
+    Woken by a message (``POLL_S``), the writer ran on the sender's core before the thread
+    that woke it: measured in ``bench loop --record`` on 2 loaded cores, 2.9–16 ms of wall
+    time around sends that took 0.1–0.3 ms of CPU, and as a default-priority batch task
+    still 1–11 ms late wake-ups of the loop after a send — its HDF5 writes ran on the loop's
+    core. At nice 19 its share of a contended core is ≈ 1.5 %, its need ≈ 0.3 % (a flush a
+    second). Needs no privilege; what the system refuses stays as it was."""
     with contextlib.suppress(AttributeError, OSError):
         os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
     with contextlib.suppress(OSError):
