@@ -415,8 +415,9 @@ class Recorder:
         its answers if any came (nothing else that idle), else once ``flush_interval_s``
         has passed send it the table rows since the last message, pickled one by one, in
         pieces of about ``PIECE_BYTES`` (one sent an idle), then what to write (the ticks
-        appended so far) — each step begun only within ``spare − IDLE_MARGIN`` s of now
-        (none: put off, up to ``MAX_DEFER`` idles in a row, then one step). What is not sent
+        appended so far) — each step begun only within ``spare − IDLE_MARGIN`` s of now, and
+        ``IDLE_SLICE`` at most (no time: put off, up to ``MAX_DEFER`` idles in a row, then
+        one step). What is not sent
         waits for the next idle; ``flush`` and ``close`` send it all. Without the process it
         does nothing (``maybe_flush`` flushes on the loop's thread)."""
         writer = self._writer
@@ -434,7 +435,7 @@ class Recorder:
         if answered:
             self._answers()
             return  # one step an idle: the rest at the next
-        if self._serve(self._timer() + (spare - IDLE_MARGIN), least=forced):
+        if self._serve(self._timer() + min(spare - IDLE_MARGIN, IDLE_SLICE), least=forced):
             self._last_flush = self._clock()
 
     def flush(self) -> None:
@@ -795,6 +796,9 @@ IDLE_MARGIN = 300e-6
 simulator's step, the clock's wake-up, and the step begun last (taking the answers, a row's
 pickling, a piece's send: 25–60 µs typically, up to ≈ 250 µs of CPU once a second's cold
 caches on this machine class), which may overrun the budget."""
+IDLE_SLICE = 60e-6
+"""s of an idle's time that ``Recorder.idle`` begins steps in at most: a flush spread over
+a few periods, each a little longer, rather than one much longer."""
 MAX_DEFER = 1000
 """Idles in a row that may put the sends off for want of time (then one step is taken): a
 second at 1 kHz; the ring holds ≈ 10 s."""
