@@ -865,19 +865,15 @@ def _serve_writes(conn, spec: tuple, cores: set[int] | None) -> None:
 
 
 def _never_preempting() -> None:
-    """Make this process ``SCHED_BATCH`` at nice 19: it does not preempt the loop's thread
-    on waking, and weighs little against it.
+    """Make this process ``SCHED_BATCH``: woken, it does not preempt the loop's thread.
 
-    Woken by a message (``POLL_S``), the writer ran on the sender's core before the thread
-    that woke it: measured in ``bench loop --record`` on 2 loaded cores, 2.9–16 ms of wall
-    time around sends that took 0.1–0.3 ms of CPU, and as a default-priority batch task
-    still 1–11 ms late wake-ups of the loop after a send — its HDF5 writes ran on the loop's
-    core. At nice 19 its share of a contended core is ≈ 1.5 %, its need ≈ 0.3 % (a flush a
-    second). Needs no privilege; what the system refuses stays as it was."""
+    Measured in ``bench loop --record`` on 2 loaded cores while the writer still waited on
+    the pipe (``POLL_S``): 2.9–16 ms of wall time around sends that took 0.1–0.3 ms of CPU,
+    the woken writer's HDF5 writes running on the loop's core ahead of it; as a batch task
+    none. Its priority stays (at nice 19 it fell behind a loop ticking flat out on a virtual
+    clock: 34 waits on a full ring). Needs no privilege; where refused, the policy stays."""
     with contextlib.suppress(AttributeError, OSError):
         os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
-    with contextlib.suppress(OSError):
-        os.nice(19)
 
 
 def _take(rec: Recorder, message: bytes) -> None:
