@@ -809,9 +809,12 @@ _ANSWER = struct.Struct("<QQ")
 exception follows if the write failed."""
 POLL_S = 0.01
 """s between the writer process's looks for a message. Waiting on the pipe instead, each
-message woke it synchronously, which puts the woken process on the waker's core: the loop's
-(``bench loop --record``, 2 loaded cores: the loop woke 0.5–3.6 ms late after a send in 3 of
-10 flushes). A flush waits up to this long to begin."""
+message wakes it synchronously, which places the woken process on the waker's core: the
+loop's. ``bench loop --record`` at 1 kHz on 2 loaded cores, 5 runs each way: the periods in
+which the loop's thread worked for the recorder were followed by an overrun 10 times in 65
+waiting on the pipe (4.75 expected from the same periods shifted by 0.1–0.8 s), 3 in 64
+polling (1.75): within the noise of such a machine, not clearly better. A flush waits up to
+this long to begin."""
 HANG_S = 30.0
 """s the writer process is given to end once the pipe is closed."""
 
@@ -870,8 +873,9 @@ def _never_preempting() -> None:
     Measured in ``bench loop --record`` on 2 loaded cores while the writer still waited on
     the pipe (``POLL_S``): 2.9–16 ms of wall time around sends that took 0.1–0.3 ms of CPU,
     the woken writer's HDF5 writes running on the loop's core ahead of it; as a batch task
-    none. Its priority stays (at nice 19 it fell behind a loop ticking flat out on a virtual
-    clock: 34 waits on a full ring). Needs no privilege; where refused, the policy stays."""
+    the sends' wall time was their CPU time. Its priority stays (at nice 19 it fell behind
+    a loop ticking flat out on a virtual clock: 34 waits on a full ring). Needs no
+    privilege; where refused, the policy stays."""
     with contextlib.suppress(AttributeError, OSError):
         os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
 
