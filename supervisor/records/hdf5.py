@@ -417,9 +417,9 @@ class Recorder:
         pieces of about ``PIECE_BYTES`` (one sent an idle), then what to write (the ticks
         appended so far) — each step begun only within ``spare − IDLE_MARGIN`` s of now, and
         ``IDLE_SLICE`` at most (no time: put off, up to ``MAX_DEFER`` idles in a row, then
-        one step). What is not sent
-        waits for the next idle; ``flush`` and ``close`` send it all. Without the process it
-        does nothing (``maybe_flush`` flushes on the loop's thread)."""
+        one step). What is not sent waits for the next idle; ``flush`` and ``close`` send it
+        all. Without the process it does nothing (``maybe_flush`` flushes on the loop's
+        thread)."""
         writer = self._writer
         if writer is None:
             return
@@ -702,8 +702,8 @@ class _WriterProcess:
     def __init__(self, recorder: Recorder) -> None:
         context = multiprocessing.get_context("spawn")
         here, there = context.Pipe()
-        spec = (str(recorder.path), recorder._chunk, recorder._shared.name,
-                recorder._cache_bytes)
+        spec = (str(recorder.path), recorder._chunk, recorder._capacity,
+                recorder._shared.name, recorder._cache_bytes)
         self._process = context.Process(target=_serve_writes, args=(there, spec, other_cores()),
                                         name="dualtip-recorder", daemon=True)
         self._process.start()
@@ -821,17 +821,17 @@ HANG_S = 30.0
 
 def _serve_writes(conn, spec: tuple, cores: set[int] | None) -> None:
     """The writer process: a :class:`Recorder` over the shared ring (``spec``: path, chunk
-    ticks, shared memory's name, chunk cache bytes; ``Recorder._writing``) that takes each
-    message's table rows, writes what it asks (``_REQUEST``) and answers (``_ANSWER``, then
-    the error if any); after an error it writes nothing more. It looks for messages every
-    ``POLL_S`` rather than waiting on the pipe (``_never_preempting``)."""
+    ticks, capacity, shared memory's name, chunk cache bytes; ``Recorder._writing``) that
+    takes each message's table rows, writes what it asks (``_REQUEST``) and answers
+    (``_ANSWER``, then the error if any); after an error it writes nothing more. It looks
+    for messages every ``POLL_S`` rather than waiting on the pipe (``_never_preempting``)."""
     if cores is not None:  # off a pinned loop's core (``--realtime``)
         with contextlib.suppress(OSError):
             os.sched_setaffinity(0, cores)
     _never_preempting()
-    path, chunk, name, cache_bytes = spec
-    shared = shared_memory.SharedMemory(name=name)
-    ring = np.ndarray(shared.size // TICK_DTYPE.itemsize, dtype=TICK_DTYPE, buffer=shared.buf)
+    path, chunk, capacity, name, cache_bytes = spec
+    shared = shared_memory.SharedMemory(name=name)  # its size may be rounded up to pages
+    ring = np.ndarray(capacity, dtype=TICK_DTYPE, buffer=shared.buf)
     rec = Recorder._writing(Path(path), chunk, ring, cache_bytes)
     del ring
     error: Exception | None = None
