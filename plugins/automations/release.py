@@ -129,7 +129,8 @@ def release_path(run: RunContext, tip: str, t: float,
 
     def along_y(others) -> tuple[float, float]:
         runs = {side: _free_run(lambda along, side=side: clearance(
-            x, y + side * along, y + side * along, z, others), distance)
+            x, y + side * along, y + side * along, z, others), distance,
+            _near((x, y, z), 1, side, others))
             for side in (default, -default)}
         direction = -default if runs[-default] > runs[default] else default
         return direction, runs[direction]
@@ -141,7 +142,8 @@ def release_path(run: RunContext, tip: str, t: float,
     back, bend = -APPROACH[tip], rho - offset
     apex = x + back * bend
     out = radius - rho + PART_MARGIN
-    free_x = _free_run(lambda along: clearance(apex + back * along, y, y, z, others), out)
+    free_x = _free_run(lambda along: clearance(apex + back * along, y, y, z, others), out,
+                       _near((apex, y, z), 0, back, others))
     if free_x < out:
         for sigmas in NARROWER:
             direction, free = along_y(margins(sigmas))
@@ -171,15 +173,65 @@ def start_setpoint(run: RunContext, actuator: str, reading: Reading) -> list[flo
     return setpoint
 
 
-def _free_run(clear, distance: float) -> float:
+def _free_run(clear, distance: float, near) -> float:
     """How far (m, at most ``distance``) a path goes before ``clear(along)`` (m) turns
-    negative, checked every ``PART_STEP`` (at most ``MAX_STEPS`` checks), less one step."""
+    negative, checked every ``PART_STEP`` (at most ``MAX_STEPS`` checks), less one step.
+
+    ``near``: the stretches ``(from, to)`` (m along the path) outside which ``clear`` is
+    certainly positive (``_near``). Only the checks in them (widened by a step each way) are
+    made: the same checks at the same points as checking every step, and the same answer,
+    for a few instead of hundreds (a release's entry, ≈ 200 µs of a 4 kHz tick's 250)."""
     steps = min(max(1, math.ceil(distance / PART_STEP)), MAX_STEPS)
-    for step in range(1, steps + 1):
-        along = distance * step / steps
-        if clear(along) < 0.0:
-            return along - PART_STEP
+    per = distance / steps
+    for first, last in _windows(near, per, steps):
+        for step in range(first, last + 1):
+            along = distance * step / steps
+            if clear(along) < 0.0:
+                return along - PART_STEP
     return distance
+
+
+def _windows(near, per: float, steps: int) -> list[tuple[int, int]]:
+    """The steps (1 … ``steps``, ``per`` m apart) within a step of the stretches ``near``,
+    as ascending disjoint ranges ``(first, last)``; all of them if a stretch is not finite."""
+    ranges = []
+    for low, high in near:
+        if not (math.isfinite(low) and math.isfinite(high)):
+            return [(1, steps)]
+        first, last = max(1, math.floor(low / per) - 1), min(steps, math.ceil(high / per) + 1)
+        if first <= last:
+            ranges.append((first, last))
+    ranges.sort()
+    merged: list[tuple[int, int]] = []
+    for first, last in ranges:
+        if merged and first <= merged[-1][1] + 1:
+            merged[-1] = (merged[-1][0], max(merged[-1][1], last))
+        else:
+            merged.append((first, last))
+    return merged
+
+
+NEAR_SLACK = 1e-9
+"""Relative widening of a neighbour's reach in ``_near`` (rounding is ≈ 1e-16 of it)."""
+
+
+def _near(start, axis: int, direction: float, others) -> list[tuple[float, float]]:
+    """The stretches ``(from, to)`` (m along the path) of the path from ``start`` (x, y, z;
+    m) along ``axis`` (0 x, 1 y) in ``direction`` (±1) where ``clearance`` to ``others``
+    (``((cx, cy, cz), radius, margin)`` each) may be negative: where the path passes within a
+    neighbour's radius plus margin of its centre, widened by ``NEAR_SLACK`` of that reach."""
+    stretches = []
+    for centre, radius, margin in others:
+        reach = radius + margin
+        across = sum((centre[i] - start[i]) ** 2 for i in range(3) if i != axis)
+        inside = reach * reach * (1.0 + NEAR_SLACK) - across
+        if not math.isfinite(inside):
+            return [(-math.inf, math.inf)]
+        if inside > 0.0:
+            half = math.sqrt(inside) + NEAR_SLACK * abs(reach)
+            middle = direction * (centre[axis] - start[axis])
+            stretches.append((middle - half, middle + half))
+    return stretches
 
 
 class Part:

@@ -8,13 +8,12 @@ from __future__ import annotations
 import math
 from collections import deque
 
-from dualtip.supervisor.estimation.measurements import Contact, aligned, radius_inputs
+from dualtip.supervisor.estimation.measurements import Contact, aligned, radius_inputs, sized
 from dualtip.supervisor.estimation.sphere_fit import (
     ContactPointCollector,
     FitRefused,
     drifting_priors,
 )
-from dualtip.supervisor.estimation.sphere_size import sphere_size
 from dualtip.supervisor.machine.groups import LeafSpec
 from dualtip.supervisor.rig import Reading
 from dualtip.supervisor.tick.context import RunContext
@@ -160,7 +159,8 @@ def full_contact(spec: LeafSpec, run: RunContext):
     aligns).
 
     Tip I's radius (``sphere_size`` of its guide fit's contact points, ≈ 3–4 ms) is fitted
-    off the tick: submitted to the run's offload on the leaf's entry (its inputs,
+    off the tick, with the gaps its contact amplitudes are read as (``measurements.sized``):
+    submitted to the run's offload on the leaf's entry (its inputs,
     ``measurements.radius_inputs``, do not change while the tip approaches) and taken at
     contact, at least ``STEADY`` ticks later. On a virtual clock it is always in by then,
     so ``contact`` fires on the tick it would with the fit on that tick; on the wall clock
@@ -170,7 +170,7 @@ def full_contact(spec: LeafSpec, run: RunContext):
     offload = run.offload
     size = None
     if spec.tip == "I" and "I" in run.task.contact_points:
-        size = offload.submit(sphere_size, *radius_inputs(run))
+        size = offload.submit(sized, *radius_inputs(run))
     tolerance = run.config.guide.on_line
     measured = spec.actuator == "nanostage"
     steady = [0, 0.0, 0.0, 0.0]

@@ -34,7 +34,7 @@ from dualtip.supervisor.tick.context import RunContext
 
 __all__ = ["GAP_SIGMA", "LINE_SIGMA", "RELEASE_SIGMA", "SLID", "SUPPORT_MARGIN", "Contact",
            "aligned", "beyond_sigma", "gap", "gripped", "horizontal", "lost", "placed",
-           "pushed", "radius_inputs", "resolve_again", "surveyed", "tip_I_origin"]
+           "pushed", "radius_inputs", "resolve_again", "sized", "surveyed", "tip_I_origin"]
 
 GAP_SIGMA = 10e-9
 """m: σ of a gap read from an averaged amplitude near contact (the identified curve's error,
@@ -94,15 +94,25 @@ def _height(run: RunContext, tip: str) -> float:
 
 
 def radius_inputs(run: RunContext) -> tuple:
-    """The arguments of ``sphere_size`` for the task's sphere from Tip I's contact points
-    (its guide fit's): the points, their gaps, Tip I's height and the scene's radius and σ.
-    Cheap; the fit itself is not (≈ 3–4 ms), so ``full_contact`` submits it to the run's
-    offload on its leaf's entry and hands its result to `aligned`."""
+    """The arguments of `sized` for the task's sphere from Tip I's contact points (its guide
+    fit's): the points, their amplitudes and Tip I's amplitude curve (None without one),
+    Tip I's height and the scene's radius and σ. Cheap: the gaps (twelve table look-ups,
+    ≈ 60–100 µs on a cold entry's tick) are read by `sized`, with the fit (≈ 3–4 ms), so
+    ``full_contact`` submits it to the run's offload on its leaf's entry and hands its
+    result to `aligned`."""
     task, scene = run.task, run.scene
     sphere = task.task.sphere
     points, amplitudes = task.contact_points["I"]
-    return (points, [gap(task, "I", a) for a in amplitudes], _height(run, "I"),
+    return (points, amplitudes, task.amplitude_curves.get("I"), _height(run, "I"),
             scene.radius(sphere), scene.radius_sigma(sphere))
+
+
+def sized(points, amplitudes, curve, tip_height: float, radius: float,
+          radius_sigma: float) -> SphereSize:
+    """``sphere_size`` of contact ``points`` whose ``amplitudes`` (m) are read as gaps
+    through ``curve`` (an ``AmplitudeCurve``; None: the amplitude is the gap, as `gap`)."""
+    gaps = [a if curve is None else curve.gap(a) for a in amplitudes]
+    return sphere_size(points, gaps, tip_height, radius, radius_sigma)
 
 
 def _radius(run: RunContext, t: float, size: SphereSize | None) -> None:
@@ -112,7 +122,7 @@ def _radius(run: RunContext, t: float, size: SphereSize | None) -> None:
     above it says so): z is its radius."""
     scene, sphere = run.scene, run.task.task.sphere
     if size is None:
-        size = sphere_size(*radius_inputs(run))
+        size = sized(*radius_inputs(run))
     scene.refit_radius(sphere, t, "alignment", size.radius, size.radius_sigma)
     scene.on_substrate(sphere, t, "alignment")
 
