@@ -55,7 +55,7 @@ from dualtip.supervisor.tick.context import RunContext, TaskContext
 from dualtip.supervisor.tick.faults import PluginFault, RigFault
 from dualtip.supervisor.tick.hold import Hold
 from dualtip.supervisor.tick.interlock import Interlock
-from dualtip.supervisor.tick.phase import Phase
+from dualtip.supervisor.tick.phase import Phase, Plan
 from dualtip.supervisor.tick.signals import Signals
 from transitions import MachineError
 from transitions.extensions.nesting import HierarchicalMachine, NestedState
@@ -251,7 +251,16 @@ class Supervisor:
             model_attribute="state",
         )
         self._leaf_transitions = leaf_transitions(states, transitions)
+        self._changes = {key: _Change(key[1], key[0], dest)
+                         for key, dest in self._leaf_transitions.items()}
+        """Each compiled transition as the ``_Change`` its callbacks read (built once:
+        nothing writes to one)."""
+        self._plans: dict[str, Plan] = {}
         self._specs = self._leaf_specs(states)
+        self._limits = {state: (self._group_of(state), run.config.timeouts.of(
+            state.split(".")[1])) for state in self._specs}
+        """Each task leaf's phase group (``task<i>.<group>``) and its timeout (s), for
+        ``_arm_deadline``."""
 
     def _leaf_specs(self, states: list) -> dict[str, LeafSpec]:
         """Each task leaf's spec with its task's overrides, by state name, resolved once
@@ -266,11 +275,18 @@ class Supervisor:
                 for leaf in group_state["children"]:
                     try:
                         spec = run.registry.get("phase_groups", group).leaf(leaf)
-                        specs[f"{task_state['name']}.{group}.{leaf}"] = with_overrides(
-                            spec, group, task)
+                        name = f"{task_state['name']}.{group}.{leaf}"
+                        specs[name] = with_overrides(spec, group, task)
+                        self._plans[name] = Plan(specs[name], run, run.tasks[index])
                     except Exception:  # resolved (and reported) on entry
                         continue
         return specs
+
+    @staticmethod
+    def _group_of(state: str) -> str:
+        """``task<i>.<group>`` of a task leaf ``state``."""
+        head, _, rest = state.partition(".")
+        return f"{head}.{rest.partition('.')[0]}"
 
     # -- events -----------------------------------------------------------------------------
 
@@ -330,11 +346,10 @@ class Supervisor:
         does not accept is rejected (module docstring), never raised to the loop. A
         transition between leaves is taken from the compiled table (``leaf_transitions``)."""
         source = self.state
-        dest = self._leaf_transitions.get((source, event))
-        if dest is not None and event not in self._refused:
-            change = _Change(event, source, dest)
+        change = self._changes.get((source, event))
+        if change is not None and event not in self._refused:
             self._leaving(change)
-            self.state = dest
+            self.state = change.transition.dest
             self._entered(change)
             self._entry_failed()
             return True
@@ -392,6 +407,13 @@ class Supervisor:
 
     def _arm_deadline(self, state: str) -> None:
         """A fresh deadline when a task's phase group is entered; none outside tasks."""
+        known = self._limits.get(state)
+        if known is not None:
+            group, limit = known
+            if group != self._group:
+                self._group = group
+                self.deadline = (self.reading.t if self.reading is not None else 0.0) + limit
+            return
         head, _, rest = state.partition(".")
         if not head.startswith("task"):
             self._group = "" if state in HOLDS else state
@@ -448,7 +470,8 @@ class Supervisor:
             self.phase = Hold(state, "", run.config.safety.fault_ramp)
             return
         try:
-            self.phase = Phase(state, spec, run, self.reading, self.handle)
+            self.phase = Phase(state, spec, run, self.reading, self.handle,
+                               self._plans.get(state))
         except (PluginFault, RigFault) as exc:
             self._entry_fault = str(exc)
         except Exception as exc:

@@ -23,9 +23,30 @@ from dualtip.supervisor.tick.context import Command, RunContext
 from dualtip.supervisor.tick.faults import PluginFault, RigFault
 from dualtip.supervisor.tick.signals import APPROACH, NAN, ReadOnlySignals, Signals
 
-__all__ = ["AXES", "Phase"]
+__all__ = ["AXES", "Phase", "Plan"]
 
 AXES = {"x": 0, "y": 1, "z": 2}
+
+
+class Plan:
+    """What a leaf's ``Phase`` takes from its spec, its task's protocol entry and the rig's
+    configuration, and nothing of the run's state: the switches' axes, the handle's gain and
+    the couplings' names (``{feedback}`` filled in). ``Supervisor`` resolves one per task
+    leaf when the machine is built, so an entry (cold on a 4 kHz tick) does not. The
+    plugins' factories are looked up on entry: the registry is the run's to change."""
+
+    __slots__ = ("axes", "couplings", "gain", "names")
+
+    def __init__(self, spec: LeafSpec, run: RunContext, task):
+        feedback = getattr(task.task, "feedback", "")
+        self.axes = tuple(AXES[a] for a in spec.axes)
+        self.gain = -run.config.haptic.alpha_d if spec.actuator == "nanostage" else (
+            run.config.haptic.alpha_d)
+        self.names = [name.format(feedback=feedback) for _, name in spec.couplings]
+        self.couplings = tuple((AXES[axis], axis, name)
+                               for (axis, _), name in zip(spec.couplings, self.names,
+                                                          strict=True))
+        """``(axis index, axis, name)`` of each coupling."""
 
 
 class Phase:
@@ -52,14 +73,15 @@ class Phase:
     )
 
     def __init__(self, name: str, spec: LeafSpec, run: RunContext, reading: Reading,
-                 handle: tuple[float, float, float]):
+                 handle: tuple[float, float, float], plan: Plan | None = None):
         self.name, self.spec = name, spec
         self.actuator = spec.actuator
         self.photodiode = spec.photodiode
         task = run.task
-        self._axes = tuple(AXES[a] for a in spec.axes)
-        self._gain = -run.config.haptic.alpha_d if spec.actuator == "nanostage" else (
-            run.config.haptic.alpha_d)
+        if plan is None:
+            plan = Plan(spec, run, task)
+        self._axes = plan.axes
+        self._gain = plan.gain
         self._ref_handle = handle
         self._ref_setpoint = list(run.setpoints[spec.actuator]) if spec.actuator else None
         self._tip_from = spec.actuator
@@ -74,17 +96,14 @@ class Phase:
         read the readback themselves. The open-loop piezotube has no readback: its point is
         the command being sent. The motorized stage's is its readback."""
         self._origin = task.pickup or (0.0, 0.0, 0.0)
-        feedback = getattr(task.task, "feedback", "")
-        registry = run.registry
         self._view: ReadOnlySignals | None = None
-        names = [name.format(feedback=feedback) for _, name in spec.couplings]
-        self._who = (registry, names)
+        self._who = (run.registry, plan.names)
         """What names a plugin in a fault (``_plugin``): built only when one faults."""
+        registry, parameters = run.registry, task.couplings
         self.couplings = tuple(
-            (AXES[axis], self._built("couplings", i, registry.get("couplings", name),
-                                     task.couplings, axis))
-            for i, ((axis, _), name) in enumerate(zip(spec.couplings, names, strict=True))
-        )
+            (index, self._built("couplings", i, registry.get("couplings", name), parameters,
+                                axis))
+            for i, (index, axis, name) in enumerate(plan.couplings))
         for i, (_, coupling) in enumerate(self.couplings):
             self._built("couplings", i, coupling.reset)
         self.detectors = tuple(self._built("detectors", i, registry.get("detectors", d), spec,
