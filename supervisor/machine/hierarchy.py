@@ -261,6 +261,9 @@ class Supervisor:
             state.split(".")[1])) for state in self._specs}
         """Each task leaf's phase group (``task<i>.<group>``) and its timeout (s), for
         ``_arm_deadline``."""
+        self._leaves = {state: (int(state.partition(".")[0][4:]) - 1, spec,
+                                self._plans.get(state)) for state, spec in self._specs.items()}
+        """Each task leaf's task index, spec and plan, for ``_enter_leaf``."""
 
     def _leaf_specs(self, states: list) -> dict[str, LeafSpec]:
         """Each task leaf's spec with its task's overrides, by state name, resolved once
@@ -449,8 +452,14 @@ class Supervisor:
 
     def _enter_leaf(self, state: str, event: str) -> None:
         run = self.run
-        head, _, rest = state.partition(".")
-        if head.startswith("task"):
+        known = self._leaves.get(state)
+        plan = None
+        if known is not None:
+            index, spec, plan = known
+            run.current = index
+            self._start_task(index)
+        elif state.startswith("task"):
+            head, _, rest = state.partition(".")
             index = int(head[4:]) - 1
             run.current = index
             self._start_task(index)
@@ -470,8 +479,7 @@ class Supervisor:
             self.phase = Hold(state, "", run.config.safety.fault_ramp)
             return
         try:
-            self.phase = Phase(state, spec, run, self.reading, self.handle,
-                               self._plans.get(state))
+            self.phase = Phase(state, spec, run, self.reading, self.handle, plan)
         except (PluginFault, RigFault) as exc:
             self._entry_fault = str(exc)
         except Exception as exc:

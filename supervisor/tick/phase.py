@@ -99,15 +99,18 @@ class Phase:
         self._view: ReadOnlySignals | None = None
         self._who = (run.registry, plan.names)
         """What names a plugin in a fault (``_plugin``): built only when one faults."""
-        registry, parameters = run.registry, task.couplings
-        self.couplings = tuple(
-            (index, self._built("couplings", i, registry.get("couplings", name), parameters,
-                                axis))
-            for i, (index, axis, name) in enumerate(plan.couplings))
-        for i, (_, coupling) in enumerate(self.couplings):
-            self._built("couplings", i, coupling.reset)
-        self.detectors = tuple(self._built("detectors", i, registry.get("detectors", d), spec,
-                                           run) for i, d in enumerate(spec.detectors))
+        registry, parameters, built = run.registry, task.couplings, self._built
+        couplings = []  # plain loops: a cold entry pays for each generator's frame
+        for i, (index, axis, name) in enumerate(plan.couplings):
+            couplings.append((index, built("couplings", i, registry.get("couplings", name),
+                                           parameters, axis)))
+        self.couplings = tuple(couplings)
+        for i, (_, coupling) in enumerate(couplings):
+            built("couplings", i, coupling.reset)
+        detectors = []
+        for i, name in enumerate(spec.detectors):
+            detectors.append(built("detectors", i, registry.get("detectors", name), spec, run))
+        self.detectors = tuple(detectors)
         self.automation = (self._built("automations", 0,
                                        registry.get("automations", spec.automation), spec,
                                        run, reading) if spec.automation else None)
