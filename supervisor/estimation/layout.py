@@ -114,17 +114,24 @@ def touching_along(start, radius: float, spheres, gap: float = 0.0):
 def pocket(spheres, radius: float):
     """Centre ``(x, y, z)`` (m) of a sphere of ``radius`` touching the three ``spheres``
     (``(centre, radius)`` each) from above: trilateration of distances ``r_i + radius``.
-    None if the three leave no such point (too far apart, or collinear)."""
+    None if the three leave no such point (too far apart, or collinear).
+
+    The dot products and norms are NumPy's (``ndarray.dot``, as ``np.linalg.norm`` takes
+    them: BLAS may fuse their multiply-adds); the rest is the same element-wise arithmetic
+    in floats (``np.cross``'s products and differences, the candidates' sums in their
+    order), so the same point to the bit without ``np.cross``'s and ``norm``'s wrappers (a
+    stacking task's start, grasp and placement ticks: ≈ 0.1 ms of them)."""
     centres = np.array([c for c, _ in spheres], dtype=float)
     reach = [other + radius for _, other in spheres]
     p1, p2, p3 = centres
-    d = float(np.linalg.norm(p2 - p1))
+    gap = p2 - p1
+    d = math.sqrt(gap.dot(gap))
     if d == 0.0:
         return None
-    ex = (p2 - p1) / d
+    ex = gap / d
     i = float(ex @ (p3 - p1))
     ey = p3 - p1 - i * ex
-    j = float(np.linalg.norm(ey))
+    j = math.sqrt(ey.dot(ey))
     if j < 1e-12:
         return None
     ey /= j
@@ -133,10 +140,14 @@ def pocket(spheres, radius: float):
     height_sq = reach[0] ** 2 - x * x - y * y
     if height_sq < 0.0:
         return None
-    ez = np.cross(ex, ey)
-    top = max((p1 + x * ex + y * ey + sign * math.sqrt(height_sq) * ez for sign in (1.0, -1.0)),
-              key=lambda c: c[2])
-    return float(top[0]), float(top[1]), float(top[2])
+    (e0, e1, e2), (f0, f1, f2) = ex.tolist(), ey.tolist()
+    ez = (e1 * f2 - e2 * f1, e2 * f0 - e0 * f2, e0 * f1 - e1 * f0)
+    base = [p + x * e + y * f for p, e, f in zip(p1.tolist(), (e0, e1, e2), (f0, f1, f2),
+                                                  strict=True)]
+    root = math.sqrt(height_sq)
+    top = max(([b + (sign * root) * z for b, z in zip(base, ez, strict=True)]
+               for sign in (1.0, -1.0)), key=lambda c: c[2])
+    return top[0], top[1], top[2]
 
 
 def settled(x: float, y: float, radius: float, others):
