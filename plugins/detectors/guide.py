@@ -8,19 +8,25 @@ from __future__ import annotations
 import math
 from collections import deque
 
-from dualtip.supervisor.estimation.measurements import Contact, aligned, radius_inputs, sized
+from dualtip.supervisor.estimation.measurements import (
+    Contact,
+    aligned,
+    contact_gaps,
+    contact_inputs,
+)
 from dualtip.supervisor.estimation.sphere_fit import (
     ContactPointCollector,
     FitRefused,
     drifting_priors,
 )
+from dualtip.supervisor.estimation.sphere_size import sphere_size
 from dualtip.supervisor.machine.groups import LeafSpec
 from dualtip.supervisor.rig import Reading
 from dualtip.supervisor.tick.context import RunContext
 from dualtip.supervisor.tick.offload import LATENCY, ticks_for
 from dualtip.supervisor.tick.signals import APPROACH, Signals
 
-__all__ = ["CLEARANCE", "STEADY", "estimator_name", "full_contact", "guide"]
+__all__ = ["CLEARANCE", "STEADY", "contact_size", "estimator_name", "full_contact", "guide"]
 
 CLEARANCE = 0.1e-6
 """How far behind the nearest kept contact point (m, along the approach) the tip must be
@@ -159,9 +165,9 @@ def full_contact(spec: LeafSpec, run: RunContext):
     aligns).
 
     Tip I's radius (``sphere_size`` of its guide fit's contact points, ≈ 3–4 ms) is fitted
-    off the tick, with the gaps its contact amplitudes are read as (``measurements.sized``):
+    off the tick, with the gaps its contact amplitudes are read as (`contact_size`):
     submitted to the run's offload on the leaf's entry (its inputs,
-    ``measurements.radius_inputs``, do not change while the tip approaches) and taken at
+    ``measurements.contact_inputs``, do not change while the tip approaches) and taken at
     contact, at least ``STEADY`` ticks later. On a virtual clock it is always in by then,
     so ``contact`` fires on the tick it would with the fit on that tick; on the wall clock
     a fit not yet back holds ``contact`` until the first tick that has it.
@@ -170,7 +176,7 @@ def full_contact(spec: LeafSpec, run: RunContext):
     offload = run.offload
     size = None
     if spec.tip == "I" and "I" in run.task.contact_points:
-        size = offload.submit(sized, *radius_inputs(run))
+        size = offload.submit(contact_size, *contact_inputs(run))
     tolerance = run.config.guide.on_line
     measured = spec.actuator == "nanostage"
     steady = [0, 0.0, 0.0, 0.0]
@@ -204,3 +210,12 @@ def full_contact(spec: LeafSpec, run: RunContext):
         return "contact"
 
     return check
+
+
+def contact_size(points, amplitudes, curve, tip_height: float, radius: float,
+                 radius_sigma: float):
+    """``sphere_size`` of Tip I's contact ``points`` with the gaps their ``amplitudes`` (m)
+    mean through ``curve`` (``measurements.contact_gaps``): the offload's job, so the gaps
+    are read off the entry's tick (``measurements.contact_inputs`` gives the arguments)."""
+    return sphere_size(points, contact_gaps(curve, amplitudes), tip_height, radius,
+                       radius_sigma)

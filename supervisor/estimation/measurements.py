@@ -33,8 +33,9 @@ from dualtip.supervisor.estimation.targets import TargetError, references, resol
 from dualtip.supervisor.tick.context import RunContext
 
 __all__ = ["GAP_SIGMA", "LINE_SIGMA", "RELEASE_SIGMA", "SLID", "SUPPORT_MARGIN", "Contact",
-           "aligned", "beyond_sigma", "gap", "gripped", "horizontal", "lost", "placed",
-           "pushed", "radius_inputs", "resolve_again", "sized", "surveyed", "tip_I_origin"]
+           "aligned", "beyond_sigma", "contact_gaps", "contact_inputs", "gap", "gripped",
+           "horizontal", "lost", "placed", "pushed", "radius_inputs", "resolve_again", "surveyed",
+           "tip_I_origin"]
 
 GAP_SIGMA = 10e-9
 """m: σ of a gap read from an averaged amplitude near contact (the identified curve's error,
@@ -94,12 +95,18 @@ def _height(run: RunContext, tip: str) -> float:
 
 
 def radius_inputs(run: RunContext) -> tuple:
-    """The arguments of `sized` for the task's sphere from Tip I's contact points (its guide
-    fit's): the points, their amplitudes and Tip I's amplitude curve (None without one),
-    Tip I's height and the scene's radius and σ. Cheap: the gaps (twelve table look-ups,
-    ≈ 60–100 µs on a cold entry's tick) are read by `sized`, with the fit (≈ 3–4 ms), so
-    ``full_contact`` submits it to the run's offload on its leaf's entry and hands its
-    result to `aligned`."""
+    """The arguments of ``sphere_size`` for the task's sphere from Tip I's contact points
+    (its guide fit's): the points, their gaps, Tip I's height and the scene's radius and σ."""
+    points, amplitudes, curve, height, radius, sigma = contact_inputs(run)
+    return points, contact_gaps(curve, amplitudes), height, radius, sigma
+
+
+def contact_inputs(run: RunContext) -> tuple:
+    """What `radius_inputs` reads, before the gaps: Tip I's contact points, their
+    amplitudes (m), its amplitude curve (None without one), its height and the scene's
+    radius and σ. ``full_contact`` submits these to the run's offload on its leaf's entry
+    and the job reads the gaps (`contact_gaps`: twelve table look-ups, ≈ 60–100 µs on a
+    cold entry's tick) with the fit (≈ 3–4 ms)."""
     task, scene = run.task, run.scene
     sphere = task.task.sphere
     points, amplitudes = task.contact_points["I"]
@@ -107,12 +114,10 @@ def radius_inputs(run: RunContext) -> tuple:
             scene.radius(sphere), scene.radius_sigma(sphere))
 
 
-def sized(points, amplitudes, curve, tip_height: float, radius: float,
-          radius_sigma: float) -> SphereSize:
-    """``sphere_size`` of contact ``points`` whose ``amplitudes`` (m) are read as gaps
-    through ``curve`` (an ``AmplitudeCurve``; None: the amplitude is the gap, as `gap`)."""
-    gaps = [a if curve is None else curve.gap(a) for a in amplitudes]
-    return sphere_size(points, gaps, tip_height, radius, radius_sigma)
+def contact_gaps(curve, amplitudes) -> list[float]:
+    """The gaps (m) contact ``amplitudes`` (m) mean through ``curve`` (an
+    ``AmplitudeCurve``; None: the amplitude is the gap, as `gap`)."""
+    return [a if curve is None else curve.gap(a) for a in amplitudes]
 
 
 def _radius(run: RunContext, t: float, size: SphereSize | None) -> None:
@@ -122,7 +127,7 @@ def _radius(run: RunContext, t: float, size: SphereSize | None) -> None:
     above it says so): z is its radius."""
     scene, sphere = run.scene, run.task.task.sphere
     if size is None:
-        size = sized(*radius_inputs(run))
+        size = sphere_size(*radius_inputs(run))
     scene.refit_radius(sphere, t, "alignment", size.radius, size.radius_sigma)
     scene.on_substrate(sphere, t, "alignment")
 
