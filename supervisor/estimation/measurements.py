@@ -33,8 +33,9 @@ from dualtip.supervisor.estimation.targets import TargetError, references, resol
 from dualtip.supervisor.tick.context import RunContext
 
 __all__ = ["GAP_SIGMA", "LINE_SIGMA", "RELEASE_SIGMA", "SLID", "SUPPORT_MARGIN", "Contact",
-           "aligned", "beyond_sigma", "gap", "gripped", "horizontal", "lost", "placed",
-           "pushed", "radius_inputs", "resolve_again", "surveyed", "tip_I_origin"]
+           "aligned", "beyond_sigma", "contact_gaps", "contact_inputs", "gap", "gripped",
+           "horizontal", "lost", "placed", "pushed", "radius_inputs", "resolve_again", "surveyed",
+           "tip_I_origin"]
 
 GAP_SIGMA = 10e-9
 """m: σ of a gap read from an averaged amplitude near contact (the identified curve's error,
@@ -95,14 +96,28 @@ def _height(run: RunContext, tip: str) -> float:
 
 def radius_inputs(run: RunContext) -> tuple:
     """The arguments of ``sphere_size`` for the task's sphere from Tip I's contact points
-    (its guide fit's): the points, their gaps, Tip I's height and the scene's radius and σ.
-    Cheap; the fit itself is not (≈ 3–4 ms), so ``full_contact`` submits it to the run's
-    offload on its leaf's entry and hands its result to `aligned`."""
+    (its guide fit's): the points, their gaps, Tip I's height and the scene's radius and σ."""
+    points, amplitudes, curve, height, radius, sigma = contact_inputs(run)
+    return points, contact_gaps(curve, amplitudes), height, radius, sigma
+
+
+def contact_inputs(run: RunContext) -> tuple:
+    """What `radius_inputs` reads, before the gaps: Tip I's contact points, their
+    amplitudes (m), its amplitude curve (None without one), its height and the scene's
+    radius and σ. ``full_contact`` submits these to the run's offload on its leaf's entry
+    and the job reads the gaps (`contact_gaps`: twelve table look-ups, ≈ 60–100 µs on a
+    cold entry's tick) with the fit (≈ 3–4 ms)."""
     task, scene = run.task, run.scene
     sphere = task.task.sphere
     points, amplitudes = task.contact_points["I"]
-    return (points, [gap(task, "I", a) for a in amplitudes], _height(run, "I"),
+    return (points, amplitudes, task.amplitude_curves.get("I"), _height(run, "I"),
             scene.radius(sphere), scene.radius_sigma(sphere))
+
+
+def contact_gaps(curve, amplitudes) -> list[float]:
+    """The gaps (m) contact ``amplitudes`` (m) mean through ``curve`` (an
+    ``AmplitudeCurve``; None: the amplitude is the gap, as `gap`)."""
+    return [a if curve is None else curve.gap(a) for a in amplitudes]
 
 
 def _radius(run: RunContext, t: float, size: SphereSize | None) -> None:
