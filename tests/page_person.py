@@ -118,6 +118,9 @@ class PageMicroscope:
             return drawn
         return person.reckoned_tip_II()
 
+    def top_up(self) -> None:
+        """Nothing to draw ahead: the page's scene is not a noisy look."""
+
 
 class PageHands:
     """The page's jog buttons (``dualtip.plugins.sim.rig.Controls``' interface);

@@ -59,3 +59,32 @@ def test_a_look_takes_a_frame_at_least(rig):
     microscope, _ = rig
     with pytest.raises(ValueError, match="at least one frame"):
         microscope.sphere("s1", frames=0)
+
+
+def test_looks_are_the_one_call_draws_of_the_microscope_stream(rig_config):
+    """Drawn a block ahead (no NumPy call on a look's tick), the looks are, value for value,
+    what one ``normal(0, σ/√frames, 3)`` a look on the microscope's stream gives: a top-up
+    between looks changes none of them."""
+    from dualtip.plugins.sim.microscope import Microscope
+    from dualtip.plugins.sim.streams import BlockNormals
+
+    class Still:
+        """A world whose one sphere stays put."""
+
+        def __init__(self):
+            self.centre = [1e-6, -2e-6, 2.5e-6]
+
+        def sphere(self, sphere_id):
+            return self
+
+    sigma = 0.5e-6
+    world = Still()
+    microscope = Microscope(world, sigma, np.random.default_rng([4, 2]))
+    reference = np.random.default_rng([4, 2])
+    for k in range(2 * BlockNormals.BLOCK):
+        frames = (1, 4, 16)[k % 3]
+        e = reference.normal(0.0, sigma / math.sqrt(frames), 3)
+        expected = tuple(float(c + v) for c, v in zip(world.centre, e, strict=True))
+        assert microscope.sphere("s1", frames=frames) == expected
+        if k % 5 == 0:
+            microscope.top_up()

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["ADHESION", "CALIBRATION", "MAP_ERROR", "MICROSCOPE", "OPERATOR", "BlockNormals",
-           "seeded"]
+__all__ = ["ADHESION", "CALIBRATION", "MAP_ERROR", "MICROSCOPE", "OPERATOR", "BlockDoubles",
+           "BlockNormals", "seeded"]
 
 ADHESION = 1
 """Each sphere's work of adhesion (the ±spread of W)."""
@@ -53,10 +53,12 @@ class BlockNormals:
     """Normals left below which `top_up` draws a block (a tick takes 13: the read's 10,
     the world's step's 3)."""
 
-    def __init__(self, rng: np.random.Generator):
+    def __init__(self, rng: np.random.Generator, *, eager: bool = False):
         self._rng = rng
         self._block: list[float] = []
         self._next = 0
+        if eager:  # a stream nothing else draws from: the first block now, at set-up
+            self._draw()
 
     def span(self, n: int) -> tuple[list[float], int]:
         """The next ``n`` (≤ ``BLOCK``) standard normal values as ``block[start:start + n]``
@@ -72,11 +74,133 @@ class BlockNormals:
 
     def top_up(self) -> None:
         """Between ticks: draw the next block if fewer than ``AHEAD`` normals are left
-        (none before the first draw: the first block is taken by it)."""
+        (none before the first draw unless ``eager``: the first block is taken by it)."""
         if self._block and len(self._block) - self._next < self.AHEAD:
             self._draw()
 
     def _draw(self) -> None:
         """The normals not yet handed out, then a new block of ``BLOCK``, as a new list."""
         self._block = self._block[self._next:] + self._rng.standard_normal(self.BLOCK).tolist()
+        self._next = 0
+
+
+PCG64_MULTIPLIER = 0x2360ED051FC65DA44385DF649FCCF645
+"""The 128-bit LCG multiplier of NumPy's ``PCG64``: each output steps its state
+``state·M + inc`` (mod 2¹²⁸)."""
+MASK_128 = (1 << 128) - 1
+LOOK_AHEAD = 4
+"""Stream positions past the next one whose normal `BlockDoubles.top_up` draws ahead."""
+
+
+class BlockDoubles:
+    """``random``, ``uniform`` and ``normal`` draws off ``rng`` (a ``PCG64`` ``Generator``),
+    the same values as its own methods give called one at a time, drawn ahead while the
+    caller has nothing else to do (the simulated operator's habits: a NumPy call on a stream
+    drawn a few times a phase costs 5–20 µs cold, and a behaviour's start takes several, on
+    one 250 µs tick at 4 kHz).
+
+    Each of ``rng``'s outputs (64 bits) gives one double: ``random()`` is that output scaled
+    to [0, 1) and ``uniform(low, high)`` is ``low + (high − low)·random()``, in that order of
+    operations, so a block of ``random(BLOCK)`` hands out exactly the one-by-one values. A
+    normal, ``loc + scale·z``, takes a varying number of outputs for its ``z``: `top_up`
+    draws the ``z`` that would start at each of the next few positions of the stream, and
+    how many outputs it takes, on a spare generator set to that position; ``normal`` uses
+    it (or draws it there at once if not ready) and skips the doubles of those outputs.
+    Nothing may draw from ``rng`` directly once this object exists.
+    """
+
+    __slots__ = ("_base", "_block", "_inc", "_next", "_normals", "_origin", "_rng", "_spare",
+                 "_spare_at", "_spare_rng")
+
+    BLOCK = 256
+    AHEAD = 128
+    """Doubles left below which `top_up` draws a block (an alignment stroke takes ≈ 10)."""
+
+    def __init__(self, rng: np.random.Generator):
+        bits = rng.bit_generator
+        if not isinstance(bits, np.random.PCG64):
+            raise TypeError(f"BlockDoubles needs a PCG64 stream, got {type(bits).__name__}")
+        self._rng = rng
+        self._origin = bits.state
+        self._inc = self._origin["state"]["inc"]
+        self._spare = np.random.PCG64(0)
+        self._spare_rng = np.random.Generator(self._spare)
+        self._spare_at = (-1, 0)
+        """The spare generator's stream position and LCG state (−1: not yet set)."""
+        self._base = 0
+        """Outputs of ``rng`` (since this object was made) before ``_block[0]``."""
+        self._block: list[float] = []
+        self._next = 0
+        self._normals: dict[int, tuple[float, int]] = {}
+        """Stream position: (the standard normal starting there, outputs it takes)."""
+        self._draw()
+
+    def random(self) -> float:
+        """``rng.random()``: uniform on [0, 1)."""
+        i = self._next
+        if i >= len(self._block):
+            self._draw()
+            i = 0
+        self._next = i + 1
+        return self._block[i]
+
+    def uniform(self, low: float, high: float) -> float:
+        """``rng.uniform(low, high)``."""
+        return low + (high - low) * self.random()
+
+    def normal(self, loc: float, scale: float) -> float:
+        """``rng.normal(loc, scale)``."""
+        position = self._base + self._next
+        z, outputs = self._normals.pop(position, None) or self._standard_normal(position)
+        while len(self._block) - self._next < outputs:
+            self._draw()
+        self._next += outputs
+        return loc + scale * z
+
+    def top_up(self) -> None:
+        """Draw the next block if fewer than ``AHEAD`` doubles are left, else one of the next
+        positions' normals not yet drawn; at most one NumPy draw a call (setting the spare
+        generator to a position is one call's work, drawing its normal the next's)."""
+        if len(self._block) - self._next < self.AHEAD:
+            self._draw()
+            return
+        position, normals = self._base + self._next, self._normals
+        for ahead in range(position, position + LOOK_AHEAD + 1):
+            if ahead not in normals:
+                for stale in [p for p in normals if p < position]:
+                    del normals[stale]
+                if self._spare_at[0] != ahead:
+                    self._set_spare(ahead)
+                else:
+                    normals[ahead] = self._standard_normal(ahead)
+                return
+
+    def _standard_normal(self, position: int) -> tuple[float, int]:
+        """The standard normal ``rng`` would draw from ``position`` and the outputs it takes
+        (counted by stepping the LCG's state to the spare generator's after the draw). The
+        spare generator is set to ``position`` unless it is there already (it stays where
+        the last normal left it, so the next position's is mostly one NumPy draw)."""
+        if self._spare_at[0] != position:
+            self._set_spare(position)
+        state = self._spare_at[1]
+        z = self._spare_rng.standard_normal()
+        after = self._spare.state["state"]["state"]
+        inc, outputs = self._inc, 0
+        while state != after:
+            state = (state * PCG64_MULTIPLIER + inc) & MASK_128
+            outputs += 1
+        self._spare_at = (position + outputs, after)
+        return z, outputs
+
+    def _set_spare(self, position: int) -> None:
+        """Set the spare generator to ``rng``'s state at stream ``position``."""
+        spare = self._spare
+        spare.state = self._origin
+        spare.advance(position)
+        self._spare_at = (position, spare.state["state"]["state"])
+
+    def _draw(self) -> None:
+        """The doubles not yet handed out, then a new block of ``BLOCK``, as a new list."""
+        self._base += self._next
+        self._block = self._block[self._next:] + self._rng.random(self.BLOCK).tolist()
         self._next = 0

@@ -8,6 +8,7 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
+from dualtip.plugins.sim.streams import BlockDoubles
 from dualtip.supervisor.machine.hierarchy import AWAITING_CONFIRM
 
 __all__ = ["BEHAVIOURS", "LOOK", "Behaviour", "SimOperator", "behaviour"]
@@ -15,6 +16,10 @@ __all__ = ["BEHAVIOURS", "LOOK", "Behaviour", "SimOperator", "behaviour"]
 LOOK = 4
 """Frames a person averages looking at the microscope before placing or judging by it
 (a moment's look): each look is fresh, σ/2 per axis."""
+
+READY_AFTER = 0.5
+"""Share of the reaction time after which the waiting operator draws its next random values
+and looks' noise ahead (not on the prompt's first ticks, which follow a phase entry's)."""
 
 
 class Behaviour:
@@ -57,7 +62,8 @@ class SimOperator:
     """Implements ``dualtip.supervisor.rig.Console`` and moves the simulated handle.
 
     ``tasks`` and ``scene`` are the protocol as the researcher wrote it (their plan and their
-    map of the sample, not the truth); ``microscope`` gives noisy looks and ``controls`` the
+    map of the sample, not the truth); ``microscope`` gives noisy looks (``sphere``, ``tip``;
+    ``top_up`` readies the next looks' noise while the operator waits) and ``controls`` the
     knobs (``dualtip.plugins.sim.rig.Controls``); ``habits`` the operator configuration (hand
     stiffness N/m, damping N·s/m, reaction s). Besides these, the operator perceives the
     handle's force and position and the supervisor's screen (``show``).
@@ -69,7 +75,9 @@ class SimOperator:
         self.handle, self.microscope, self.controls = handle, microscope, controls
         self.tasks, self.scene, self.habits = tasks, scene, habits
         self.alpha_d = alpha_d
-        self.rng = rng
+        self.rng = BlockDoubles(rng)
+        """The operator's draws (``random``, ``uniform``, ``normal``): ``rng``'s values,
+        taken ahead in blocks while the operator waits."""
         self.intent = [0.0, 0.0, 0.0]
         self.state = ""
         self.phase = ""
@@ -144,9 +152,13 @@ class SimOperator:
     def step(self, dt: float) -> None:
         """Advance the operator by ``dt`` s: react, act, push the handle."""
         self.elapsed += dt
-        if not self._started and self.elapsed >= self.habits.reaction_time:
-            self._started = True
-            self._behaviour.start(self)
+        if not self._started:
+            if self.elapsed >= self.habits.reaction_time:
+                self._started = True
+                self._behaviour.start(self)
+            elif self.elapsed >= READY_AFTER * self.habits.reaction_time:
+                self.rng.top_up()  # the draws and looks the behaviour will take, made ready
+                self.microscope.top_up()
         if self._started:
             self._behaviour.step(self, dt)
         handle, habits, intent = self.handle, self.habits, self.intent
