@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from dualtip.plugins.sim.streams import BlockDoubles
+from dualtip.plugins.sim.streams import BlockDoubles, pcg64_jump
 
 
 def draw(source, kind: int) -> float:
@@ -66,3 +66,13 @@ def test_a_normal_taking_several_outputs_skips_them_all():
     assert draws.normal(0.0, 1.0) == reference.normal(0.0, 1.0)
     assert draws._base + draws._next > position + 1
     assert [draws.random() for _ in range(5)] == [reference.random() for _ in range(5)]
+
+
+@pytest.mark.parametrize("steps", [0, 1, 2, 7, 1000, 123_457])
+def test_the_lcg_jump_is_numpys_advance(steps):
+    state = np.random.default_rng([4, 3]).bit_generator.state
+    advanced = np.random.PCG64(0)
+    advanced.state = state
+    advanced.advance(steps)
+    lcg = state["state"]
+    assert pcg64_jump(lcg["state"], lcg["inc"], steps) == advanced.state["state"]["state"]

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["ADHESION", "CALIBRATION", "MAP_ERROR", "MICROSCOPE", "OPERATOR", "BlockDoubles",
-           "BlockNormals", "seeded"]
+           "BlockNormals", "pcg64_jump", "seeded"]
 
 ADHESION = 1
 """Each sphere's work of adhesion (the ±spread of W)."""
@@ -88,6 +88,23 @@ PCG64_MULTIPLIER = 0x2360ED051FC65DA44385DF649FCCF645
 """The 128-bit LCG multiplier of NumPy's ``PCG64``: each output steps its state
 ``state·M + inc`` (mod 2¹²⁸)."""
 MASK_128 = (1 << 128) - 1
+
+
+def pcg64_jump(state: int, inc: int, steps: int) -> int:
+    """The 128-bit LCG state of ``PCG64`` ``steps`` outputs after ``state`` (its increment
+    ``inc``): ``steps`` applications of ``s·M + inc`` composed by squaring, as ``advance``
+    does (≈ 2 log₂ steps big-integer products)."""
+    mult, plus, acc_mult, acc_plus = PCG64_MULTIPLIER, inc, 1, 0
+    while steps:
+        if steps & 1:
+            acc_mult = acc_mult * mult & MASK_128
+            acc_plus = (acc_plus * mult + plus) & MASK_128
+        plus = (mult + 1) * plus & MASK_128
+        mult = mult * mult & MASK_128
+        steps >>= 1
+    return (acc_mult * state + acc_plus) & MASK_128
+
+
 LOOK_AHEAD = 4
 """Stream positions past the next one whose normal `BlockDoubles.top_up` draws ahead."""
 
@@ -193,11 +210,12 @@ class BlockDoubles:
         return z, outputs
 
     def _set_spare(self, position: int) -> None:
-        """Set the spare generator to ``rng``'s state at stream ``position``."""
-        spare = self._spare
-        spare.state = self._origin
-        spare.advance(position)
-        self._spare_at = (position, spare.state["state"]["state"])
+        """Set the spare generator to ``rng``'s state at stream ``position`` (one NumPy call:
+        the LCG's state there is `pcg64_jump`'s)."""
+        state = pcg64_jump(self._origin["state"]["state"], self._inc, position)
+        self._spare.state = {"bit_generator": "PCG64", "state": {"state": state, "inc": self._inc},
+                             "has_uint32": 0, "uinteger": 0}
+        self._spare_at = (position, state)
 
     def _draw(self) -> None:
         """The doubles not yet handed out, then a new block of ``BLOCK``, as a new list."""
