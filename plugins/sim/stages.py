@@ -14,10 +14,6 @@ from dualtip.plugins.sim.streams import BlockNormals
 __all__ = ["ClosedLoopStage", "ManualStage", "Piezotube"]
 
 
-def _quantise(value: float, step: float) -> float:
-    return round(value / step) * step
-
-
 class ClosedLoopStage:
     """A closed-loop stage (nanostage, motorized): first-order settling, noisy readback.
 
@@ -42,7 +38,7 @@ class ClosedLoopStage:
 
     def command(self, x: float, y: float, z: float) -> None:
         step, setpoint = self.resolution, self.setpoint
-        setpoint[0] = round(x / step) * step  # _quantise, inline: once a tick
+        setpoint[0] = round(x / step) * step  # onto the resolution grid
         setpoint[1] = round(y / step) * step
         setpoint[2] = round(z / step) * step
 
@@ -145,4 +141,5 @@ class ManualStage:
 
     def turn_to(self, x: float, y: float, z: float) -> None:
         """The operator turns the knobs; the stage lands on its resolution grid."""
-        self.position = [_quantise(v, self.resolution) for v in (x, y, z)]
+        step = self.resolution
+        self.position = [round(x / step) * step, round(y / step) * step, round(z / step) * step]

@@ -26,19 +26,28 @@ MISS_PAST_TOUCH = 0.8e-6
 """... or this far beyond the deepest touch so far (m)."""
 
 
-def _tip(op: SimOperator) -> str:
-    return "II" if op.phase.startswith("alignII.") else "I"
+class _Target:
+    """What the prompt and the task say: which tip aligns (``tip``, its approach along x,
+    ``approach``) on which sphere (``sphere``), and how far from the sphere's centre (m)
+    the coarse placing put the tip (``reach``: the map's radius plus the coarse
+    clearance). Read while the operator reads the prompt, before the behaviour starts."""
+
+    __slots__ = ("approach", "reach", "sphere", "tip")
+
+    def __init__(self, op: SimOperator):
+        self.tip = "II" if op.phase.startswith("alignII.") else "I"
+        self.approach = 1.0 if self.tip == "I" else -1.0
+        self.sphere = op.task["sphere"]
+        self.reach = op.scene[self.sphere]["radius"] + op.controls.coarse_clearance
 
 
 class _Picture:
     """Converts between the operator's picture ``(u, v)`` (m) and handle positions (m)."""
 
-    def __init__(self, op: SimOperator):
-        tip = _tip(op)
-        self.approach = 1.0 if tip == "I" else -1.0
-        sphere = op.task["sphere"]
-        sx, sy, _ = op.microscope.sphere(sphere, frames=LOOK)
-        tx, ty, _ = op.microscope.tip(tip, frames=LOOK)
+    def __init__(self, op: SimOperator, target: _Target):
+        self.approach = target.approach
+        sx, sy, _ = op.microscope.sphere(target.sphere, frames=LOOK)
+        tx, ty, _ = op.microscope.tip(target.tip, frames=LOOK)
         self.start = (self.approach * (tx - sx), ty - sy)
         self.hand0 = op.hand
         self.alpha_d = op.alpha_d
@@ -60,22 +69,26 @@ class _Picture:
         return -self.approach * op.felt[0]
 
 
-def _bring_closer(op: SimOperator) -> None:
+def _bring_closer(op: SimOperator, target: _Target) -> None:
     """If the microscope shows the tip further from the sphere than the coarse clearance
     (aligning Tip I moves the sample, and the sphere with it, away from Tip II), turn the
     knobs again along x: the piezotube's ±5 µm would not reach it."""
-    tip = _tip(op)
-    sphere = op.task["sphere"]
-    sx, _, _ = op.microscope.sphere(sphere, frames=LOOK)
-    tx, _, _ = op.microscope.tip(tip, frames=LOOK)
-    side = -1.0 if tip == "I" else 1.0
-    reach = op.scene[sphere]["radius"] + op.controls.coarse_clearance
+    sx, _, _ = op.microscope.sphere(target.sphere, frames=LOOK)
+    tx, _, _ = op.microscope.tip(target.tip, frames=LOOK)
+    side, reach = -target.approach, target.reach
     if side * (tx - sx) > reach + 1e-6:
-        op.controls.move_tip(tip, sx + side * reach - tx, 0.0, 0.0)
+        op.controls.move_tip(target.tip, sx + side * reach - tx, 0.0, 0.0)
+
+
+class _Aligning(Behaviour):
+    """An alignment leaf: reads its ``_Target`` before it starts."""
+
+    def prepare(self, op: SimOperator) -> None:
+        self.target = _Target(op)
 
 
 @behaviour("alignI.explore", "alignII.explore")
-class Explore(Behaviour):
+class Explore(_Aligning):
     """Free-hand strokes over the facing hemisphere until the guide appears.
 
     Each stroke: move (retreated) to a lateral offset, approach at a hand speed of a few
@@ -87,8 +100,8 @@ class Explore(Behaviour):
 
     def start(self, op: SimOperator) -> None:
         super().start(op)
-        _bring_closer(op)
-        self.pic = _Picture(op)
+        _bring_closer(op, self.target)
+        self.pic = _Picture(op, self.target)
         self.z = op.hand[2]
         self.u, self.v = self.pic.where(op.hand)
         self.mode = "travel"
@@ -194,12 +207,12 @@ class Explore(Behaviour):
 
 
 @behaviour("alignI.guided", "alignII.guided")
-class Guided(Behaviour):
+class Guided(_Aligning):
     """The guide is on screen: back off a little, let the y spring carry the hand to the
     grasp line (the hand relaxes in y), then approach slowly."""
 
     def start(self, op: SimOperator) -> None:
-        self.pic = _Picture(op)  # the hand keeps its push: no new intent
+        self.pic = _Picture(op, self.target)  # the hand keeps its push: no new intent
         self.backed = 0.0
         self.settle = op.rng.uniform(0.2, 0.4)
 
@@ -214,12 +227,12 @@ class Guided(Behaviour):
 
 
 @behaviour("alignI.contact", "alignII.contact")
-class Contact(Behaviour):
+class Contact(_Aligning):
     """Keep relaxed in y and press on in x until the contact spring is felt (the force
     keeps growing past full contact), hold it a moment, confirm and let go."""
 
     def start(self, op: SimOperator) -> None:
-        self.pic = _Picture(op)  # the hand keeps its push: no new intent
+        self.pic = _Picture(op, self.target)  # the hand keeps its push: no new intent
         self.press = op.rng.uniform(1.1, 1.3)
         self.held = 0.0
         self.confirmed = False

@@ -18,16 +18,22 @@ LOOK = 4
 (a moment's look): each look is fresh, σ/2 per axis."""
 
 READY_AFTER = 0.5
-"""Share of the reaction time after which the waiting operator draws its next random values
-and looks' noise ahead (not on the prompt's first ticks, which follow a phase entry's)."""
+"""Share of the reaction time after which the waiting operator prepares its behaviour
+(``Behaviour.prepare``) and draws its next random values and looks' noise ahead (not on the
+prompt's first ticks, which follow a phase entry's)."""
 
 
 class Behaviour:
     """What the operator does during one phase.
 
     ``step`` sets ``op.intent`` (where the hand wants the handle, m, device frame) and may
-    ``op.press`` a console command. ``start`` runs once, after the reaction time.
+    ``op.press`` a console command. ``start`` runs once, after the reaction time;
+    ``prepare`` once before it, while the operator reads the prompt (what the task and the
+    prompt say, never what the operator perceives at the start).
     """
+
+    def prepare(self, op: SimOperator) -> None:
+        """Default: nothing to read ahead."""
 
     def start(self, op: SimOperator) -> None:
         op.intent = list(op.hand)
@@ -90,6 +96,7 @@ class SimOperator:
         self._pressed: list[tuple[int, str, str, str]] = []
         self._behaviour: Behaviour = Behaviour()
         self._started = True
+        self._prepared = True
 
     # -- perception -----------------------------------------------------------------------
 
@@ -118,7 +125,7 @@ class SimOperator:
         """
         if state == self.state and prompt.endswith(AWAITING_CONFIRM):
             self.prompt, self._behaviour = prompt, Confirm()
-            self.elapsed, self._started = 0.0, False
+            self.elapsed, self._started, self._prepared = 0.0, False, False
             return
         self.state, self.prompt, self.display = state, prompt, display
         head, _, rest = state.partition(".")
@@ -129,7 +136,7 @@ class SimOperator:
             self.phase = state
         self._behaviour = BEHAVIOURS.get(self.phase, Behaviour)()
         self.elapsed = 0.0
-        self._started = False
+        self._started = self._prepared = False
 
     def press(self, command: str) -> None:
         self._commands.append(command)
@@ -154,11 +161,17 @@ class SimOperator:
         self.elapsed += dt
         if not self._started:
             if self.elapsed >= self.habits.reaction_time:
-                self._started = True
+                if not self._prepared:
+                    self._behaviour.prepare(self)
+                self._started = self._prepared = True
                 self._behaviour.start(self)
             elif self.elapsed >= READY_AFTER * self.habits.reaction_time:
-                self.rng.top_up()  # the draws and looks the behaviour will take, made ready
-                self.microscope.top_up()
+                if not self._prepared:  # one thing a tick: the prompt read, then the draws
+                    self._prepared = True
+                    self._behaviour.prepare(self)
+                else:  # the draws and looks the behaviour will take, made ready
+                    self.rng.top_up()
+                    self.microscope.top_up()
         if self._started:
             self._behaviour.step(self, dt)
         handle, habits, intent = self.handle, self.habits, self.intent
@@ -170,11 +183,13 @@ class SimOperator:
     def move_towards(self, target, dt: float, speed: float | None = None) -> bool:
         """Slide the intent towards ``target`` at the hand's speed; True once there."""
         speed = self.habits.speed if speed is None else speed
-        delta = [target[i] - self.intent[i] for i in range(3)]
-        distance = math.sqrt(sum(d * d for d in delta))
+        intent = self.intent  # per axis, without the comprehensions (the same sums)
+        dx, dy, dz = target[0] - intent[0], target[1] - intent[1], target[2] - intent[2]
+        distance = math.sqrt(sum((dx * dx, dy * dy, dz * dz)))
         step = speed * dt
         if distance <= step:
             self.intent = list(target)
             return True
-        self.intent = [self.intent[i] + delta[i] * step / distance for i in range(3)]
+        self.intent = [intent[0] + dx * step / distance, intent[1] + dy * step / distance,
+                       intent[2] + dz * step / distance]
         return False
