@@ -40,6 +40,7 @@ def test_a_normal_drawn_ahead_is_ready_and_skips_its_outputs():
     draws = BlockDoubles(np.random.default_rng([9, 3]))
     for _ in range(12):
         draws.top_up()
+    assert draws.top_up() is False, "nothing left to draw ahead"
     position = draws._base + draws._next
     assert position + 1 in draws._normals
     assert draws.random() == reference.random()

@@ -174,13 +174,14 @@ class BlockDoubles:
         self._next += outputs
         return loc + scale * z
 
-    def top_up(self) -> None:
+    def top_up(self) -> bool:
         """Draw the next block if fewer than ``AHEAD`` doubles are left, else one of the next
         positions' normals not yet drawn; at most one NumPy draw a call (setting the spare
-        generator to a position is one call's work, drawing its normal the next's)."""
+        generator to a position is one call's work, drawing its normal the next's). False
+        when there was nothing left to draw."""
         if len(self._block) - self._next < self.AHEAD:
             self._draw()
-            return
+            return True
         position, normals = self._base + self._next, self._normals
         for ahead in range(position, position + LOOK_AHEAD + 1):
             if ahead not in normals:
@@ -190,7 +191,8 @@ class BlockDoubles:
                     self._set_spare(ahead)
                 else:
                     normals[ahead] = self._standard_normal(ahead)
-                return
+                return True
+        return False
 
     def _standard_normal(self, position: int) -> tuple[float, int]:
         """The standard normal ``rng`` would draw from ``position`` and the outputs it takes

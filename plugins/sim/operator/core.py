@@ -169,8 +169,7 @@ class SimOperator:
                 if not self._prepared:  # one thing a tick: the prompt read, then the draws
                     self._prepared = True
                     self._behaviour.prepare(self)
-                else:  # the draws and looks the behaviour will take, made ready
-                    self.rng.top_up()
+                elif not self.rng.top_up():  # the draws, then the looks' noise, made ready
                     self.microscope.top_up()
         if self._started:
             self._behaviour.step(self, dt)
