@@ -8,6 +8,7 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
+from dualtip.plugins.sim.streams import BlockDoubles
 from dualtip.supervisor.machine.hierarchy import AWAITING_CONFIRM
 
 __all__ = ["BEHAVIOURS", "LOOK", "Behaviour", "SimOperator", "behaviour"]
@@ -16,13 +17,23 @@ LOOK = 4
 """Frames a person averages looking at the microscope before placing or judging by it
 (a moment's look): each look is fresh, σ/2 per axis."""
 
+READY_AFTER = 0.5
+"""Share of the reaction time after which the waiting operator prepares its behaviour
+(``Behaviour.prepare``) and draws its next random values and looks' noise ahead (not on the
+prompt's first ticks, which follow a phase entry's)."""
+
 
 class Behaviour:
     """What the operator does during one phase.
 
     ``step`` sets ``op.intent`` (where the hand wants the handle, m, device frame) and may
-    ``op.press`` a console command. ``start`` runs once, after the reaction time.
+    ``op.press`` a console command. ``start`` runs once, after the reaction time;
+    ``prepare`` once before it, while the operator reads the prompt (what the task and the
+    prompt say, never what the operator perceives at the start).
     """
+
+    def prepare(self, op: SimOperator) -> None:
+        """Default: nothing to read ahead."""
 
     def start(self, op: SimOperator) -> None:
         op.intent = list(op.hand)
@@ -57,7 +68,8 @@ class SimOperator:
     """Implements ``dualtip.supervisor.rig.Console`` and moves the simulated handle.
 
     ``tasks`` and ``scene`` are the protocol as the researcher wrote it (their plan and their
-    map of the sample, not the truth); ``microscope`` gives noisy looks and ``controls`` the
+    map of the sample, not the truth); ``microscope`` gives noisy looks (``sphere``, ``tip``;
+    ``top_up`` readies the next looks' noise while the operator waits) and ``controls`` the
     knobs (``dualtip.plugins.sim.rig.Controls``); ``habits`` the operator configuration (hand
     stiffness N/m, damping N·s/m, reaction s). Besides these, the operator perceives the
     handle's force and position and the supervisor's screen (``show``).
@@ -69,7 +81,9 @@ class SimOperator:
         self.handle, self.microscope, self.controls = handle, microscope, controls
         self.tasks, self.scene, self.habits = tasks, scene, habits
         self.alpha_d = alpha_d
-        self.rng = rng
+        self.rng = BlockDoubles(rng)
+        """The operator's draws (``random``, ``uniform``, ``normal``): ``rng``'s values,
+        taken ahead in blocks while the operator waits."""
         self.intent = [0.0, 0.0, 0.0]
         self.state = ""
         self.phase = ""
@@ -82,6 +96,7 @@ class SimOperator:
         self._pressed: list[tuple[int, str, str, str]] = []
         self._behaviour: Behaviour = Behaviour()
         self._started = True
+        self._prepared = True
 
     # -- perception -----------------------------------------------------------------------
 
@@ -110,7 +125,7 @@ class SimOperator:
         """
         if state == self.state and prompt.endswith(AWAITING_CONFIRM):
             self.prompt, self._behaviour = prompt, Confirm()
-            self.elapsed, self._started = 0.0, False
+            self.elapsed, self._started, self._prepared = 0.0, False, False
             return
         self.state, self.prompt, self.display = state, prompt, display
         head, _, rest = state.partition(".")
@@ -121,7 +136,7 @@ class SimOperator:
             self.phase = state
         self._behaviour = BEHAVIOURS.get(self.phase, Behaviour)()
         self.elapsed = 0.0
-        self._started = False
+        self._started = self._prepared = False
 
     def press(self, command: str) -> None:
         self._commands.append(command)
@@ -144,9 +159,18 @@ class SimOperator:
     def step(self, dt: float) -> None:
         """Advance the operator by ``dt`` s: react, act, push the handle."""
         self.elapsed += dt
-        if not self._started and self.elapsed >= self.habits.reaction_time:
-            self._started = True
-            self._behaviour.start(self)
+        if not self._started:
+            if self.elapsed >= self.habits.reaction_time:
+                if not self._prepared:
+                    self._behaviour.prepare(self)
+                self._started = self._prepared = True
+                self._behaviour.start(self)
+            elif self.elapsed >= READY_AFTER * self.habits.reaction_time:
+                if not self._prepared:  # one thing a tick: the prompt read, then the draws
+                    self._prepared = True
+                    self._behaviour.prepare(self)
+                elif not self.rng.top_up():  # the draws, then the looks' noise, made ready
+                    self.microscope.top_up()
         if self._started:
             self._behaviour.step(self, dt)
         handle, habits, intent = self.handle, self.habits, self.intent
@@ -158,11 +182,13 @@ class SimOperator:
     def move_towards(self, target, dt: float, speed: float | None = None) -> bool:
         """Slide the intent towards ``target`` at the hand's speed; True once there."""
         speed = self.habits.speed if speed is None else speed
-        delta = [target[i] - self.intent[i] for i in range(3)]
-        distance = math.sqrt(sum(d * d for d in delta))
+        intent = self.intent  # per axis, without the comprehensions (the same sums)
+        dx, dy, dz = target[0] - intent[0], target[1] - intent[1], target[2] - intent[2]
+        distance = math.sqrt(sum((dx * dx, dy * dy, dz * dz)))
         step = speed * dt
         if distance <= step:
             self.intent = list(target)
             return True
-        self.intent = [self.intent[i] + delta[i] * step / distance for i in range(3)]
+        self.intent = [intent[0] + dx * step / distance, intent[1] + dy * step / distance,
+                       intent[2] + dz * step / distance]
         return False
