@@ -167,3 +167,41 @@ def test_the_writers_recorder_is_built_as_the_loops_is(tmp_path):
     recording = load(rec.path)
     np.testing.assert_array_equal(recording.ticks["t_s"], np.arange(6))
     assert recording.events[0]["event"] == "go" and recording.summary == {"by": "writer"}
+
+
+def test_at_4khz_the_idle_sends_in_the_time_a_period_leaves(tmp_path):
+    """A 250 µs period is shorter than ``IDLE_MARGIN``: with the period's margin the rows
+    go between ticks, none from a tick (the ring's overflow path)."""
+    from dualtip.supervisor.records.hdf5 import idle_margin
+
+    clock = FakeClock()
+    rec = background(tmp_path / "r.h5", clock)
+    margin = idle_margin(250e-6)
+    assert margin < 250e-6 < IDLE_MARGIN
+    served = []
+    serve = rec._serve
+    rec._serve = lambda until, *a, **k: (served.append(until), serve(until, *a, **k))[1]
+    events(rec, 10)
+    clock.now = 5.0
+    for _ in range(50):
+        rec.idle(200e-6, margin)
+    assert served and all(until < float("inf") for until in served), "sent from the idle"
+    assert sum(rec._piece_rows) == 0 and not rec._events, "every row sent"
+    rec.close({"ok": True})
+    assert len(load(tmp_path / "r.h5").ticks["t_s"]) == 10
+
+
+def test_a_flush_of_many_pieces_takes_the_answers_as_it_sends(tmp_path, monkeypatch):
+    """Each piece is answered; a flush that never read them filled the answers' pipe, the
+    writer stopped reading, and the flush's next send waited for ever."""
+    monkeypatch.setattr(hdf5, "PIECE_BYTES", 200)
+    rec = Recorder(tmp_path / "r.h5", metadata={}, clock=FakeClock(), chunk_ticks=1024,
+                   background=True)
+    state = rec.code("s")
+    for i in range(3000):  # ≈ 600 pieces: more answers than the pipe holds
+        rec.append_tick(values(i), state, state)
+        rec.event(i * 1e-3, f"e{i}", "a", "b")
+    rec.flush()
+    assert rec._writer.pending == 0
+    rec.close({"ok": True})
+    assert len(load(tmp_path / "r.h5").ticks["t_s"]) == 3000

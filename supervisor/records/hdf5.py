@@ -410,16 +410,18 @@ class Recorder:
         if self._serve(math.inf):
             self._last_flush = now
 
-    def idle(self, spare: float = math.inf) -> None:
+    def idle(self, spare: float = math.inf, margin: float | None = None) -> None:
         """Between ticks, ``spare`` s before the next deadline: with the writer process, take
         its answers if any came (nothing else that idle), else once ``flush_interval_s``
         has passed send it the table rows since the last message, pickled one by one, in
         pieces of about ``PIECE_BYTES`` (one sent an idle), then what to write (the ticks
-        appended so far) — each step begun only within ``spare − IDLE_MARGIN`` s of now, and
-        ``IDLE_SLICE`` at most (no time: put off, up to ``MAX_DEFER`` idles in a row, then
-        one step). What is not sent waits for the next idle; ``flush`` and ``close`` send it
-        all. Without the process it does nothing (``maybe_flush`` flushes on the loop's
-        thread)."""
+        appended so far) — each step begun only within ``spare − margin`` s of now, and
+        ``IDLE_SLICE`` at most (no time: put off, up to ``MAX_DEFER`` idles in a row; then
+        one step is taken whatever time is left, which may overrun that period). What is
+        not sent waits for the next idle; ``flush`` and ``close`` send it all. Without the
+        process it does nothing (``maybe_flush`` flushes on the loop's thread).
+        ``margin``: ``idle_margin(period)`` of the caller's loop (``RunRecorder``); None:
+        ``IDLE_MARGIN``."""
         writer = self._writer
         if writer is None:
             return
@@ -428,14 +430,16 @@ class Recorder:
                 or self._clock() - self._last_flush >= self._flush_interval_s):
             return
         forced = self._deferred >= MAX_DEFER
-        if spare <= IDLE_MARGIN and not forced:
+        if margin is None:
+            margin = IDLE_MARGIN
+        if spare <= margin and not forced:
             self._deferred += 1
             return
         self._deferred = 0
         if answered:
             self._answers()
             return  # one step an idle: the rest at the next
-        if self._serve(self._timer() + min(spare - IDLE_MARGIN, IDLE_SLICE), least=forced):
+        if self._serve(self._timer() + min(spare - margin, IDLE_SLICE), least=forced):
             self._last_flush = self._clock()
 
     def flush(self) -> None:
@@ -515,6 +519,7 @@ class Recorder:
             if complete or self._piece_bytes >= PIECE_BYTES:
                 if not least and self._timer() >= until:
                     return False  # sent at the next call
+                writer.collect(self)  # unread answers would fill the pipe back: a deadlock
                 self._send_piece(self._appended if complete else -1)
                 if complete:
                     return True
@@ -799,9 +804,19 @@ caches on this machine class), which may overrun the budget."""
 IDLE_SLICE = 60e-6
 """s of an idle's time that ``Recorder.idle`` begins steps in at most: a flush spread over
 a few periods, each a little longer, rather than one much longer."""
+IDLE_SHARE = 0.4
+"""Largest fraction of the period ``idle_margin`` leaves unused (at 4 kHz: 100 µs)."""
 MAX_DEFER = 1000
 """Idles in a row that may put the sends off for want of time (then one step is taken): a
-second at 1 kHz; the ring holds ≈ 10 s."""
+second at 1 kHz, 0.25 s at 4 kHz; the ring holds ≈ 10 s at 1 kHz, 2.5 s at 4 kHz."""
+
+
+def idle_margin(period: float) -> float:
+    """s of the time left that ``Recorder.idle`` leaves unused in a loop of ``period`` s:
+    ``IDLE_MARGIN``, at most ``IDLE_SHARE`` of the period (a 4 kHz period is shorter than
+    ``IDLE_MARGIN``: the sends would otherwise only ever be forced, or fall to the tick
+    when the ring fills). A cold step there may overrun its period."""
+    return min(IDLE_MARGIN, IDLE_SHARE * period)
 PIECE_BYTES = 32 * 1024
 """Bytes of pickled rows after which a piece is sent (it fits the pipe's buffer)."""
 _ANSWER = struct.Struct("<QQ")

@@ -30,7 +30,7 @@ from typing import Any
 
 from dualtip.supervisor.inputs.yaml_lines import load_yaml
 from dualtip.supervisor.records.belief import capture
-from dualtip.supervisor.records.hdf5 import Recorder, package_versions
+from dualtip.supervisor.records.hdf5 import Recorder, idle_margin, package_versions
 
 __all__ = ["HANDS", "OPERATOR", "RunRecorder", "couplings_label", "run_metadata"]
 
@@ -124,6 +124,8 @@ class RunRecorder:
         self._couplings = 0
         run.setup.console = _RecordingConsole(run.setup.console, self)
         run.supervisor.console = run.setup.console
+        self._margin = idle_margin(run.loop.dt)
+        """s of each idle's time left unused (``Recorder.idle``)."""
         self._flushes = not self.recorder.background
         """Whether the tick flushes (the loop's thread writes) or the idle sends (``idle``)."""
         run.loop.observers.append(self.tick)
@@ -167,7 +169,7 @@ class RunRecorder:
         if self.failure is not None:
             return
         try:
-            self.recorder.idle(spare)
+            self.recorder.idle(spare, self._margin)
         except OSError as exc:
             self._stop(exc)
 
