@@ -43,3 +43,13 @@ def test_a_curve_reads_floats_as_np_interp_and_arrays_unchanged():
 
 def test_nan_gives_nan():
     assert math.isnan(interpolated(math.nan, np.array([0.0, 1.0]), np.array([0.0, 1.0])))
+
+
+def test_a_one_point_table_gives_its_value_for_any_x_as_np_interp_does():
+    """A curve whose gaps are flat has a one-point rising table; np.interp's one-point branch
+    has no nan check."""
+    xp, fp = np.array([1e-9]), np.array([5e-9])
+    for x in (math.nan, -math.inf, 0.0, 1e-9, 2e-9, math.inf):
+        assert _same(interpolated(x, xp, fp), float(np.interp(x, xp, fp))), x
+    curve = AmplitudeCurve(np.linspace(1e-9, 2e-9, 5), np.full(5, 3e-9))
+    assert curve.amplitude(math.nan) == float(np.interp(math.nan, *curve._rising)) == 1e-9

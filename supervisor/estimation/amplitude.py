@@ -185,16 +185,19 @@ class AmplitudeCurve:
 
 
 def interpolated(x: float, xp: np.ndarray, fp: np.ndarray) -> float:
-    """``float(np.interp(x, xp, fp))`` for a float ``x`` and a strictly increasing ``xp`` of at
-    least two points (a curve's tables), to the bit: NumPy's own steps (``arr_interp`` in
-    ``compiled_base.c``: the last ``j`` with ``xp[j] ≤ x``, the ends and an exact knot taken
+    """``float(np.interp(x, xp, fp))`` for a float ``x`` and a strictly increasing ``xp`` (a
+    curve's tables), to the bit: NumPy's own steps (``arr_interp`` in ``compiled_base.c``: a
+    one-point table's value for any ``x``, nan too; the last ``j`` with ``xp[j] ≤ x``, the
+    ends and an exact knot taken
     as they are, else ``slope·(x − xp[j]) + fp[j]`` with ``slope = (fp[j+1] − fp[j]) /
     (xp[j+1] − xp[j])``, the other end's form if that is nan) in double precision, in the same
     order. Without ``np.interp``'s conversions of its arguments to arrays: ≈ 5 µs a call
     warm and tens on a cold tick (a contact's gap, a calibration's level)."""
+    last = len(xp) - 1
+    if last == 0:
+        return float(fp[0])
     if x != x:
         return x
-    last = len(xp) - 1
     if x > xp[last]:
         return float(fp[last])
     if x < xp[0]:
