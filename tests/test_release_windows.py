@@ -63,3 +63,22 @@ def test_non_finite_margin_checks_every_step():
     assert _near((0.0, 0.0, 1e-6), 1, 1.0, others) == [(-math.inf, math.inf)]
     assert _free_run(lambda a: clearance(0.0, a, a, 1e-6, others), 3e-6,
                      _near((0.0, 0.0, 1e-6), 1, 1.0, others)) == 3e-6
+
+
+def test_a_path_of_no_length_beside_a_neighbour_is_checked_as_every_step_would():
+    """``distance`` 0: the steps are not apart, so there is no window to place them in."""
+    others = [((0.0, 1e-6, 1e-6), 1e-6, 50e-9)]
+    def clear(along):
+        return clearance(0.0, along, along, 1e-6, others)
+    near = _near((0.0, 0.0, 1e-6), 1, 1.0, others)
+    assert near, "the neighbour is within reach"
+    assert _free_run(clear, 0.0, near) == _every_step(clear, 0.0) == -PART_STEP
+
+
+def test_a_long_path_capped_at_max_steps_stops_where_every_step_does():
+    others = [((0.0, 30e-6, 1e-6), 1e-6, 50e-9)]
+    distance = release.MAX_STEPS * PART_STEP * 4  # steps farther apart than PART_STEP
+    def clear(along):
+        return clearance(0.0, along, along, 1e-6, others)
+    got = _free_run(clear, distance, _near((0.0, 0.0, 1e-6), 1, 1.0, others))
+    assert got == _every_step(clear, distance) < distance

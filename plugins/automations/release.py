@@ -193,10 +193,11 @@ def _free_run(clear, distance: float, near) -> float:
 
 def _windows(near, per: float, steps: int) -> list[tuple[int, int]]:
     """The steps (1 … ``steps``, ``per`` m apart) within a step of the stretches ``near``,
-    as ascending disjoint ranges ``(first, last)``; all of them if a stretch is not finite."""
+    as ascending disjoint ranges ``(first, last)``; all of them if a stretch is not finite
+    or the steps are not apart (a path of no length)."""
     ranges = []
     for low, high in near:
-        if not (math.isfinite(low) and math.isfinite(high)):
+        if not (math.isfinite(low) and math.isfinite(high) and per > 0.0):
             return [(1, steps)]
         first, last = max(1, math.floor(low / per) - 1), min(steps, math.ceil(high / per) + 1)
         if first <= last:
