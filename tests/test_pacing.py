@@ -1,12 +1,15 @@
 """The wall clock's pacing (``dualtip.supervisor.tick.pacing``) on a fake time source: how long
 it sleeps and spins for a period and a scheduling policy. No real sleep, no wall clock."""
 
+import math
 import os
 
 import pytest
 from dualtip.supervisor.run import RunOptions, prepare
 from dualtip.supervisor.tick.loop import Loop
 from dualtip.supervisor.tick.pacing import (
+    FIFO_LATE,
+    FIFO_OWED,
     FIFO_REST,
     FIFO_SPIN,
     OTHER_SPIN,
@@ -79,6 +82,22 @@ def test_under_fifo_a_period_shorter_than_tick_and_margin_still_rests(rate, tick
     assert clock.sleeps == clock.waits == 200
     assert source.slept[1:] == pytest.approx([FIFO_REST * period] * 199, abs=2 * US)
     assert all(0.0 <= x <= 1 * US for x in late)
+
+
+def test_under_fifo_a_rest_that_would_wake_too_near_the_deadline_is_owed_then_taken():
+    """Ticks leaving the rest and less than ``FIFO_LATE`` beyond it: the rest is skipped (a
+    late wake-up would overrun) until ``FIFO_OWED`` is owed, then taken every period."""
+    period = 250 * US
+    rest = FIFO_REST * period
+    tick = period - rest - 0.5 * FIFO_LATE
+    clock, source, _ = paced(period, fifo=True, tick=tick, periods=2000, overshoot=5 * US)
+    skipped = math.ceil(FIFO_OWED / rest)
+    assert len(source.slept) < clock.waits and source.slept
+    assert clock.sleeps <= clock.waits - skipped, "no rest until FIFO_OWED was owed"
+    assert clock.sleeps > 0.7 * (clock.waits - skipped), "then the rest most periods"
+    asleep = (sum(source.slept) + source.overshoot * len(source.slept)) / (period * 2000)
+    assert asleep > 0.05, "more than the kernel keeps back"
+    assert clock.owed <= FIFO_OWED + rest
 
 
 def test_under_fifo_the_kernel_keeps_more_than_rt_throttling_would_take():

@@ -14,7 +14,10 @@ sleeps to ``spin`` before the deadline, then spins. ``Pacing.choose`` picks ``sp
   used ``sched_rt_runtime_us`` (by default 950 ms) of it, a 50 ms stall — hundreds of
   overruns a second at 4 kHz. So each period it sleeps at least ``rest`` (``FIFO_REST`` of
   the period, twice the 5 % the kernel keeps back), even when that leaves less than
-  ``spin`` before the deadline; only a tick that leaves less than ``rest`` sleeps not at all.
+  ``spin`` before the deadline, as long as it leaves ``FIFO_LATE`` (a late wake-up would make
+  the next tick late). The rest a period skips is owed; once ``FIFO_OWED`` is owed (a
+  sustained phase of long ticks) the rest is taken wherever it fits, until the debt is
+  paid: the loop may then start a tick late rather than be throttled.
   On the loaded VM of benchmarks/README, a margin of 80 µs left the 4 kHz null rig's period
   p99 at 63–86 µs, one of 200 µs at 2–37 µs.
 
@@ -29,8 +32,8 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
-__all__ = ["FIFO_REST", "FIFO_SPIN", "OTHER_SPIN", "RESET_ON_FORK", "Pacing", "WallClock",
-           "describe_report", "thread_is_fifo"]
+__all__ = ["FIFO_LATE", "FIFO_OWED", "FIFO_REST", "FIFO_SPIN", "OTHER_SPIN", "RESET_ON_FORK",
+           "Pacing", "WallClock", "describe_report", "thread_is_fifo"]
 
 OTHER_SPIN = 0.3e-3
 """s spun before each deadline under ``SCHED_OTHER`` (a sleep's overshoot there ≈ 0.1–0.2 ms)."""
@@ -40,6 +43,10 @@ loaded VM: module docstring)."""
 FIFO_REST = 0.1
 """Least fraction of each period a ``SCHED_FIFO`` loop sleeps (the kernel's RT throttling
 keeps back 5 % of each second)."""
+FIFO_LATE = 50e-6
+"""s a period's rest must leave before the deadline (a FIFO wake-up is ≈ 25 µs late)."""
+FIFO_OWED = 5e-3
+"""s of rest owed after which the rest is taken wherever it fits (module docstring)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -69,12 +76,16 @@ class Pacing:
         """Whether a period leaves room to sleep (a tick of no cost sleeps every period)."""
         return self.period is None or self.rest > 0.0 or self.period > self.spin
 
-    def nap(self, remaining: float) -> float:
-        """s to sleep with ``remaining`` s left before the deadline (0: spin only)."""
+    def nap(self, remaining: float, owed: float = 0.0) -> float:
+        """s to sleep with ``remaining`` s left before the deadline and ``owed`` s of rest
+        owed (0: spin only)."""
         nap = remaining - self.spin
-        if nap < self.rest:
-            return self.rest if remaining > self.rest else 0.0
-        return nap
+        if nap >= self.rest:
+            return nap
+        rest = self.rest
+        if rest > 0.0 and remaining > rest + (0.0 if owed >= FIFO_OWED else FIFO_LATE):
+            return rest
+        return 0.0
 
     def describe(self) -> str:
         if not self.sleeps:
@@ -136,6 +147,8 @@ class WallClock:
         """Of those, the ones that slept."""
         self.spin_s = 0.0
         """s spent spinning in all."""
+        self.owed = 0.0
+        """s of rest owed (``Pacing.rest`` a period, less the time slept)."""
 
     def pace(self, period: float, fifo: bool | None = None) -> Pacing:
         """Choose the pacing for ``period`` s on the calling thread (``fifo``: its
@@ -149,11 +162,15 @@ class WallClock:
     def wait_until(self, t: float) -> None:
         clock, target = self._time, t + self._start
         self.waits += 1
-        nap = self.pacing.nap(target - clock())
+        pacing = self.pacing
+        before = clock()
+        nap = pacing.nap(target - before, self.owed)
         if nap > 0.0:
             self._sleep(nap)
             self.sleeps += 1
         began = clock()
+        if pacing.rest > 0.0:
+            self.owed = max(0.0, self.owed + pacing.rest - (began - before))
         now = began
         while now < target:
             now = clock()
