@@ -161,6 +161,53 @@ def test_kept_points_are_in_the_window_and_pairwise_spaced(offers):
     assert np.all(gaps[~np.eye(len(points), dtype=bool)] >= spacing * (1 - 1e-12))
 
 
+def _einsum_near(points: np.ndarray, x: float, y: float, z: float, spacing_sq: float) -> bool:
+    """The reference decision: NumPy's nearest squared distance below ``spacing²``."""
+    gaps = points - (x, y, z)
+    return float(np.einsum("ij,ij->i", gaps, gaps).min()) < spacing_sq
+
+
+@pytest.mark.parametrize("count", [1, 2, 3, 12, 24, 64, 65, 150])
+def test_collector_spacing_decision_is_einsums_to_the_bit_even_at_ties(count):
+    rng = np.random.default_rng(count)
+    for trial in range(150):
+        scale = 10.0 ** rng.uniform(-8, -5)
+        kept = rng.normal(size=(count, 3)) * scale
+        if trial % 2:  # on a coarse grid: equal gaps, equal squares
+            kept = np.round(kept / scale * 4) / 4 * scale
+        collector = ContactPointCollector(A0, n=count, spacing=0.0)
+        for px, py, _ in kept.tolist():
+            collector.offer(px, py, 0.3 * A0)  # z is overwritten below, storage is what counts
+        collector._points[:count] = kept
+        collector._kept[:] = [tuple(p) for p in kept.tolist()]
+        x, y, z = (float(v) for v in rng.normal(size=3) * scale)
+        if trial % 3 == 0:
+            x, y = float(kept[count // 2, 0]), float(kept[count // 2, 1])
+        gaps = kept - (x, y, z)
+        nearest = float(np.einsum("ij,ij->i", gaps, gaps).min())
+        for spacing_sq in (nearest, np.nextafter(nearest, math.inf),
+                           np.nextafter(nearest, -math.inf), float(rng.uniform(0, 2)) * nearest):
+            collector._spacing_sq = spacing_sq = float(spacing_sq)
+            assert collector._near_any(x, y, z) is _einsum_near(kept, x, y, z, spacing_sq)
+
+
+def test_collector_points_handed_out_never_change_and_cannot_be_written():
+    collector = ContactPointCollector(A0, n=2, spacing=0.1e-6)
+    collector.offer(0.0, 0.0, 0.1e-6)
+    collector.offer(1e-6, 0.0, 0.2e-6)
+    points, amplitudes, times = collector.points, collector.amplitudes, collector.times
+    for array in (points, amplitudes, times):
+        with pytest.raises(ValueError, match="read-only"):
+            array[0] = 1.0
+    for i in range(3):  # grows past n
+        collector.offer(2e-6 + i * 1e-6, 0.0, 0.25e-6)
+    collector.reset()
+    collector.offer(5e-6, 5e-6, 0.15e-6)
+    np.testing.assert_array_equal(points, [[0.0, 0.0, 0.05e-6], [1e-6, 0.0, 0.1e-6]])
+    np.testing.assert_array_equal(amplitudes, [0.1e-6, 0.2e-6])
+    np.testing.assert_array_equal(collector.points, [[5e-6, 5e-6, 0.075e-6]])
+
+
 # -- estimators recover known spheres -------------------------------------------------------
 
 SPHERES = [

@@ -86,17 +86,20 @@ class ContactPointCollector:
     A point ``(x, y, z = A/2)`` is kept when ``low·A0 ≤ A ≤ high·A0`` (intermittent contact,
     neither free oscillation nor pressing) and its 3-D distance to every kept point is at least
     ``spacing`` (m), with the time ``t`` (s) it was taken at (`times`: what a drift model
-    needs). `offer` runs on every 1 kHz tick, so it rejects with plain float
-    comparisons (the amplitude window, then the last kept point) before any NumPy work, and
-    stores into preallocated arrays; storage doubles if the exploration goes on past ``n``
-    (e.g. after a refused fit).
+    needs). `offer` runs on every tick, so it rejects with plain float comparisons (the
+    amplitude window, then the last kept point) before it looks at the others, whose
+    distances it computes in plain floats too, to the bit as NumPy's ``einsum`` does
+    (`_SCAN_MAX`); it stores into preallocated arrays, and storage doubles if the
+    exploration goes on past ``n`` (e.g. after a refused fit). The kept points are handed
+    out as read-only views, not copies: a kept row is never written again (a `reset` starts
+    new storage, as a growth does).
     """
 
     __slots__ = (
         "_amplitudes",
         "_count",
         "_high",
-        "_last",
+        "_kept",
         "_low",
         "_points",
         "_spacing_sq",
@@ -116,11 +119,16 @@ class ContactPointCollector:
         self._low = low * free_amplitude
         self._high = high * free_amplitude
         self._spacing_sq = spacing * spacing
-        self._points = np.empty((n, 3))
-        self._amplitudes = np.empty(n)
-        self._times = np.empty(n)
-        self._last = (0.0, 0.0, 0.0)
         self._count = 0
+        self._storage(n)
+
+    def _storage(self, size: int) -> None:
+        """Fresh storage for ``size`` points, none kept."""
+        self._points = np.empty((size, 3))
+        self._amplitudes = np.empty(size)
+        self._times = np.empty(size)
+        self._kept: list[tuple[float, float, float]] = []
+        """The kept points as float triples (m), most recent last, for `_near_any`."""
 
     def offer(self, x: float, y: float, amplitude: float, t: float = math.nan) -> bool:
         """Keep the tip position ``(x, y)`` (m) at ``amplitude`` (m), taken at time ``t`` (s;
@@ -131,28 +139,44 @@ class ContactPointCollector:
             return False
         z = 0.5 * amplitude
         count = self._count
-        if count and (self._near_last(x, y, z) or self._nearest_sq(x, y, z) < self._spacing_sq):
+        if count and (self._near_last(x, y, z) or self._near_any(x, y, z)):
             return False
         if count == len(self._amplitudes):
             self._grow()
-        self._points[count] = (x, y, z)
+        point = (x, y, z)
+        self._points[count] = point
         self._amplitudes[count] = amplitude
         self._times[count] = t
-        self._last = (x, y, z)
+        self._kept.append(point)
         self._count = count + 1
         return True
 
     def _near_last(self, x: float, y: float, z: float) -> bool:
         """Whether ``(x, y, z)`` is closer than ``spacing`` to the last kept point: the tip
         moves continuously, so this float-only test settles most rejections."""
-        last_x, last_y, last_z = self._last
+        last_x, last_y, last_z = self._kept[-1]
         dx, dy, dz = x - last_x, y - last_y, z - last_z
         return dx * dx + dy * dy + dz * dz < self._spacing_sq
 
-    def _nearest_sq(self, x: float, y: float, z: float) -> float:
-        """Squared 3-D distance (m²) from ``(x, y, z)`` to the nearest kept point."""
-        gaps = self._points[: self._count] - (x, y, z)
-        return float(np.einsum("ij,ij->i", gaps, gaps).min())
+    def _near_any(self, x: float, y: float, z: float) -> bool:
+        """Whether ``(x, y, z)`` is closer than ``spacing`` to a kept point.
+
+        Each squared distance is the one ``einsum("ij,ij->i", gaps, gaps)`` gives for the
+        gaps ``points − (x, y, z)``, to the bit: NumPy sums the three squares as ``(dx² +
+        dz²) + dy²`` (tests/test_guide.py checks it against einsum, ties too), so the decision is
+        the one of comparing their minimum with ``spacing²``. Up to `_SCAN_MAX` points in
+        plain floats (a cold tick's einsum costs ≈ 100 µs), the most recent first; beyond,
+        one einsum."""
+        spacing_sq = self._spacing_sq
+        count = self._count
+        if count > _SCAN_MAX:
+            gaps = self._points[:count] - (x, y, z)
+            return float(np.einsum("ij,ij->i", gaps, gaps).min()) < spacing_sq
+        for px, py, pz in reversed(self._kept):
+            dx, dy, dz = px - x, py - y, pz - z
+            if (dx * dx + dz * dz) + dy * dy < spacing_sq:
+                return True
+        return False
 
     def _grow(self) -> None:
         self._points = np.concatenate([self._points, np.empty_like(self._points)])
@@ -171,22 +195,36 @@ class ContactPointCollector:
 
     @property
     def points(self) -> np.ndarray:
-        """The kept points, shape (k, 3), m (a copy)."""
-        return self._points[: self._count].copy()
+        """The kept points, shape (k, 3), m (read-only; later points do not change it)."""
+        return _frozen(self._points[: self._count])
 
     @property
     def amplitudes(self) -> np.ndarray:
-        """The amplitudes of the kept points, shape (k,), m (a copy)."""
-        return self._amplitudes[: self._count].copy()
+        """The amplitudes of the kept points, shape (k,), m (read-only, as `points`)."""
+        return _frozen(self._amplitudes[: self._count])
 
     @property
     def times(self) -> np.ndarray:
-        """When each kept point was taken, shape (k,), s (a copy; nan where not given)."""
-        return self._times[: self._count].copy()
+        """When each kept point was taken, shape (k,), s (read-only, as `points`; nan where
+        not given)."""
+        return _frozen(self._times[: self._count])
 
     def reset(self) -> None:
-        """Forget every kept point (a new exploration)."""
+        """Forget every kept point (a new exploration); the points handed out stay as they
+        were."""
         self._count = 0
+        self._storage(len(self._amplitudes))
+
+
+_SCAN_MAX = 64
+"""Most kept points `ContactPointCollector._near_any` compares in plain floats (≈ 0.2 µs
+each); beyond, one NumPy ``einsum`` is cheaper."""
+
+
+def _frozen(view: np.ndarray) -> np.ndarray:
+    """``view`` made read-only."""
+    view.flags.writeable = False
+    return view
 
 
 @dataclass(frozen=True, slots=True)
