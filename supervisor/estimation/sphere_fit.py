@@ -89,7 +89,8 @@ class ContactPointCollector:
     needs). `offer` runs on every tick, so it rejects with plain float comparisons (the
     amplitude window, then the last kept point) before it looks at the others, whose
     distances it computes in plain floats too, to the bit as NumPy's ``einsum`` does
-    (`_SCAN_MAX`); it stores into preallocated arrays, and storage doubles if the
+    (`_SCAN_MAX`); it stores into arrays for ``n`` points allocated when the first is kept
+    (not on the cold tick that enters the exploration), and storage doubles if the
     exploration goes on past ``n`` (e.g. after a refused fit). The kept points are handed
     out as read-only views, not copies: a kept row is never written again (a `reset` starts
     new storage, as a growth does).
@@ -120,13 +121,12 @@ class ContactPointCollector:
         self._high = high * free_amplitude
         self._spacing_sq = spacing * spacing
         self._count = 0
-        self._storage(n)
+        self._storage()
 
-    def _storage(self, size: int) -> None:
-        """Fresh storage for ``size`` points, none kept."""
-        self._points = np.empty((size, 3))
-        self._amplitudes = np.empty(size)
-        self._times = np.empty(size)
+    def _storage(self) -> None:
+        """No point kept, and no storage yet (`_grow` allocates it)."""
+        self._points = _NO_POINTS
+        self._amplitudes = self._times = _NO_VALUES
         self._kept: list[tuple[float, float, float]] = []
         """The kept points as float triples (m), most recent last, for `_near_any`."""
 
@@ -179,9 +179,14 @@ class ContactPointCollector:
         return False
 
     def _grow(self) -> None:
-        self._points = np.concatenate([self._points, np.empty_like(self._points)])
-        self._amplitudes = np.concatenate([self._amplitudes, np.empty_like(self._amplitudes)])
-        self._times = np.concatenate([self._times, np.empty_like(self._times)])
+        """Storage for ``n`` points, or twice the kept ones, with those copied in."""
+        count = self._count
+        size = max(self.n, 2 * count)
+        points, amplitudes, times = np.empty((size, 3)), np.empty(size), np.empty(size)
+        points[:count] = self._points[:count]
+        amplitudes[:count] = self._amplitudes[:count]
+        times[:count] = self._times[:count]
+        self._points, self._amplitudes, self._times = points, amplitudes, times
 
     @property
     def count(self) -> int:
@@ -213,12 +218,16 @@ class ContactPointCollector:
         """Forget every kept point (a new exploration); the points handed out stay as they
         were."""
         self._count = 0
-        self._storage(len(self._amplitudes))
+        self._storage()
 
 
 _SCAN_MAX = 64
 """Most kept points `ContactPointCollector._near_any` compares in plain floats (≈ 0.2 µs
 each); beyond, one NumPy ``einsum`` is cheaper."""
+
+
+_NO_POINTS = np.empty((0, 3))
+_NO_VALUES = np.empty(0)
 
 
 def _frozen(view: np.ndarray) -> np.ndarray:
