@@ -86,3 +86,17 @@ def test_each_leafs_spec_is_resolved_when_the_machine_is_built(monkeypatch):
     assert entered[:5] == ["task1.coarse.place", "task1.coarse.level", "task1.coarse.lowerII",
                            "task1.coarse.retractII", "task1.coarse.calibrate"]
     assert not sup.faults
+
+
+def test_a_prompt_shows_the_tasks_target_again_once_it_is_resolved_anew():
+    run = prepare(RunOptions(protocol=PROTOCOLS / "pick_place.yaml", rig="null", max_time=0.01))
+    sup = run.supervisor
+    task = sup.run.task
+    task.target = (1e-6, -2e-6, 0.0)
+    first = sup._prompt_fields()
+    assert first["target"] == "(1.000, -2.000) µm"
+    assert sup._prompt_fields() is first, "the same target: the fields formatted once"
+    task.target = (1.5e-6, -2e-6, 0.0)  # resolve_again after a grip moves it
+    assert sup._prompt_fields()["target"] == "(1.500, -2.000) µm"
+    task.target = None
+    assert sup._prompt_fields()["target"] == "its target"

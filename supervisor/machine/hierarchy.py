@@ -239,6 +239,9 @@ class Supervisor:
         self.deadline = math.inf
         """Sample time (s) by which the current phase group must have ended."""
         self._group = ""
+        self._fields: tuple[Any, dict[str, Any]] = (None, {})
+        """The prompts' fields (`_prompt_fields`) and the task's sphere and target they
+        were formatted from."""
         self._entry_fault: str | None = None
         """Why the leaf just entered could not be built (fault once the entry is over)."""
         self.state = ""
@@ -515,11 +518,18 @@ class Supervisor:
         return f"fault: {self.fault_reason}; reset to return to {back}, abort to stop"
 
     def _prompt_fields(self) -> dict[str, Any]:
+        """``sphere`` and ``target`` (µm) of the task's prompts, formatted again only when the
+        task's sphere or target changed since the last prompt (most entries share them)."""
         context = self.run.task
         target = context.target
+        key = (context.task.sphere, target)
+        if self._fields[0] == key:
+            return self._fields[1]
         where = (f"({target[0] * 1e6:.3f}, {target[1] * 1e6:.3f}) µm" if target is not None
                  else "its target")
-        return {"sphere": context.task.sphere, "target": where}
+        fields = {"sphere": context.task.sphere, "target": where}
+        self._fields = (key, fields)
+        return fields
 
 
 def new_run_context(protocol, rig, registry, piezotube=None) -> RunContext:
