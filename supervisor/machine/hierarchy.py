@@ -260,8 +260,7 @@ class Supervisor:
         nothing writes to one)."""
         self._plans: dict[str, Plan] = {}
         self._specs = self._leaf_specs(states)
-        self._limits = {state: (self._group_of(state), run.config.timeouts.of(
-            state.split(".")[1])) for state in self._specs}
+        self._limits = {state: self._limit_of(state) for state in self._specs}
         """Each task leaf's phase group (``task<i>.<group>``) and its timeout (s), for
         ``_arm_deadline``."""
         self._leaves = {state: (int(state.partition(".")[0][4:]) - 1, spec,
@@ -288,11 +287,11 @@ class Supervisor:
                         continue
         return specs
 
-    @staticmethod
-    def _group_of(state: str) -> str:
-        """``task<i>.<group>`` of a task leaf ``state``."""
+    def _limit_of(self, state: str) -> tuple[str, float]:
+        """``task<i>.<group>`` of a task leaf ``state`` and that group's timeout (s)."""
         head, _, rest = state.partition(".")
-        return f"{head}.{rest.partition('.')[0]}"
+        group = rest.partition(".")[0]
+        return f"{head}.{group}", self.run.config.timeouts.of(group)
 
     # -- events -----------------------------------------------------------------------------
 
@@ -414,22 +413,16 @@ class Supervisor:
     def _arm_deadline(self, state: str) -> None:
         """A fresh deadline when a task's phase group is entered; none outside tasks."""
         known = self._limits.get(state)
-        if known is not None:
-            group, limit = known
-            if group != self._group:
-                self._group = group
-                self.deadline = (self.reading.t if self.reading is not None else 0.0) + limit
-            return
-        head, _, rest = state.partition(".")
-        if not head.startswith("task"):
-            self._group = "" if state in HOLDS else state
-            self.deadline = math.inf
-            return
-        group = f"{head}.{rest.partition('.')[0]}"
+        if known is None:
+            if not state.startswith("task"):
+                self._group = "" if state in HOLDS else state
+                self.deadline = math.inf
+                return
+            known = self._limit_of(state)  # a leaf whose spec was not resolved at build
+        group, limit = known
         if group != self._group:
             self._group = group
-            t = self.reading.t if self.reading is not None else 0.0
-            self.deadline = t + self.run.config.timeouts.of(rest.partition(".")[0])
+            self.deadline = (self.reading.t if self.reading is not None else 0.0) + limit
 
     def _entered(self, event_data) -> None:
         transition = event_data.transition
@@ -466,11 +459,9 @@ class Supervisor:
             index = int(head[4:]) - 1
             run.current = index
             self._start_task(index)
-            spec = self._specs.get(state)
-            if spec is None:
-                group, _, leaf = rest.partition(".")
-                spec = with_overrides(run.registry.get("phase_groups", group).leaf(leaf),
-                                      group, run.task.task)
+            group, _, leaf = rest.partition(".")  # not resolved at build (``_leaf_specs``)
+            spec = with_overrides(run.registry.get("phase_groups", group).leaf(leaf),
+                                  group, run.task.task)
         elif state in HOLDS:
             self.phase = Hold(state, self._hold_prompt(state), run.config.safety.fault_ramp)
             self._show(state, self.phase.spec.prompt)
