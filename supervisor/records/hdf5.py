@@ -809,14 +809,6 @@ IDLE_SHARE = 0.4
 MAX_DEFER = 1000
 """Idles in a row that may put the sends off for want of time (then one step is taken): a
 second at 1 kHz, 0.25 s at 4 kHz; the ring holds ≈ 10 s at 1 kHz, 2.5 s at 4 kHz."""
-
-
-def idle_margin(period: float) -> float:
-    """s of the time left that ``Recorder.idle`` leaves unused in a loop of ``period`` s:
-    ``IDLE_MARGIN``, at most ``IDLE_SHARE`` of the period (a 4 kHz period is shorter than
-    ``IDLE_MARGIN``: the sends would otherwise only ever be forced, or fall to the tick
-    when the ring fills). A cold step there may overrun its period."""
-    return min(IDLE_MARGIN, IDLE_SHARE * period)
 PIECE_BYTES = 32 * 1024
 """Bytes of pickled rows after which a piece is sent (it fits the pipe's buffer)."""
 _ANSWER = struct.Struct("<QQ")
@@ -832,6 +824,14 @@ polling (1.75): within the noise of such a machine, not clearly better. A flush 
 this long to begin."""
 HANG_S = 30.0
 """s the writer process is given to end once the pipe is closed."""
+
+
+def idle_margin(period: float) -> float:
+    """s of the time left that ``Recorder.idle`` leaves unused in a loop of ``period`` s:
+    ``IDLE_MARGIN``, at most ``IDLE_SHARE`` of the period (a 4 kHz period is shorter than
+    ``IDLE_MARGIN``: the sends would otherwise only ever be forced, or fall to the tick
+    when the ring fills). A cold step there may overrun its period."""
+    return min(IDLE_MARGIN, IDLE_SHARE * period)
 
 
 def _serve_writes(conn, spec: tuple, cores: set[int] | None) -> None:
