@@ -28,7 +28,8 @@ def piped():
 def test_a_run_on_a_terminal_shows_its_task_phase_time_and_speed(piped):
     status, out, err = run_with_terminal_stderr("run", PROTOCOL, "--json")
     assert status == piped.returncode == 0
-    assert "task 1/1 pick_place s1 · alignI." in err
+    for phase in ("coarse.", "alignI.", "alignII.", "pickplace.", "release."):
+        assert f"task 1/1 pick_place s1 · {phase}" in err  # each drawn once entered
     assert "of 900 s" in err and "× real time" in err
     (line,) = out.splitlines()  # stdout carries the summary alone
     assert without_wall_time(json.loads(line)) == without_wall_time(json.loads(piped.stdout))

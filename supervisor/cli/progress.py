@@ -6,7 +6,10 @@ it did without progress. Two kinds of line:
 
 - a *run*: the task and phase being run, the simulated time against the limit and the
   real-time factor; it watches the run through its clock (`Progress.watch`), which it wraps
-  without changing what the clock does, so the run ticks exactly as without progress;
+  without changing what the clock does, so the run ticks exactly as without progress. A new
+  phase is drawn at the first look after it is entered (on a simulated clock; a wall clock's
+  loop is not made to wait for the terminal), so which phases are shown does not depend on
+  how fast the machine is;
 - *trials*: trials done of the total, with the elapsed time and an ETA (`Progress.trials`).
 
 ``rich`` is imported only when progress is shown (start-up stays fast).
@@ -100,15 +103,18 @@ class _RunLine:
         self.bar, self.task, self.label = bar, task, label
         self.wall0 = self.drawn = time.perf_counter()
         self.sim0: float | None = None
+        self.shown = ""
+        self.at_once = not run.setup.clock.realtime
 
     def update(self, t: float) -> None:
         now = time.perf_counter()
         if self.sim0 is None:
             self.sim0 = t
-        if now - self.drawn < REDRAW_S:
-            return
-        self.drawn = now
         state = self.supervisor.state
+        changed = state != self.shown
+        if not changed and now - self.drawn < REDRAW_S:
+            return
+        self.drawn, self.shown = now, state
         head, _, phase = state.partition(".")
         where = state
         if head.startswith("task") and head[4:].isdigit():
@@ -119,6 +125,8 @@ class _RunLine:
         prefix = f"{self.label}: " if self.label else ""
         self.bar.update(self.task, description=f"{prefix}{where}",
                         detail=f"t = {t:.1f} s of {self.limit:g} s · {factor:.0f}× real time")
+        if changed and self.at_once:
+            self.bar.refresh()
 
 
 class _WatchedClock:
