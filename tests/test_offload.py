@@ -2,6 +2,8 @@
 between ticks or when due, in a helper process on the wall clock; the result and the
 exception are a direct call's either way."""
 
+import os
+
 import pytest
 from dualtip.supervisor.estimation.sphere_fit import FitRefused, Refusal
 from dualtip.supervisor.tick.offload import Offload, ticks_for
@@ -66,6 +68,15 @@ def test_in_a_helper_process_the_result_and_the_refusal_come_back_intact():
         assert (refusal.reason, refusal.detail) == (Refusal.Y0_ILL_DETERMINED, "collinear")
         assert offload.ready(here) and here.result() == "not sent"
     assert not offload.helper, "the helper stops with the loop"
+
+
+@pytest.mark.skipif(not hasattr(os, "SCHED_BATCH"), reason="no SCHED_BATCH on this platform")
+def test_the_helper_is_a_batch_task_that_a_send_does_not_let_preempt_the_loop():
+    offload = Offload()
+    with offload.serving(helper=True):
+        assert taken(offload, offload.submit(divmod, 7, 2)) == (3, 1)  # it has started
+        assert os.sched_getscheduler(offload._process.pid) == os.SCHED_BATCH
+    assert os.sched_getscheduler(0) != os.SCHED_BATCH, "the loop's own policy is untouched"
 
 
 def test_a_helper_that_died_is_replaced_by_the_loops_thread():

@@ -75,7 +75,7 @@ from typing import Any
 
 import h5py
 import numpy as np
-from dualtip.supervisor.tick.realtime import other_cores
+from dualtip.supervisor.tick.realtime import never_preempting, other_cores
 
 __all__ = [
     "FORMAT",
@@ -838,12 +838,13 @@ def _serve_writes(conn, spec: tuple, cores: set[int] | None) -> None:
     """The writer process: a :class:`Recorder` over the shared ring (``spec``: path, chunk
     ticks, capacity, shared memory's name, chunk cache bytes; ``Recorder._writing``) that
     takes each message's table rows, writes what it asks (``_REQUEST``) and answers
-    (``_ANSWER``, then the error if any); after an error it writes nothing more. It looks
-    for messages every ``POLL_S`` rather than waiting on the pipe (``_never_preempting``)."""
+    (``_ANSWER``, then the error if any); after an error it writes nothing more. A batch
+    task (``tick.realtime.never_preempting``), it looks for messages every ``POLL_S``
+    rather than waiting on the pipe."""
     if cores is not None:  # off a pinned loop's core (``--realtime``)
         with contextlib.suppress(OSError):
             os.sched_setaffinity(0, cores)
-    _never_preempting()
+    never_preempting()
     path, chunk, capacity, name, cache_bytes = spec
     shared = shared_memory.SharedMemory(name=name)  # its size may be rounded up to pages
     ring = np.ndarray(capacity, dtype=TICK_DTYPE, buffer=shared.buf)
@@ -880,19 +881,6 @@ def _serve_writes(conn, spec: tuple, cores: set[int] | None) -> None:
     finally:
         rec._buffer = rec._values = rec._states = rec._couplings = None
         shared.close()
-
-
-def _never_preempting() -> None:
-    """Make this process ``SCHED_BATCH``: woken, it does not preempt the loop's thread.
-
-    Measured in ``bench loop --record`` on 2 loaded cores while the writer still waited on
-    the pipe (``POLL_S``): 2.9–16 ms of wall time around sends that took 0.1–0.3 ms of CPU,
-    the woken writer's HDF5 writes running on the loop's core ahead of it; as a batch task
-    the sends' wall time was their CPU time. Its priority stays (at nice 19 it fell behind
-    a loop ticking flat out on a virtual clock: 34 waits on a full ring). Needs no
-    privilege; where refused, the policy stays."""
-    with contextlib.suppress(AttributeError, OSError):
-        os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
 
 
 def _take(rec: Recorder, message: bytes) -> None:

@@ -46,7 +46,7 @@ from collections import deque
 from collections.abc import Callable
 
 import numpy as np
-from dualtip.supervisor.tick.realtime import other_cores
+from dualtip.supervisor.tick.realtime import never_preempting, other_cores
 
 __all__ = ["CHUNK", "LATENCY", "MAX_DEFER", "SEND_MARGIN", "Job", "Offload", "ticks_for"]
 
@@ -363,9 +363,11 @@ def _unwire(payload: bytearray):
 
 
 def _serve(conn, cores: set[int] | None = None) -> None:
-    """The helper process: off the loop's core (``cores``), compute each job received (in
-    parts, the whole as `_wire` made it: the first part is its lengths, so the bytes that
-    follow are known), send back ``(ok, value)``."""
+    """The helper process: off the loop's core (``cores``) and a batch task (woken by a
+    send, it does not preempt the loop: ``never_preempting``), compute each job received
+    (in parts, the whole as `_wire` made it: the first part is its lengths, so the bytes
+    that follow are known), send back ``(ok, value)``."""
+    never_preempting()
     if cores is not None:
         with contextlib.suppress(OSError):
             os.sched_setaffinity(0, cores)

@@ -21,12 +21,13 @@ the kernel's real-time throttling for the rest of each second once it has used
 
 from __future__ import annotations
 
+import contextlib
 import os
 from dataclasses import dataclass, field
 
 from dualtip.supervisor.tick.pacing import RESET_ON_FORK
 
-__all__ = ["PRIORITY", "Realtime", "RealtimeGrant", "other_cores"]
+__all__ = ["PRIORITY", "Realtime", "RealtimeGrant", "never_preempting", "other_cores"]
 
 PRIORITY = 50
 """``SCHED_FIFO`` priority asked for (1–99; above the kernel's threaded interrupts at 50
@@ -115,6 +116,20 @@ def other_cores() -> set[int] | None:
         return None
     others = every - mine
     return others if others and mine != every else None
+
+
+def never_preempting() -> None:
+    """Make this process ``SCHED_BATCH``: woken, it does not preempt the loop's thread (the
+    recorder's writer and the fits' helper call it first thing).
+
+    Measured in ``bench loop --record`` on 2 loaded cores while the writer still waited on
+    the pipe: 2.9–16 ms of wall time around sends that took 0.1–0.3 ms of CPU, the woken
+    writer's HDF5 writes running on the loop's core ahead of it; as a batch task the sends'
+    wall time was their CPU time. Its priority stays (at nice 19 the writer fell behind a
+    loop ticking flat out on a virtual clock: 34 waits on a full ring). Needs no privilege;
+    where refused, the policy stays."""
+    with contextlib.suppress(AttributeError, OSError):
+        os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
 
 
 def _why(exc: BaseException) -> str:
