@@ -16,7 +16,7 @@ import pytest
 from dualtip.supervisor.records import hdf5
 from dualtip.supervisor.records.hdf5 import IDLE_MARGIN, MAX_DEFER, Recorder, load
 from test_recording import FakeClock
-from test_recording_writer import datasets, values
+from test_recording_writer import datasets, stopped, values
 
 STEP = 1e-6
 """s the fake timer advances each time it is read."""
@@ -71,17 +71,18 @@ def test_idle_pickles_rows_only_while_the_timer_allows_then_asks_for_the_write(t
     clock = FakeClock()
     rec = background(tmp_path / "r.h5", clock)
     events(rec, 20)  # 1 label, 20 events, 20 keyframes
-    rec.idle(10.0)
-    assert (rec._writer.pending, pickled_rows(rec)) == (0, 0)  # no flush due yet
-    clock.now = 1.0
-    rec.idle(IDLE_MARGIN + 5 * STEP)
-    first = pickled_rows(rec)
-    assert 0 < first < 41 and rec._writer.pending == 0
-    rec.idle(IDLE_MARGIN + 5 * STEP)  # the piece carries on without a new interval
-    assert first < pickled_rows(rec) < 41
-    for _ in range(41):
+    with stopped(rec):  # the write asked for stays pending: no answer can come back
+        rec.idle(10.0)
+        assert (rec._writer.pending, pickled_rows(rec)) == (0, 0)  # no flush due yet
+        clock.now = 1.0
         rec.idle(IDLE_MARGIN + 5 * STEP)
-    assert (rec._events, rec._keyframes, rec._writer.pending) == ([], [], 1)
+        first = pickled_rows(rec)
+        assert 0 < first < 41 and rec._writer.pending == 0
+        rec.idle(IDLE_MARGIN + 5 * STEP)  # the piece carries on without a new interval
+        assert first < pickled_rows(rec) < 41
+        for _ in range(41):
+            rec.idle(IDLE_MARGIN + 5 * STEP)
+        assert (rec._events, rec._keyframes, rec._writer.pending) == ([], [], 1)
     rec.flush()
     assert rec.flushed_ticks == 20 and len(load(tmp_path / "r.h5").events) == 20
     rec.close({})

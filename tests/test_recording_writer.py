@@ -12,16 +12,12 @@ from __future__ import annotations
 import contextlib
 import os
 import signal
-import threading
-import time
 
 import h5py
 import numpy as np
 import pytest
 from dualtip.supervisor.records.hdf5 import TICK_COLUMNS, Recorder, load
 from test_recording import FakeClock as Clock
-
-HANG_S = 30.0
 
 
 def values(i: int) -> np.ndarray:
@@ -71,19 +67,18 @@ def test_a_full_ring_waits_for_the_writer_and_loses_no_tick(tmp_path, early_flus
         clock.now = 1.0
         rec.maybe_flush()
 
-    def go_on_once_waiting():
-        deadline = time.monotonic() + HANG_S
-        while rec.waits == 0 and time.monotonic() < deadline:
-            time.sleep(0.001)
-        os.kill(pid, signal.SIGCONT)
+    wait = rec._wait_for_room
 
-    waker = threading.Thread(target=go_on_once_waiting)
-    waker.start()
+    def go_on_once_waiting():  # the loop is about to wait: the writer goes on
+        os.kill(pid, signal.SIGCONT)
+        wait()
+
+    rec._wait_for_room = go_on_once_waiting
     try:
         for i in range(rec.ticks, n):
             rec.append_tick(values(i), state, state)
     finally:
-        waker.join(HANG_S)
+        os.kill(pid, signal.SIGCONT)
     assert rec.waits >= 1
     rec.close({})
     np.testing.assert_array_equal(load(tmp_path / "r.h5").ticks["t_s"], np.arange(n))
