@@ -66,11 +66,11 @@ def test_a_unit_may_be_required():
     "1" + " " * 1_000_000 + "x", "(" * 1_000_000, "1e" + "9" * 1_000_000,
 ], ids=["digits", "long-name", "many-terms", "spaces", "parentheses", "exponent"])
 def test_a_megabyte_of_text_is_read_in_linear_time(text):
-    parse_quantity("1 um", "m")  # the unit registry is built once, before timing
-    started = time.perf_counter()
+    units._registry()  # pint's registry is built once, before timing ("1 um" does not need it)
+    started = time.process_time()  # CPU, not wall: a loaded machine does not count
     with pytest.raises(ValueError):
         parse_quantity(text, "m")
-    assert time.perf_counter() - started < 0.5
+    assert time.process_time() - started < 0.5  # ≈ 2 ms here; a quadratic read takes minutes
 
 
 @pytest.mark.parametrize("unit", sorted(units.PINT_FACTORS))
