@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 import os
-import time
 from pathlib import Path
 
 from dualtip.supervisor.view.replay import Replay
@@ -18,18 +17,6 @@ from dualtip.supervisor.view.scene import UM
 from test_view_browser import Served, _free_port, browser  # noqa: F401  (the fixture)
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def _wait(page, condition, timeout: float, what: str):
-    """Poll ``condition`` until true; the page's short waits let Playwright deliver the
-    websocket's frames meanwhile (its events arrive only while it runs)."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = condition()
-        if value:
-            return value
-        page.wait_for_timeout(50)
-    raise AssertionError(f"timed out waiting for {what}")
 
 
 def test_the_timeline_jumps_to_an_event_and_the_sphere_moves(browser, recorded_pick_place):  # noqa: F811
@@ -49,14 +36,14 @@ def test_the_timeline_jumps_to_an_event_and_the_sphere_moves(browser, recorded_p
         received = Received(page)
         page.goto(url)
         page.get_by_text("Phase:").wait_for(timeout=30000)
-        _wait(page, lambda: received.position("/spheres/s1"), 30, "the sphere node")
+        received.until(lambda: received.position("/spheres/s1"), 30, "the sphere node")
         assert math.dist(received.position("/spheres/s1"), start) < 1e-3
 
         page.get_by_label("Jump to event").click()
         page.get_by_role("option", name=label).click()
-        _wait(page, lambda: round(t_jump, 3) in received.panel_times(), 30,
+        received.until(lambda: round(t_jump, 3) in received.panel_times(), 30,
               f"the panel at {t_jump:.3f} s")
-        _wait(page, lambda: math.dist(received.position("/spheres/s1"), expected) < 1e-3, 30,
+        received.until(lambda: math.dist(received.position("/spheres/s1"), expected) < 1e-3, 30,
               "the sphere node at its recorded place")
         page.get_by_text("Phase:").locator("xpath=..").get_by_text("done").wait_for(
             timeout=30000)

@@ -25,9 +25,36 @@ class Received:
 
     def __init__(self, page):
         self.messages: list[tuple[float, dict]] = []
+        self.sockets: list = []
+        """The page's websockets, in the order they opened."""
         self._lock = threading.Lock()
         self._unzip = zstandard.ZstdDecompressor()
-        page.on("websocket", lambda ws: ws.on("framereceived", self._frame))
+        self._page = page
+        page.on("websocket", self._opened)
+
+    def _opened(self, ws) -> None:
+        self.sockets.append(ws)
+        ws.on("framereceived", self._frame)
+
+    def until(self, condition, timeout: float, what: str):
+        """``condition()``'s value once true, checked again after each frame the page
+        receives (only a frame can change what was received); an AssertionError naming
+        ``what`` if ``timeout`` s pass first."""
+        from playwright.sync_api import TimeoutError as PlaywrightTimeout
+
+        deadline = time.monotonic() + timeout
+        while not (value := condition()):
+            left_ms = (deadline - time.monotonic()) * 1000.0
+            try:
+                if left_ms <= 0:
+                    raise PlaywrightTimeout("deadline")
+                if self.sockets:
+                    self.sockets[-1].wait_for_event("framereceived", timeout=left_ms)
+                else:
+                    self._page.wait_for_event("websocket", timeout=left_ms)
+            except PlaywrightTimeout:
+                raise AssertionError(f"timed out waiting for {what}") from None
+        return value
 
     def _frame(self, payload) -> None:
         if isinstance(payload, str):
