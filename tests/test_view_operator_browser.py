@@ -49,9 +49,11 @@ NODE = """(name) => Array.from(document.querySelectorAll('[data-scene-node]'))
 
 
 def _serve(*extra: str) -> tuple[Served, str]:
+    """A human-operated run with its view; it ends when the test ends it (the limit is far:
+    simulated time runs at the wall's pace, paused too, however slow the machine)."""
     port = _free_port()
     served = Served(str(PICK_PLACE), "--operator", "human", "--view", "--port", str(port),
-                    "--max-time", "120", "--json", *extra)
+                    "--max-time", "3600", "--json", *extra)
     url = served.wait_for("dualtip: view: http").split("view: ", 1)[1].strip()
     return served, url
 
