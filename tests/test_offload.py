@@ -70,6 +70,24 @@ def test_in_a_helper_process_the_result_and_the_refusal_come_back_intact():
     assert not offload.helper, "the helper stops with the loop"
 
 
+def test_a_call_that_fails_to_pickle_part_way_leaves_the_next_one_intact():
+    """The run's one pickler: a call refused after an array went out of band (its buffer
+    kept, its memo filled) must not leak into the next call sent."""
+    import numpy as np
+
+    offload = Offload()
+    with offload.serving(helper=True):
+        refused = offload.submit(np.stack, [np.arange(4.0), lambda: None])  # not importable
+        offload.idle()
+        assert refused.done and not refused.sent
+        samples = np.arange(6.0).reshape(2, 3)
+        job = offload.submit(np.sum, samples)
+        assert taken(offload, job) == 15.0 and job.sent
+        again = offload.submit(np.concatenate, [samples, samples])  # twice: one memo entry
+        np.testing.assert_array_equal(taken(offload, again), np.vstack([samples, samples]))
+        assert again.sent
+
+
 @pytest.mark.skipif(not hasattr(os, "SCHED_BATCH"), reason="no SCHED_BATCH on this platform")
 def test_the_helper_is_a_batch_task_that_a_send_does_not_let_preempt_the_loop():
     offload = Offload()

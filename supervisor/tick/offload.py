@@ -24,7 +24,7 @@ job is computed depends on the clock the loop runs on (``Loop.run`` says, ``serv
   counts the ticks it was awaited past its due one). A function that cannot be sent (not
   importable by name) is computed in the loop's thread between ticks, as on a virtual
   clock; a helper that died is replaced by the same. What is sent copies nothing in the
-  loop's process: the arrays go out of band as views of their own memory (`_wire`), each
+  loop's process: the arrays go out of band as views of their own memory (`_Wire`), each
   piece its own message.
 
 Either way a job's exception is raised by ``result()``, as a direct call would have raised
@@ -113,7 +113,7 @@ class Offload:
     """The run's lane for computations off the tick (module docstring)."""
 
     __slots__ = ("_conn", "_deferred", "_inflight", "_partial", "_poller", "_process", "_queue",
-                 "late")
+                 "_wire", "late")
 
     def __init__(self):
         self._queue: deque[Job] = deque()
@@ -126,6 +126,8 @@ class Offload:
         """Whether the helper's socket has room (``POLLOUT``), while it runs."""
         self._deferred = 0
         """Consecutive idles that put a send off (``SEND_MARGIN``)."""
+        self._wire: _Wire | None = None
+        """The helper's pickler, while it runs."""
         self.late = 0
         """Ticks on which a due job's result had not yet arrived from the helper."""
 
@@ -204,7 +206,7 @@ class Offload:
                     return
                 job = self._queue.popleft()
                 try:
-                    self._partial = [job, _wire(job._call), 0, 0]
+                    self._partial = [job, self._wire(job._call), 0, 0]
                 except (pickle.PicklingError, AttributeError, TypeError):
                     job.compute()
                 moved = True
@@ -265,14 +267,15 @@ class Offload:
         with _environment(ONE_THREAD):  # the helper's BLAS: one thread, as the loop's
             process.start()
         there.close()
-        _wire((_array, (np.zeros((2, 3)), "<f8", (2, 3)), {}))  # warm: a first pickling is slow
+        self._wire = _Wire()
+        self._wire((_array, (np.zeros((2, 3)), "<f8", (2, 3)), {}))  # warm: a first is slow
         self._poller = select.poll()
         self._poller.register(here.fileno(), select.POLLOUT)
         self._process, self._conn = process, here
 
     def _stop(self) -> None:
         conn, process = self._conn, self._process
-        self._conn = self._process = self._poller = None
+        self._conn = self._process = self._poller = self._wire = None
         if conn is not None:
             conn.close()
         if process is not None:  # what it computes is no longer wanted: no need to wait
@@ -331,27 +334,52 @@ def _array(buffer, dtype: str, shape: tuple[int, ...]) -> np.ndarray:
     return np.frombuffer(buffer, dtype=dtype).reshape(shape)
 
 
-def _wire(call) -> list[memoryview]:
-    """A call as the segments sent for it: the lengths (``<I`` count, ``<Q`` each), the
+class _Wire:
+    """Calls as the segments sent for them: the lengths (``<I`` count, ``<Q`` each), the
     pickle (protocol 5) and the arrays' buffers out of band — views, not copies, so that
-    an idle copies nothing (the kernel copies the ``CHUNK`` it sends)."""
-    buffers: list[pickle.PickleBuffer] = []
-    out = io.BytesIO()
-    _Pickler(out, protocol=5, buffer_callback=buffers.append).dump(call)
-    segments = [out.getbuffer()] + [buffer.raw() for buffer in buffers]
-    lengths = struct.pack(f"<I{len(segments)}Q", len(segments),
-                          *(len(segment) for segment in segments))
-    return [memoryview(lengths), *segments]
+    an idle copies nothing (the kernel copies the ``CHUNK`` it sends).
+
+    One pickler serves every call of a run, its memo cleared after each: building one costs
+    2–3 µs warm but 37–90 µs on a cold idle. In ``bench loop --rig sim --rate 4000
+    --realtime`` the retract's pickling step took 138–154 µs in 3 runs with it, 133–345 µs
+    in 5 runs with a pickler built per call."""
+
+    __slots__ = ("_buffers", "_out", "_pickler")
+
+    def __init__(self):
+        self._out = io.BytesIO()
+        self._buffers: list[pickle.PickleBuffer] = []
+        self._pickler = _Pickler(self._out, protocol=5, buffer_callback=self._buffers.append)
+
+    def __call__(self, call) -> list[memoryview]:
+        """The segments of ``call``; raises what pickling it raised (the pickler is then
+        built anew: one that failed part-way is not reused)."""
+        out, buffers, pickler = self._out, self._buffers, self._pickler
+        out.seek(0)
+        out.truncate()
+        try:
+            pickler.dump(call)
+            segments = [memoryview(out.getvalue())]  # the pickle alone: a few hundred bytes
+            segments += [buffer.raw() for buffer in buffers]
+        except BaseException:
+            self._pickler = _Pickler(out, protocol=5, buffer_callback=buffers.append)
+            raise
+        finally:
+            pickler.clear_memo()  # it holds the call's objects
+            buffers.clear()
+        lengths = struct.pack(f"<I{len(segments)}Q", len(segments),
+                              *[len(segment) for segment in segments])
+        return [memoryview(lengths), *segments]
 
 
 def _expected(first: bytes) -> int:
-    """Bytes of the whole call `_wire` sent, from its first message (its lengths)."""
+    """Bytes of the whole call `_Wire` sent, from its first message (its lengths)."""
     (count,) = struct.unpack_from("<I", first)
     return 4 + 8 * count + sum(struct.unpack_from(f"<{count}Q", first, 4))
 
 
 def _unwire(payload: bytearray):
-    """The call `_wire` sent (its arrays writable, in ``payload``)."""
+    """The call `_Wire` sent (its arrays writable, in ``payload``)."""
     (count,) = struct.unpack_from("<I", payload)
     lengths = struct.unpack_from(f"<{count}Q", payload, 4)
     view, start = memoryview(payload), 4 + 8 * count
@@ -365,7 +393,7 @@ def _unwire(payload: bytearray):
 def _serve(conn, cores: set[int] | None = None) -> None:
     """The helper process: off the loop's core (``cores``) and a batch task (woken by a
     send, it does not preempt the loop: ``never_preempting``), compute each job received
-    (in parts, the whole as `_wire` made it: the first part is its lengths, so the bytes
+    (in parts, the whole as `_Wire` made it: the first part is its lengths, so the bytes
     that follow are known), send back ``(ok, value)``."""
     never_preempting()
     if cores is not None:
