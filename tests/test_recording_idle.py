@@ -137,7 +137,8 @@ def test_rows_sent_in_bounded_pieces_make_the_file_the_loop_would(tmp_path, monk
             np.testing.assert_array_equal(written[name], value, err_msg=name)
 
 
-def test_a_writer_that_does_not_spawn_gives_the_shared_memory_back(tmp_path, monkeypatch):
+def test_a_writer_that_does_not_spawn_gives_the_shared_memory_and_the_file_back(
+        tmp_path, monkeypatch):
     names = []
 
     class Unspawnable:
@@ -150,6 +151,7 @@ def test_a_writer_that_does_not_spawn_gives_the_shared_memory_back(tmp_path, mon
         Recorder(tmp_path / "r.h5", metadata={}, background=True)
     with pytest.raises(FileNotFoundError):
         shared_memory.SharedMemory(name=names[0])
+    assert not (tmp_path / "r.h5").exists(), "no recording of nothing is left behind"
 
 
 def test_the_writers_recorder_is_built_as_the_loops_is(tmp_path):

@@ -252,6 +252,7 @@ class Recorder:
         if background:
             self._shared = shared_memory.SharedMemory(create=True,
                                                       size=capacity * TICK_DTYPE.itemsize)
+        created = False
         try:
             buffer = (np.zeros(capacity, dtype=TICK_DTYPE) if self._shared is None else
                       np.ndarray(capacity, dtype=TICK_DTYPE, buffer=self._shared.buf))
@@ -271,11 +272,14 @@ class Recorder:
             """Times ``append_tick`` waited for the writer process: its ring was full."""
             self.row = np.zeros(_N_COLUMNS, dtype=np.float64)
             self._create(metadata, force)
+            created = True
             self._last_flush = clock()
             if background:
                 self._writer = _WriterProcess(self)
         except BaseException:
             self._release()
+            if created:  # a recorder that never started leaves no file of no ticks behind
+                self.path.unlink(missing_ok=True)
             raise
 
     def _init_writing(self, path: Path, chunk_ticks: int, buffer: np.ndarray,
