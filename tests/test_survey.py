@@ -114,3 +114,24 @@ def test_only_a_sphere_stacked_into_a_pocket_surveys_it_first(target, place_on, 
     assert groups[0] == "coarse" and groups[-1] == "release"
     if surveyed:
         assert groups[1] == "survey"
+
+
+def test_a_supports_sigma_is_aged_by_the_drift_to_the_time_of_the_survey():
+    """The top's σ grows as the sample drifts after the estimate (``SceneEstimate.sigma``
+    at the survey's time, not at t = 0): 1 nm measured at 10 s, then 20 nm/√s for 100 s."""
+    from types import SimpleNamespace
+
+    from dualtip.plugins.automations.survey import supports
+    from dualtip.supervisor.estimation.scene import Figure, SceneEstimate, SphereEstimate
+
+    sphere = SphereEstimate(centre=[Figure(1e-6, 1e-9, "alignment", 10.0),
+                                    Figure(2e-6, 1e-9, "alignment", 10.0),
+                                    Figure(R, 1e-9, "alignment", 10.0)],
+                            radius=Figure(R, 0.0, "alignment", 10.0))
+    run = SimpleNamespace(scene=SceneEstimate({"s1": sphere}, drift=20e-9),
+                          task=SimpleNamespace(task=SimpleNamespace(
+                              target=SimpleNamespace(spheres=["s1"]))))
+    ((name, xy, top, sigma),) = supports(run, 110.0)
+    assert (name, xy, top) == ("s1", (1e-6, 2e-6), 2 * R)
+    assert sigma == pytest.approx(math.sqrt(1e-18 + 400e-18 * 100.0))  # 200 nm, not 1 nm
+    assert supports(run, 10.0)[0][3] == pytest.approx(1e-9)

@@ -46,15 +46,16 @@ TOUCH_SAMPLES = 3
 cannot)."""
 
 
-def supports(run: RunContext) -> list[tuple[str, tuple[float, float], float, float]]:
+def supports(run: RunContext, t: float) -> list[tuple[str, tuple[float, float], float, float]]:
     """``(sphere id, (x, y), estimated top height above the substrate, its σ)`` (m) of the
     spheres the task's pocket names that rest on the substrate by the estimate (centre
-    within 3σ of its radius); a sphere resting on others has a top that is not ``2r``."""
+    within 3σ of its radius, the centre's σ aged by the drift to ``t``, s); a sphere resting
+    on others has a top that is not ``2r``."""
     scene = run.scene
     found = []
     for name in run.task.task.target.spheres:
         (x, y, z), radius = scene.centre(name), scene.radius(name)
-        sigma = math.hypot(scene.sigma(name, 0.0)[2], scene.radius_sigma(name))
+        sigma = math.hypot(scene.sigma(name, t)[2], scene.radius_sigma(name))
         if abs(z - radius) <= SIGMAS * sigma:
             found.append((name, (x, y), z + radius, sigma))
     return found
@@ -80,7 +81,7 @@ class Survey:
         self.offset = (reading.nanostage[0] - origin[0] + reading.motorized[0],
                        reading.nanostage[1] - origin[1] + reading.motorized[1])
         """Motorized x–y (m) that puts Tip I over the sample frame's origin."""
-        self.tops = supports(run)
+        self.tops = supports(run, reading.t)
         highest = max((top + SIGMAS * sigma for _, _, top, sigma in self.tops), default=0.0)
         self.clear_z = self.touch_z + highest + self.config.clearance
         self.moves = self._plan()
