@@ -22,7 +22,9 @@ a push towards a relative target seeking its touch past the target (both on the 
 tree: the pyramid 9.4 s longer, s3 69.6 → 22.7 nm, now touching sphere 2; s4 49.2 → 32.9 nm;
 s1, s2 and the pick-and-place summaries unchanged); then the push slowed in its seek band
 (``push.seek``: the pyramid 1.7 s longer, s3 22.7 nm as before, s4 32.9 → 41.0 nm, the
-estimates' drift aged 1.7 s more; the pick-and-place summaries unchanged)."""
+estimates' drift aged 1.7 s more; the pick-and-place summaries unchanged); then the survey's
+tops with their σ aged by the drift to the survey's time (the pyramid 0.32 s shorter, s4
+41.0 → 44.9 nm, s1–s3 placed where they were; the pick-and-place summaries unchanged)."""
 
 from __future__ import annotations
 
