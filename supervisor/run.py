@@ -219,11 +219,17 @@ def prepare(options: RunOptions, *, observers: tuple[Callable, ...] = ()) -> Run
     events: list[tuple[float, str, str, str]] = []
     event_observers: list[Callable[[float, str, str, str], None]] = []
 
+    entered = registry.manager.hook.dualtip_state_entered
+    """The hook's caller (its implementations change, an observer that raises is dropped;
+    the caller does not): an entry without observers skips ``observe`` (≈ 10 µs of a cold
+    4 kHz entry)."""
+
     def notify(t: float, event: str, source: str, dest: str) -> None:
         events.append((t, event, source, dest))
         for observe in event_observers:
             observe(t, event, source, dest)
-        registry.observe("dualtip_state_entered", state=dest, event=event, t=t)
+        if entered.get_hookimpls():
+            registry.observe("dualtip_state_entered", state=dest, event=event, t=t)
 
     def reject(t: float, event: str, state: str) -> None:
         record = (t, f"{INVALID}{event}", state, state)

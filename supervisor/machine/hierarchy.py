@@ -56,7 +56,7 @@ from dualtip.supervisor.tick.faults import PluginFault, RigFault
 from dualtip.supervisor.tick.hold import Hold
 from dualtip.supervisor.tick.interlock import Interlock
 from dualtip.supervisor.tick.phase import Phase, Plan
-from dualtip.supervisor.tick.signals import Signals
+from dualtip.supervisor.tick.signals import ReadOnlySignals, Signals
 from transitions import MachineError
 from transitions.extensions.nesting import HierarchicalMachine, NestedState
 
@@ -184,13 +184,30 @@ def leaf_transitions(states: list, transitions: list[dict]) -> dict[tuple[str, s
 
 
 class _Change:
-    """What the machine's callbacks read of a compiled transition (``event_data``)."""
+    """A compiled transition: what the machine's callbacks read of it (``event_data``),
+    and, flat for ``Supervisor._take`` (one object a cold entry reads), its event, its
+    source and destination, and for a destination leaf resolved at build (``leaf`` true)
+    its phase group and timeout (s), task index, spec, ``Plan`` and prompt (None when the
+    prompt has fields, formatted on entry)."""
 
-    __slots__ = ("event", "transition")
+    __slots__ = ("dest", "event", "group", "index", "leaf", "name", "plan", "prompt", "source",
+                 "spec", "timeout", "transition")
 
-    def __init__(self, event: str, source: str, dest: str):
+    def __init__(self, event: str, source: str, dest: str, limit: tuple[str, float] | None,
+                 leaf: tuple[int, LeafSpec, Plan | None] | None):
         self.event = _Named(event)
         self.transition = _Transition(source, dest)
+        self.name, self.source, self.dest = event, source, dest
+        self.leaf = limit is not None and leaf is not None
+        self.group, self.timeout = limit if self.leaf else ("", math.inf)
+        self.index, self.spec, self.plan = leaf if self.leaf else (-1, IDLE, None)
+        self.prompt = _static_prompt(self.spec, dest)
+
+
+def _static_prompt(spec: LeafSpec, state: str) -> str | None:
+    """The prompt ``state`` shows, or None when it has fields (formatted on entry)."""
+    prompt = spec.prompt or state
+    return None if "{" in prompt else prompt
 
 
 class _Named:
@@ -253,11 +270,11 @@ class Supervisor:
             before_state_change=self._leaving, after_state_change=self._entered,
             model_attribute="state",
         )
-        self._leaf_transitions = leaf_transitions(states, transitions)
-        self._changes = {key: _Change(key[1], key[0], dest)
-                         for key, dest in self._leaf_transitions.items()}
-        """Each compiled transition as the ``_Change`` its callbacks read (built once:
-        nothing writes to one)."""
+        self._confirms = [bool(getattr(t.task, "confirm", False)) for t in run.tasks]
+        """Whether each task's automatic events wait for the operator's ``confirm``."""
+        self._confirming = any(self._confirms)
+        self._view = ReadOnlySignals(signals)
+        """What every phase's couplings read (``Phase.latch``)."""
         self._plans: dict[str, Plan] = {}
         self._specs = self._leaf_specs(states)
         self._limits = {state: self._limit_of(state) for state in self._specs}
@@ -266,6 +283,12 @@ class Supervisor:
         self._leaves = {state: (int(state.partition(".")[0][4:]) - 1, spec,
                                 self._plans.get(state)) for state, spec in self._specs.items()}
         """Each task leaf's task index, spec and plan, for ``_enter_leaf``."""
+        self._leaf_transitions = leaf_transitions(states, transitions)
+        self._changes = {key: _Change(key[1], key[0], dest, self._limits.get(dest),
+                                      self._leaves.get(dest))
+                         for key, dest in self._leaf_transitions.items()}
+        """Each compiled transition as the ``_Change`` its callbacks read (built once:
+        nothing writes to one)."""
 
     def _leaf_specs(self, states: list) -> dict[str, LeafSpec]:
         """Each task leaf's spec with its task's overrides, by state name, resolved once
@@ -325,7 +348,8 @@ class Supervisor:
             return self.fail(f"fault event in {self.state}")
         if event == "confirm" and self.pending is not None:
             event, self.pending = self.pending, None
-        elif event not in ALWAYS_IMMEDIATE and self._waits_for_operator():
+        elif (self._confirming and event not in ALWAYS_IMMEDIATE
+              and self._waits_for_operator()):
             if event in self._refused or event not in self.machine.get_triggers(self.state):
                 self._rejected(event)
                 return False
@@ -353,6 +377,9 @@ class Supervisor:
         source = self.state
         change = self._changes.get((source, event))
         if change is not None and event not in self._refused:
+            if change.leaf:
+                self._take(change)
+                return True
             self._leaving(change)
             self.state = change.transition.dest
             self._entered(change)
@@ -368,6 +395,33 @@ class Supervisor:
                 return changed
         self._rejected(event)
         return False
+
+    def _take(self, change: _Change) -> None:
+        """A compiled transition into a leaf resolved at build: what ``_leaving``, the state
+        change, ``_entered`` and ``_entry_failed`` do, in that order, with the leaf's
+        deadline, spec, plan and prompt taken from ``change`` (a cold entry on a 4 kHz tick
+        pays for each frame and look-up it makes). ``_leaving`` does nothing here: a
+        compiled transition never ends in a hold."""
+        state = self.state = change.dest
+        self.pending = None
+        self._refused.clear()
+        reading = self.reading
+        t = reading.t if reading is not None else 0.0
+        if change.group != self._group:  # ``_arm_deadline``
+            self._group = change.group
+            self.deadline = t + change.timeout
+        index = change.index
+        run = self.run
+        run.current = index
+        if run.tasks[index].target is None:
+            self._start_task(index)
+        self._build(state, change.spec, change.plan, change.prompt)
+        if self.notify is not None:
+            self.notify(t, change.name, change.source, state)
+        reason = self._entry_fault or self.unresolved  # ``_entry_failed``
+        self._entry_fault = self.unresolved = None
+        if reason is not None:
+            self.fail(reason)
 
     def _entry_failed(self) -> None:
         """Fault if the leaf just entered could not start: building it failed (a plugin's
@@ -393,7 +447,7 @@ class Supervisor:
     def _waits_for_operator(self) -> bool:
         if self.finished:
             return False
-        return bool(getattr(self.run.task.task, "confirm", False))
+        return self._confirms[self.run.current]
 
     def _leaving(self, event_data) -> None:
         if event_data.transition.dest in HOLDS and self.state.startswith("task"):
@@ -449,12 +503,13 @@ class Supervisor:
     def _enter_leaf(self, state: str, event: str) -> None:
         run = self.run
         known = self._leaves.get(state)
-        plan = None
         if known is not None:
             index, spec, plan = known
             run.current = index
             self._start_task(index)
-        elif state.startswith("task"):
+            self._build(state, spec, plan, None)
+            return
+        if state.startswith("task"):
             head, _, rest = state.partition(".")
             index = int(head[4:]) - 1
             run.current = index
@@ -468,12 +523,27 @@ class Supervisor:
             return
         else:
             spec = IDLE
-        self._entry_fault = self._unsound_entry(state)
-        if self._entry_fault is not None:
+        self._build(state, spec, None, None)
+
+    def _build(self, state: str, spec: LeafSpec, plan: Plan | None,
+               prompt: str | None) -> None:
+        """Build, latch and show the phase of ``state`` (``prompt`` as shown, or None to
+        take it from ``spec``); a leaf that cannot start holds, ``_entry_fault`` saying
+        why. It is not entered on a sample or handle position that fails the interlock
+        (the clutch reference and start point it would latch): a ``reset`` or ``resume`` on
+        the very tick whose reading or handle failed would otherwise offset every later
+        tick from a non-finite reference."""
+        run = self.run
+        reading = self.reading
+        reason = Interlock.unsound(reading) if reading is not None else None
+        reason = reason or Interlock.handle_fault(self.handle)
+        if reason is not None:
+            self._entry_fault = f"{reason} while {state} was entered"
             self.phase = Hold(state, "", run.config.safety.fault_ramp)
             return
+        self._entry_fault = None
         try:
-            self.phase = Phase(state, spec, run, self.reading, self.handle, plan)
+            self.phase = Phase(state, spec, run, reading, self.handle, plan)
         except (PluginFault, RigFault) as exc:
             self._entry_fault = str(exc)
         except Exception as exc:
@@ -481,21 +551,13 @@ class Supervisor:
         if self._entry_fault is not None:  # hold until the fault is entered, just after
             self.phase = Hold(state, "", run.config.safety.fault_ramp)
             return
-        self.phase.latch(run, self.signals)
-        prompt = spec.prompt or state
-        if "{" in prompt:  # the fields are formatted only for a prompt that has some
-            prompt = prompt.format(**self._prompt_fields())
-        self._show(state, prompt)
-
-    def _unsound_entry(self, state: str) -> str | None:
-        """Why ``state`` must not be entered on the sample and handle position it would
-        latch (its clutch reference, its start point), or None: a ``reset`` or ``resume``
-        on the very tick whose reading or handle failed the interlock would otherwise offset
-        every later tick from a non-finite reference."""
-        reading = self.reading
-        reason = Interlock.unsound(reading) if reading is not None else None
-        reason = reason or Interlock.handle_fault(self.handle)
-        return None if reason is None else f"{reason} while {state} was entered"
+        self.phase.latch(run, self.signals, self._view)
+        if prompt is None:
+            prompt = spec.prompt or state
+            if "{" in prompt:  # the fields are formatted only for a prompt that has some
+                prompt = prompt.format(**self._prompt_fields())
+        self.prompt = prompt  # ``_show``, without its call
+        self.console.show(state, prompt, self.screen)
 
     def _show(self, state: str, prompt: str) -> None:
         """The console's screen: the state, what the operator is asked, the live screen."""

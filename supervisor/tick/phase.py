@@ -77,7 +77,7 @@ class Phase:
         self.name, self.spec = name, spec
         self.actuator = spec.actuator
         self.photodiode = spec.photodiode
-        task = run.task
+        task = run.tasks[run.current]  # ``run.task``, without its call
         if plan is None:
             plan = Plan(spec, run, task)
         self._axes = plan.axes
@@ -99,30 +99,59 @@ class Phase:
         self._view: ReadOnlySignals | None = None
         self._who = (run.registry, plan.names)
         """What names a plugin in a fault (``_plugin``): built only when one faults."""
-        registry, parameters, built = run.registry, task.couplings, self._built
-        couplings = []  # plain loops: a cold entry pays for each generator's frame
+        registry, parameters = run.registry, task.couplings
+        couplings = []  # plain loops, the faults caught in place: a cold entry pays per frame
         for i, (index, axis, name) in enumerate(plan.couplings):
-            couplings.append((index, built("couplings", i, registry.get("couplings", name),
-                                           parameters, axis)))
+            factory = registry.get("couplings", name)
+            try:
+                couplings.append((index, factory(parameters, axis)))
+            except RigFault:
+                raise
+            except BaseException as exc:
+                raise self._failed("couplings", i, exc) from exc
         self.couplings = tuple(couplings)
         for i, (_, coupling) in enumerate(couplings):
-            built("couplings", i, coupling.reset)
+            reset = coupling.reset
+            try:
+                reset()
+            except RigFault:
+                raise
+            except BaseException as exc:
+                raise self._failed("couplings", i, exc) from exc
         detectors = []
         for i, name in enumerate(spec.detectors):
-            detectors.append(built("detectors", i, registry.get("detectors", name), spec, run))
+            factory = registry.get("detectors", name)
+            try:
+                detectors.append(factory(spec, run))
+            except RigFault:
+                raise
+            except BaseException as exc:
+                raise self._failed("detectors", i, exc) from exc
         self.detectors = tuple(detectors)
-        self.automation = (self._built("automations", 0,
-                                       registry.get("automations", spec.automation), spec,
-                                       run, reading) if spec.automation else None)
+        automation = None
+        if spec.automation:
+            factory = registry.get("automations", spec.automation)
+            try:
+                automation = factory(spec, run, reading)
+            except RigFault:
+                raise
+            except BaseException as exc:
+                raise self._failed("automations", 0, exc) from exc
+        self.automation = automation
         self._watch = bool(self.detectors) or self.automation is not None
         self._measured = [NAN] * 7
         """The measured signals as the tick set them, to tell a plugin's write."""
 
-    def latch(self, run: RunContext, sig: Signals) -> None:
-        """Copy the task's latched values the couplings read into ``sig``."""
-        if self._view is None or self._view._signals is not sig:
-            self._view = ReadOnlySignals(sig)
-        task = run.task
+    def latch(self, run: RunContext, sig: Signals, view: ReadOnlySignals | None = None) -> None:
+        """Copy the task's latched values the couplings read into ``sig``; the couplings
+        read ``view`` (a ``ReadOnlySignals`` of ``sig``, made here when None or of another
+        ``Signals``)."""
+        if view is None or view._signals is not sig:
+            view = self._view
+            if view is None or view._signals is not sig:
+                view = ReadOnlySignals(sig)
+        self._view = view
+        task = run.tasks[run.current]
         tip = self.spec.tip
         sig.approach = APPROACH.get(tip, 1.0)
         sig.free_amplitude = task.free_amplitude.get(tip, NAN)
@@ -209,15 +238,11 @@ class Phase:
 
     # -- faults of plugins (the slow path) ----------------------------------------------------
 
-    def _built(self, kind: str, which: int, factory, *args):
-        """``factory(*args)`` at the leaf's entry; what it raises is the plugin's fault."""
-        try:
-            return factory(*args)
-        except RigFault:
-            raise
-        except BaseException as exc:
-            raise PluginFault(f"{self._plugin(kind, which)} raised {describe(exc)} while "
-                              f"{self.name} was entered") from exc
+    def _failed(self, kind: str, which: int, exc: BaseException) -> PluginFault:
+        """The fault of a plugin's factory (or a coupling's ``reset``) that raised ``exc``
+        at the leaf's entry (``RigFault`` passes through: the caller re-raises it)."""
+        return PluginFault(f"{self._plugin(kind, which)} raised {describe(exc)} while "
+                           f"{self.name} was entered")
 
     @staticmethod
     def _tampered(sig: Signals, measured: list) -> bool:
