@@ -55,7 +55,7 @@ from dualtip.supervisor.tick.context import RunContext, TaskContext
 from dualtip.supervisor.tick.faults import PluginFault, RigFault
 from dualtip.supervisor.tick.hold import Hold
 from dualtip.supervisor.tick.interlock import Interlock
-from dualtip.supervisor.tick.phase import Phase, Plan
+from dualtip.supervisor.tick.phase import Phase, Plan, specialise
 from dualtip.supervisor.tick.signals import ReadOnlySignals, Signals
 from transitions import MachineError
 from transitions.extensions.nesting import HierarchicalMachine, NestedState
@@ -289,6 +289,7 @@ class Supervisor:
                          for key, dest in self._leaf_transitions.items()}
         """Each compiled transition as the ``_Change`` its callbacks read (built once:
         nothing writes to one)."""
+        specialise(run)  # the first entries run specialised code (``tick.phase``)
 
     def _leaf_specs(self, states: list) -> dict[str, LeafSpec]:
         """Each task leaf's spec with its task's overrides, by state name, resolved once
