@@ -6,7 +6,8 @@ the operator names an event; on entering a leaf, the leaf's plan (``Phase``) is 
 cached, and the loop runs that cache until the next event.
 
 Callback order (transitions; a transition between two task leaves is compiled into a table,
-``leaf_transitions``, and runs the same callbacks without the machine's resolution):
+``leaf_transitions``, and runs the same callbacks without the machine's resolution — into a
+leaf resolved at build, as one frame, ``_take``, that does what they do in the same order):
 ``before_state_change`` runs ``_leaving`` (remembers the
 task leaf left for a hold); ``after_state_change`` runs ``_entered``, which builds the new
 phase, shows it on the console (with the ``Screen``: the scene estimate of the task's
