@@ -201,6 +201,30 @@ def test_an_idle_without_time_left_puts_the_send_off_a_few_times_at_most():
         assert job.sent and taken(offload, job) == (3, 1)
 
 
+def test_a_jobs_pickling_waits_for_an_idle_with_room_for_it():
+    """Time left, but less than ``PICKLE_TIME`` (after a phase entry's long tick): the
+    pickling, one step that cannot be cut, is put off rather than begun into the deadline;
+    an idle with room for it begins it."""
+    from dualtip.supervisor.tick.offload import MAX_DEFER, PICKLE_TIME, SEND_MARGIN
+
+    offload = Offload()
+    with offload.serving(helper=True):
+        job = offload.submit(divmod, 7, 2)
+        recorded = offload._conn = Recorded(offload._conn)
+        short = SEND_MARGIN + 0.5 * PICKLE_TIME  # some time for sends, not for a pickling
+        offload.idle(short)
+        assert offload._partial is None and not recorded.sent and offload._deferred == 1
+        offload.idle()  # a period with room: pickled and sent
+        assert job.sent and offload._deferred == 0 and taken(offload, job) == (3, 1)
+        late = offload.submit(divmod, 9, 4)
+        for _ in range(MAX_DEFER):
+            offload.idle(short)
+        assert not late.sent and offload._partial is None
+        offload.idle(short)  # put off enough: pickled whatever is left
+        assert late.sent or offload._partial is not None
+        assert taken(offload, late) == (2, 1)
+
+
 def test_a_job_not_yet_sent_is_late_not_computed_on_the_tick():
     """With a helper, a job its idles put off is awaited like one being sent: computing it
     on the tick that asks would hold that tick for the whole fit."""

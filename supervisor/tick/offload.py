@@ -48,7 +48,8 @@ from collections.abc import Callable
 import numpy as np
 from dualtip.supervisor.tick.realtime import never_preempting, other_cores
 
-__all__ = ["CHUNK", "LATENCY", "MAX_DEFER", "SEND_MARGIN", "Job", "Offload", "ticks_for"]
+__all__ = ["CHUNK", "LATENCY", "MAX_DEFER", "PICKLE_TIME", "SEND_MARGIN", "Job", "Offload",
+           "ticks_for"]
 
 LATENCY = 0.02
 """s of rig time from a fit's submission to the tick its result is used on (20 ticks at
@@ -63,6 +64,12 @@ SEND_MARGIN = 100e-6
 """s of the time left before the next deadline that the sends leave unused: the simulator's
 step and the clock's wake-up come after them (a 32 KiB part costs 10–50 µs, a job's
 pickling 30–170 µs on this machine class)."""
+PICKLE_TIME = 100e-6
+"""s a job's pickling is begun only with this much left before the sends' end (``SEND_MARGIN``
+before the deadline): it is one step that cannot be cut, 45–200 µs on a cold idle of this
+machine class, and one begun with 40 µs left after a retract's entry tick (≈ 110 µs of a
+250 µs period) overran that period in 2 runs of 3 (``bench loop --rig sim --rate 4000
+--realtime``). After an ordinary 4 kHz tick (≈ 20 µs) it fits."""
 MAX_DEFER = 8
 """Idles in a row that may put a send off for want of time (then one step is sent: a job
 must not wait for a quiet period that never comes)."""
@@ -159,19 +166,18 @@ class Offload:
 
     def idle(self, spare: float = math.inf) -> None:
         """Between ticks, ``spare`` s before the next deadline: with a helper, send what was
-        submitted for at most ``spare − SEND_MARGIN`` s (none left: put off, up to
-        ``MAX_DEFER`` idles in a row) and collect what arrived; without, compute what was
-        submitted."""
+        submitted for at most ``spare − SEND_MARGIN`` s, a job's pickling begun only with
+        ``PICKLE_TIME`` of that left (no time for a step: put off, up to ``MAX_DEFER`` idles
+        in a row) and collect what arrived; without, compute what was submitted."""
         if not self._queue and not self._inflight and self._partial is None:
             return
         if self.helper:
             now = time.perf_counter()
             until = now + spare - SEND_MARGIN
-            if until > now or self._deferred >= MAX_DEFER:
-                self._deferred = 0
-                self._send(until)
-            elif self._queue or self._partial is not None:
-                self._deferred += 1
+            forced = self._deferred >= MAX_DEFER
+            waiting = self._queue or self._partial is not None
+            stepped = (until > now or forced) and self._send(until, forced)
+            self._deferred = 0 if stepped or not waiting else self._deferred + 1
             self._collect()
         else:
             while self._queue:
@@ -191,19 +197,22 @@ class Offload:
             if queued is job:
                 return
 
-    def _send(self, until: float) -> None:
+    def _send(self, until: float, forced: bool = False) -> bool:
         """Send the queued jobs to the helper: ``CHUNK`` bytes at most, until the wall clock
-        (``time.perf_counter``) passes ``until`` (s; one step at least: a job's pickling or
-        one piece of it), and only while the helper's socket takes them without waiting (a
-        helper still importing, or not scheduled, reads nothing: a blocking send held the
-        loop until it did). The rest goes on in the next idle; a job that cannot be pickled
-        is computed here."""
+        (``time.perf_counter``) passes ``until`` (s), a job's pickling begun only with
+        ``PICKLE_TIME`` left before it (``forced``: one step whatever is left), and only
+        while the helper's socket takes them without waiting (a helper still importing, or
+        not scheduled, reads nothing: a blocking send held the loop until it did). The rest
+        goes on in the next idle; a job that cannot be pickled is computed here. Whether a
+        step was taken."""
         conn, budget, clock = self._conn, CHUNK, time.perf_counter
         moved = False
         while budget > 0 and not (moved and clock() > until):
             if self._partial is None:
                 if not self._queue:
-                    return
+                    return moved
+                if clock() + PICKLE_TIME > until and (moved or not forced):
+                    return moved
                 job = self._queue.popleft()
                 try:
                     self._partial = [job, self._wire(job._call), 0, 0]
@@ -215,12 +224,12 @@ class Offload:
             piece = segments[index][offset:offset + budget]
             if piece:  # an empty array's buffer: nothing to send
                 if not self._poller.poll(0):
-                    return
+                    return moved
                 try:
                     conn.send_bytes(piece)  # a view: the kernel's copy is the only one
                 except OSError:
                     self._lost()
-                    return
+                    return True
             moved = True
             budget -= len(piece)
             offset += len(piece)
@@ -231,6 +240,7 @@ class Offload:
                 self._partial = None
                 job.sent = True
                 self._inflight.append(job)
+        return moved
 
     def _collect(self) -> None:
         conn = self._conn
