@@ -14,18 +14,19 @@ job is computed depends on the clock the loop runs on (``Loop.run`` says, ``serv
 - **wall clock** (a rig on hardware, ``bench loop``'s wall-clock part): in a helper process
   started when the loop starts (a thread would hold the interpreter's lock for up to
   ``sys.getswitchinterval()`` at a time, ≈ 5 ms, delaying the tick); under ``--realtime`` an
-  ordinary process, off the loop's core. The job is sent between ticks (``idle``: the
-  pickling is not on a tick), at most ``CHUNK`` bytes an idle (a retract's approach is ≈
-  0.24 MB: sent whole through the 64 KiB pipe it held the loop 0.2–0.9 ms), only in the time
-  the period has left (``idle(spare)``, less ``SEND_MARGIN``: not after a phase entry's
-  tick, which alone takes most of a 4 kHz period; at most ``MAX_DEFER`` idles in a row put
-  off) and only while the helper's socket has room; it is ``ready`` on the first tick at
-  or after the due one on which it has arrived (the loop never waits for it; ``late``
-  counts the ticks it was awaited past its due one). A function that cannot be sent (not
-  importable by name) is computed in the loop's thread between ticks, as on a virtual
-  clock; a helper that died is replaced by the same. What is sent copies nothing in the
-  loop's process: the arrays go out of band as views of their own memory (`_Wire`), each
-  piece its own message.
+  ordinary process (a batch task: woken, it does not preempt the loop), off the loop's
+  core. The job is sent between ticks (``idle``: the pickling is not on a tick), at most
+  ``CHUNK`` bytes an idle (a retract's approach is ≈ 0.24 MB: sent whole through the 64 KiB
+  pipe it held the loop 0.2–0.9 ms), only in the time the period has left (``idle(spare)``,
+  less ``SEND_MARGIN``; its pickling, one step, only with ``PICKLE_TIME`` of that left: not
+  after a phase entry's tick, which alone takes half a 4 kHz period; at most ``MAX_DEFER``
+  idles in a row put off) and only while the helper's socket has room; it is ``ready`` on
+  the first tick at or after the due one on which it has arrived (the loop never waits for
+  it; ``late`` counts the ticks it was awaited past its due one). A function that cannot be
+  sent (not importable by name) is computed in the loop's thread between ticks, as on a
+  virtual clock; a helper that died is replaced by the same. What is sent copies nothing in
+  the loop's process: the arrays go out of band as views of their own memory (`_Wire`),
+  each piece its own message.
 
 Either way a job's exception is raised by ``result()``, as a direct call would have raised
 it.
