@@ -248,9 +248,12 @@ def test_a_send_waits_for_room_in_the_helpers_socket():
         job = offload.submit(divmod, 7, 2)
         poller, offload._poller = offload._poller, Full()
         recorded = offload._conn = Recorded(offload._conn)
-        offload.idle()
-        offload.idle()
+        from dualtip.supervisor.tick.offload import MAX_DEFER
+
+        for _ in range(MAX_DEFER + 2):
+            offload.idle()
         assert not recorded.sent and not job.sent, "nothing sent, the loop not held"
+        assert offload._deferred == 0, "a busy helper is not a lack of time: nothing forced"
         offload._poller = poller
         assert taken(offload, job) == (3, 1)
 

@@ -177,8 +177,8 @@ class Offload:
             until = now + spare - SEND_MARGIN
             forced = self._deferred >= MAX_DEFER
             waiting = self._queue or self._partial is not None
-            stepped = (until > now or forced) and self._send(until, forced)
-            self._deferred = 0 if stepped or not waiting else self._deferred + 1
+            put_off = not (until > now or forced) or not self._send(until, forced)
+            self._deferred = self._deferred + 1 if put_off and waiting else 0
             self._collect()
         else:
             while self._queue:
@@ -204,14 +204,16 @@ class Offload:
         ``PICKLE_TIME`` left before it (``forced``: one step whatever is left), and only
         while the helper's socket takes them without waiting (a helper still importing, or
         not scheduled, reads nothing: a blocking send held the loop until it did). The rest
-        goes on in the next idle; a job that cannot be pickled is computed here. Whether a
-        step was taken."""
+        goes on in the next idle; a job that cannot be pickled is computed here. False when
+        it took no step for want of time (the pickling did not fit): only that puts a send
+        off towards ``MAX_DEFER``; a full socket does not (the helper is busy with a fit:
+        forcing the next step would not make it read sooner)."""
         conn, budget, clock = self._conn, CHUNK, time.perf_counter
         moved = False
         while budget > 0 and not (moved and clock() > until):
             if self._partial is None:
                 if not self._queue:
-                    return moved
+                    return True
                 if clock() + PICKLE_TIME > until and (moved or not forced):
                     return moved
                 job = self._queue.popleft()
@@ -225,7 +227,7 @@ class Offload:
             piece = segments[index][offset:offset + budget]
             if piece:  # an empty array's buffer: nothing to send
                 if not self._poller.poll(0):
-                    return moved
+                    return True
                 try:
                     conn.send_bytes(piece)  # a view: the kernel's copy is the only one
                 except OSError:
@@ -241,7 +243,7 @@ class Offload:
                 self._partial = None
                 job.sent = True
                 self._inflight.append(job)
-        return moved
+        return True
 
     def _collect(self) -> None:
         conn = self._conn
