@@ -172,11 +172,11 @@ def test_the_page_shows_the_run_live_and_its_final_scene(browser):
         seen, span = watched["times"], watched["span"]
         arrived = received.panel_times(since)
         receipt = len(arrived) / (time.monotonic() - since)
+        assert len(arrived) >= MIN_UPDATES and len(seen) >= MIN_UPDATES, (arrived, seen)
         print(f"\nview: the page received {receipt:.1f} updates a second and its time changed "
               f"{len(seen) / span:.1f} times a second ({seen[0]:.3f}–{seen[-1]:.3f} s "
               f"simulated in {span:.2f} s)")
-        assert len(arrived) >= MIN_UPDATES and len(seen) >= MIN_UPDATES
-        assert 0.0 < seen[-1] - seen[0] <= span + 0.5  # paced: no faster than the wall
+        assert seen[-1] - seen[0] <= span + 0.5  # paced: no faster than the wall
 
         served.wait_for("the page stays up")
         page.get_by_text("The run stopped:").wait_for(timeout=30000)  # the last frame

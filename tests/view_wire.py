@@ -38,8 +38,9 @@ class Received:
 
     def until(self, condition, timeout: float, what: str):
         """``condition()``'s value once true, checked again after each frame the page
-        receives (only a frame can change what was received); an AssertionError naming
-        ``what`` if ``timeout`` s pass first."""
+        receives on its newest websocket (only a frame can change what was received; a page
+        that reconnects receives on the new one); an AssertionError naming ``what`` if
+        ``timeout`` s pass first."""
         from playwright.sync_api import TimeoutError as PlaywrightTimeout
 
         deadline = time.monotonic() + timeout

@@ -7,9 +7,10 @@ it did without progress. Two kinds of line:
 - a *run*: the task and phase being run, the simulated time against the limit and the
   real-time factor; it watches the run through its clock (`Progress.watch`), which it wraps
   without changing what the clock does, so the run ticks exactly as without progress. A new
-  phase is drawn at the first look after it is entered (on a simulated clock; a wall clock's
-  loop is not made to wait for the terminal), so which phases are shown does not depend on
-  how fast the machine is;
+  phase is drawn at the first look after it is entered, so which phases are shown does not
+  depend on how fast the machine is — on any clock but a rig's real-time one (``realtime``:
+  its loop is not made to wait for the terminal; a view's run paced to the wall is drawn,
+  between its paced ticks);
 - *trials*: trials done of the total, with the elapsed time and an ETA (`Progress.trials`).
 
 ``rich`` is imported only when progress is shown (start-up stays fast).
