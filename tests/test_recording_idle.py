@@ -208,3 +208,12 @@ def test_a_flush_of_many_pieces_takes_the_answers_as_it_sends(tmp_path, monkeypa
     assert rec._writer.pending == 0
     rec.close({"ok": True})
     assert len(load(tmp_path / "r.h5").ticks["t_s"]) == 3000
+
+
+def test_metadata_that_cannot_be_stored_leaves_no_half_written_file(tmp_path):
+    path = tmp_path / "r.h5"
+    with pytest.raises(TypeError, match="object is not JSON serialisable"):
+        Recorder(path, metadata={"protocol": {"sphere": object()}})
+    assert not path.exists()
+    Recorder(path, metadata={"protocol": {"sphere": "s1"}}).close({})  # the name is free
+    assert load(path).summary == {}

@@ -625,45 +625,53 @@ class Recorder:
             f = h5py.File(self.path, "x", locking=False)
         except FileExistsError as exc:
             raise RecordingExists(self.path) from exc
-        with f:
-            f.attrs["format"] = FORMAT
-            f.attrs["format_version"] = FORMAT_VERSION
-            f.attrs["columns"] = list(TICK_COLUMNS)
-            json_keys = []
-            for key, value in metadata.items():
-                if _is_attr_scalar(value):
-                    f.attrs[key] = value
-                else:
-                    f.attrs[key] = _to_json(value)
-                    json_keys.append(key)
-            f.attrs["json_keys"] = np.array(json_keys, dtype=_STR)
-            f.create_dataset(
-                "ticks",
-                shape=(0,),
-                maxshape=(None,),
-                dtype=TICK_DTYPE,
-                chunks=(self._chunk,),
-                compression="lzf",
-                shuffle=True,
-            )
-            f.create_dataset("ticks_tail", shape=(self._chunk,), dtype=TICK_DTYPE)
-            _growing(f, "labels", _STR)
-            events = f.create_group("events")
-            _growing(events, "t_s", "<f8")
-            for name in EVENT_COLUMNS[1:]:
-                _growing(events, name, _STR)
-            guides = f.create_group("guides")
-            for name, dtype in zip(GUIDE_COLUMNS, (_STR, "<f8", _STR, "<i8", "<i8"), strict=True):
-                _growing(guides, name, dtype)
-            _growing(guides, "points_m", "<f8", width=3)
-            _growing(guides, "amplitudes_m", "<f8")
-            keyframes = f.create_group("keyframes")
-            _growing(keyframes, "t_s", "<f8")
-            _growing(keyframes, "belief", _STR)
-            contacts = f.create_group("contacts")
-            for name, dtype in zip(CONTACT_COLUMNS, ("<f8", "<i8", _STR, "<i8"), strict=True):
-                _growing(contacts, name, dtype)
-            _growing(contacts, "point_m", "<f8", width=3)
+        try:
+            with f:
+                self._lay_out(f, metadata)
+        except BaseException:  # the file is the one just made (``"x"``): none half-written
+            self.path.unlink(missing_ok=True)
+            raise
+
+    def _lay_out(self, f: h5py.File, metadata: Mapping[str, Any]) -> None:
+        """The new file's attributes (``metadata`` among them) and its empty datasets."""
+        f.attrs["format"] = FORMAT
+        f.attrs["format_version"] = FORMAT_VERSION
+        f.attrs["columns"] = list(TICK_COLUMNS)
+        json_keys = []
+        for key, value in metadata.items():
+            if _is_attr_scalar(value):
+                f.attrs[key] = value
+            else:
+                f.attrs[key] = _to_json(value)
+                json_keys.append(key)
+        f.attrs["json_keys"] = np.array(json_keys, dtype=_STR)
+        f.create_dataset(
+            "ticks",
+            shape=(0,),
+            maxshape=(None,),
+            dtype=TICK_DTYPE,
+            chunks=(self._chunk,),
+            compression="lzf",
+            shuffle=True,
+        )
+        f.create_dataset("ticks_tail", shape=(self._chunk,), dtype=TICK_DTYPE)
+        _growing(f, "labels", _STR)
+        events = f.create_group("events")
+        _growing(events, "t_s", "<f8")
+        for name in EVENT_COLUMNS[1:]:
+            _growing(events, name, _STR)
+        guides = f.create_group("guides")
+        for name, dtype in zip(GUIDE_COLUMNS, (_STR, "<f8", _STR, "<i8", "<i8"), strict=True):
+            _growing(guides, name, dtype)
+        _growing(guides, "points_m", "<f8", width=3)
+        _growing(guides, "amplitudes_m", "<f8")
+        keyframes = f.create_group("keyframes")
+        _growing(keyframes, "t_s", "<f8")
+        _growing(keyframes, "belief", _STR)
+        contacts = f.create_group("contacts")
+        for name, dtype in zip(CONTACT_COLUMNS, ("<f8", "<i8", _STR, "<i8"), strict=True):
+            _growing(contacts, name, dtype)
+        _growing(contacts, "point_m", "<f8", width=3)
 
     def _open(self) -> h5py.File:
         return h5py.File(self.path, "r+", locking=False, rdcc_nbytes=self._cache_bytes)
