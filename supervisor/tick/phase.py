@@ -102,45 +102,20 @@ class Phase:
         self._view: ReadOnlySignals | None = None
         self._who = (run.registry, plan.names)
         """What names a plugin in a fault (``_plugin``): built only when one faults."""
-        registry, parameters = run.registry, task.couplings
-        couplings = []  # plain loops, the faults caught in place: a cold entry pays per frame
+        registry, parameters, built = run.registry, task.couplings, self._built
+        couplings = []  # plain loops: a cold entry pays for each generator's frame
         for i, (index, axis, name) in enumerate(plan.couplings):
-            factory = registry.get("couplings", name)
-            try:
-                couplings.append((index, factory(parameters, axis)))
-            except RigFault:
-                raise
-            except BaseException as exc:
-                raise self._failed("couplings", i, exc) from exc
+            couplings.append((index, built("couplings", i, registry.get("couplings", name),
+                                           parameters, axis)))
         self.couplings = tuple(couplings)
         for i, (_, coupling) in enumerate(couplings):
-            reset = coupling.reset
-            try:
-                reset()
-            except RigFault:
-                raise
-            except BaseException as exc:
-                raise self._failed("couplings", i, exc) from exc
+            built("couplings", i, coupling.reset)
         detectors = []
         for i, name in enumerate(spec.detectors):
-            factory = registry.get("detectors", name)
-            try:
-                detectors.append(factory(spec, run))
-            except RigFault:
-                raise
-            except BaseException as exc:
-                raise self._failed("detectors", i, exc) from exc
+            detectors.append(built("detectors", i, registry.get("detectors", name), spec, run))
         self.detectors = tuple(detectors)
-        automation = None
-        if spec.automation:
-            factory = registry.get("automations", spec.automation)
-            try:
-                automation = factory(spec, run, reading)
-            except RigFault:
-                raise
-            except BaseException as exc:
-                raise self._failed("automations", 0, exc) from exc
-        self.automation = automation
+        self.automation = (built("automations", 0, registry.get("automations", spec.automation),
+                                 spec, run, reading) if spec.automation else None)
         self._watch = bool(self.detectors) or self.automation is not None
         self._measured = [NAN] * 7
         """The measured signals as the tick set them, to tell a plugin's write."""
@@ -241,11 +216,15 @@ class Phase:
 
     # -- faults of plugins (the slow path) ----------------------------------------------------
 
-    def _failed(self, kind: str, which: int, exc: BaseException) -> PluginFault:
-        """The fault of a plugin's factory (or a coupling's ``reset``) that raised ``exc``
-        at the leaf's entry (``RigFault`` passes through: the caller re-raises it)."""
-        return PluginFault(f"{self._plugin(kind, which)} raised {describe(exc)} while "
-                           f"{self.name} was entered")
+    def _built(self, kind: str, which: int, factory, *args):
+        """``factory(*args)`` at the leaf's entry; what it raises is the plugin's fault."""
+        try:
+            return factory(*args)
+        except RigFault:
+            raise
+        except BaseException as exc:
+            raise PluginFault(f"{self._plugin(kind, which)} raised {describe(exc)} while "
+                              f"{self.name} was entered") from exc
 
     @staticmethod
     def _tampered(sig: Signals, measured: list) -> bool:
@@ -295,18 +274,21 @@ def _who(registry, kind: str, name: str) -> str:
 
 
 def specialise(run: RunContext) -> None:
-    """Build an idle ``Phase`` and latch it onto scratch signals ``SPECIALISING_CALLS``
-    times, before the first tick, so that a run's first leaf entries run the interpreter's
-    specialised code: unspecialised, a phase's construction and latch cost ≈ 15 % more
-    instructions and cache misses of the entry tick (callgrind, the first entries of the
-    4 kHz pick-and-place). Nothing of the run is written: an idle leaf has no plugins and
-    no actuator, and only the scratch ``Signals`` are latched. A run without tasks has no
+    """Build an idle ``Phase``, latch it onto scratch signals and build through its
+    ``_built`` (a no-op factory), ``SPECIALISING_CALLS`` times, before the first tick, so
+    that a run's first leaf entries run the interpreter's specialised code: unspecialised,
+    a phase's construction and latch cost ≈ 15 % more instructions and cache misses of the
+    entry tick (callgrind, the first entries of the 4 kHz pick-and-place). Nothing of the
+    run is written: an idle leaf has no plugins and no actuator, ``tuple`` is the factory
+    ``_built`` calls, and only the scratch ``Signals`` are latched. A run without tasks has no
     task context to build from: nothing is done."""
     if not run.tasks or not 0 <= run.current < len(run.tasks):
         return
     scratch = Signals()
     for _ in range(SPECIALISING_CALLS):
-        Phase("idle", IDLE_SPEC, run, None, (0.0, 0.0, 0.0)).latch(run, scratch)
+        phase = Phase("idle", IDLE_SPEC, run, None, (0.0, 0.0, 0.0))
+        phase.latch(run, scratch)
+        phase._built("couplings", 0, tuple)  # what builds each plugin: no plugin called
 
 
 IDLE_SPEC = LeafSpec("idle", "")
