@@ -362,7 +362,10 @@ class _Wire:
     def __init__(self):
         self._out = io.BytesIO()
         self._buffers: list[pickle.PickleBuffer] = []
-        self._pickler = _Pickler(self._out, protocol=5, buffer_callback=self._buffers.append)
+        self._pickler = self._fresh()
+
+    def _fresh(self) -> _Pickler:
+        return _Pickler(self._out, protocol=5, buffer_callback=self._buffers.append)
 
     def __call__(self, call) -> list[memoryview]:
         """The segments of ``call``; raises what pickling it raised (the pickler is then
@@ -375,7 +378,7 @@ class _Wire:
             segments = [memoryview(out.getvalue())]  # the pickle alone: a few hundred bytes
             segments += [buffer.raw() for buffer in buffers]
         except BaseException:
-            self._pickler = _Pickler(out, protocol=5, buffer_callback=buffers.append)
+            self._pickler = self._fresh()
             raise
         finally:
             pickler.clear_memo()  # it holds the call's objects
