@@ -454,9 +454,7 @@ class Recorder:
             raise RuntimeError(f"{self!r} is closed")
         self._last_flush = self._clock()
         if self._writer is not None:
-            self._writer.collect(self)
-            self._serve(math.inf, wait=True)
-            self._writer.drain(self)
+            self._send_all()
             return
         with self._lock:
             self._write_upto(self._appended)
@@ -467,9 +465,7 @@ class Recorder:
         writer = self._writer
         if writer is not None:
             try:
-                writer.collect(self)
-                self._serve(math.inf, wait=True, summary=summary)
-                writer.drain(self)
+                self._send_all(summary)
             finally:
                 writer.stop()
                 self._release()
@@ -493,6 +489,13 @@ class Recorder:
             self._write_chunk(self._in_chunks, self._in_tail)
         with self._open() as f:
             f.attrs["summary"] = _to_json(summary)
+
+    def _send_all(self, summary: Mapping[str, Any] | None = None) -> None:
+        """Send the writer process everything not yet sent and what to write (with
+        ``summary``, the end), and wait until it has written it (``flush``, ``close``)."""
+        self._writer.collect(self)
+        self._serve(math.inf, wait=True, summary=summary)
+        self._writer.drain(self)
 
     def _tables(self) -> tuple[list, ...]:
         """The rows still to send, in ``_TABLES`` order (the labels from ``_labels_sent``)."""
